@@ -1,0 +1,90 @@
+//! The `kle3` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use kle3::demo::{self, DemoSettings};
+
+/// kle3: safe active data acquisition for robots (KL-ergodic exploration from equilibrium).
+#[derive(Parser, Debug)]
+#[command(name = "kle3", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Balance the nonlinear cart double pendulum with LQR from a perturbed start (500 Hz, RK4)
+    /// and write its trajectory.
+    Demo {
+        /// Simulated duration [s].
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+        duration: f64,
+        /// Initial angle of link 1 from upright [rad].
+        #[arg(long, default_value_t = 0.15, allow_negative_numbers = true)]
+        theta1: f64,
+        /// Initial angle of link 2 from upright [rad].
+        #[arg(long, default_value_t = -0.1, allow_negative_numbers = true)]
+        theta2: f64,
+        /// LQR weight on the cart position (the paper's 0 has no stabilising solution).
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        q_cart: f64,
+        /// Output folder (trajectory.csv goes there).
+        #[arg(long, default_value = "runs/demo")]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Demo {
+            duration,
+            theta1,
+            theta2,
+            q_cart,
+            out,
+        } => {
+            let settings = DemoSettings {
+                duration,
+                initial_angles: [theta1, theta2],
+                q_cart,
+                ..DemoSettings::default()
+            };
+            let csv = out.join("trajectory.csv");
+            match demo::run(&settings, Some(&csv)) {
+                Ok(r) => {
+                    println!("cart double pendulum balanced by LQR (500 Hz, RK4, {duration} s)");
+                    println!(
+                        "  closed-loop spectral abscissa   {:+.3} 1/s",
+                        r.closed_loop_abscissa
+                    );
+                    println!("  largest |theta|                 {:.4} rad", r.max_angle);
+                    println!(
+                        "  |theta1| + |theta2| at the end  {:.2e} rad",
+                        r.final_angle
+                    );
+                    println!(
+                        "  V start -> end                  {:.4e} -> {:.4e}",
+                        r.v_start, r.v_end
+                    );
+                    println!("  largest |force|                 {:.2} N", r.max_force);
+                    println!(
+                        "  {} steps in {:.1} ms wall ({:.0}x real time)",
+                        r.steps,
+                        r.wall_seconds * 1e3,
+                        duration / r.wall_seconds.max(1e-12)
+                    );
+                    println!("  trajectory: {}", csv.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+    }
+}
