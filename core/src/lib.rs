@@ -14,7 +14,11 @@
 //! row-major in meaning (`m[(i, j)]` is row i, column j); time is in seconds, states and
 //! controls in the units of the plant that defines them (SI for the shipped robots).
 
+// Index loops mirror the subscripts of the equations they implement (Σ_j p_j …).
+#![allow(clippy::needless_range_loop)]
+
 pub mod cost;
+pub mod explore;
 pub mod importance;
 pub mod integrate;
 pub mod jacobian;
@@ -26,6 +30,7 @@ pub mod plant;
 pub mod policy;
 
 pub use cost::{QuadraticCost, TaskCost};
+pub use explore::{CycleDiagnostics, Kle3Controller, Kle3Settings, Mode, SearchDomain};
 pub use importance::{ImportanceMeasure, UniformImportance};
 pub use integrate::{Integrator, IntegratorWorkspace};
 pub use jacobian::{central_difference, central_difference_jacobians};

@@ -96,6 +96,9 @@ impl Plant for LinearPlant {
     fn control_matrix(&self, _x: &Vector, h: &mut Matrix) {
         h.copy_from(&self.b);
     }
+    fn has_constant_jacobians(&self) -> bool {
+        true
+    }
 }
 
 /// The first-order Taylor model of a plant about (x₀, u₀):
@@ -190,5 +193,8 @@ impl Plant for Linearized {
     }
     fn control_matrix(&self, x: &Vector, h: &mut Matrix) {
         self.linear.control_matrix(x, h);
+    }
+    fn has_constant_jacobians(&self) -> bool {
+        true
     }
 }

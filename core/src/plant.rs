@@ -201,6 +201,12 @@ pub trait Plant: Send + Sync {
         central_difference_jacobians(self, x, u, fx, fu);
     }
 
+    /// True when f_x and f_u do not depend on (x, u) (linear plants): callers may then evaluate
+    /// [`Plant::jacobians`] once and reuse them.
+    fn has_constant_jacobians(&self) -> bool {
+        false
+    }
+
     /// Writes the control matrix h(x) (nx×nu). For a control-affine plant this is f_u at any u;
     /// the default evaluates [`Plant::jacobians`] at u = 0.
     fn control_matrix(&self, x: &Vector, h: &mut Matrix) {

@@ -1,0 +1,163 @@
+//! The discrete adjoint of the rollout (DESIGN.md step 5): ρ_k = dJ/dx_k for the J that
+//! [`super::rollout::Traj::simulate`] evaluates, exactly (reverse mode through the integrator
+//! step with u_k = μ(x_k), i.e. the closed-loop Jacobian f_x + f_u μ_x at every RK4 stage).
+//!
+//!   ρ_H = m_x(x_H) + (Π_x + Π_u μ_x)ᵀ g_H,
+//!   ρ_k = Φ_xᵀρ_{k+1} + dt·ℓ_x + μ_xᵀ(Φ_uᵀρ_{k+1} + dt·ℓ_u) + (Π_x + Π_u μ_x)ᵀ g_k,
+//!
+//! with g_k = w_KL ∂D/∂v_k + w_b dt ∂b/∂v_k (k ≥ 1). It also returns h(x_k)ᵀρ_{k+1}, from which
+//! μ⋆ and the mode insertion gradient follow.
+
+use crate::explore::coverage::Coverage;
+use crate::explore::rollout::{Problem, Traj};
+use crate::integrate::Integrator;
+use crate::linalg::{Matrix, Vector};
+
+/// Scratch of the backward pass; preallocated.
+pub(crate) struct Adjoint {
+    /// ρ_0..ρ_H.
+    pub rho: Vec<Vector>,
+    /// h(x_k)ᵀρ_{k+1}, k = 0..H−1 (length nu each).
+    pub g: Vec<Vector>,
+    /// ∂/∂v_k of the KL and barrier terms (index k − 1).
+    gv: Vec<Vector>,
+    fx: Matrix,
+    fu: Matrix,
+    mu_x: Matrix,
+    kb: [Vector; 4],
+    ybar: Vector,
+    xbar: Vector,
+    ubar: Vector,
+    lx: Vector,
+    lu: Vector,
+}
+
+impl Adjoint {
+    pub fn new(p: &Problem, d: usize) -> Self {
+        let (nx, nu, h) = (p.nx, p.nu, p.h);
+        let (fx, fu) = match &p.constant_jacobians {
+            Some((a, b)) => (a.clone(), b.clone()),
+            None => (Matrix::zeros(nx, nx), Matrix::zeros(nx, nu)),
+        };
+        Self {
+            rho: vec![Vector::zeros(nx); h + 1],
+            g: vec![Vector::zeros(nu); h],
+            gv: vec![Vector::zeros(d); h],
+            fx,
+            fu,
+            mu_x: Matrix::zeros(nu, nx),
+            kb: [
+                Vector::zeros(nx),
+                Vector::zeros(nx),
+                Vector::zeros(nx),
+                Vector::zeros(nx),
+            ],
+            ybar: Vector::zeros(nx),
+            xbar: Vector::zeros(nx),
+            ubar: Vector::zeros(nu),
+            lx: Vector::zeros(nx),
+            lu: Vector::zeros(nu),
+        }
+    }
+
+    /// f_x, f_u at (x, u) into `fx`, `fu` (already there for a constant-Jacobian model).
+    fn jac(&mut self, p: &Problem, x: &Vector, u: &Vector) {
+        if p.constant_jacobians.is_none() {
+            p.model.jacobians(x, u, &mut self.fx, &mut self.fu);
+        }
+    }
+
+    /// Adds (Π_x + Π_u μ_x)ᵀ g into `out`, with μ_x at x already in `self.mu_x`.
+    fn add_domain_pullback(&mut self, p: &Problem, k: usize, out_x: &mut Vector) {
+        self.ubar.fill(0.0);
+        let (gv, ubar) = (&self.gv[k - 1], &mut self.ubar);
+        p.domain.add_project_transpose(gv, out_x, ubar);
+        out_x.gemv_tr(1.0, &self.mu_x, &self.ubar, 1.0);
+    }
+
+    /// Backward pass over the nominal trajectory `t` (simulated without a window, so u_k = μ(x_k)).
+    /// Also fills the KL gradient (evaluates the KL once more with gradient). Returns ρ_0's
+    /// finiteness (false if any ρ or g became NaN/∞).
+    pub fn run(&mut self, p: &Problem, cov: &mut Coverage, kl_weight: f64, t: &Traj) -> bool {
+        let (h, dt) = (p.h, p.dt);
+        for g in &mut self.gv {
+            g.fill(0.0);
+        }
+        if kl_weight > 0.0 {
+            cov.kl(&t.vs, Some(&mut self.gv));
+            for g in &mut self.gv {
+                *g *= kl_weight;
+            }
+        }
+        if p.barrier_weight > 0.0 {
+            for k in 0..h {
+                p.domain
+                    .barrier(&t.vs[k], p.barrier_weight * dt, Some(&mut self.gv[k]));
+            }
+        }
+        // ρ_H = m_x + pullback of g_H.
+        let mut rho_h = std::mem::take(&mut self.rho[h]);
+        p.cost.terminal_gradient(&t.xs[h], &mut rho_h);
+        p.policy.jacobian(&t.xs[h], &mut self.mu_x);
+        self.add_domain_pullback(p, h, &mut rho_h);
+        self.rho[h] = rho_h;
+        let mut ok = self.rho[h].iter().all(|v| v.is_finite());
+
+        for k in (0..h).rev() {
+            let x = &t.xs[k];
+            let u = &t.us[k];
+            // Reverse mode through one integrator step with w = ρ_{k+1}.
+            let w = std::mem::take(&mut self.rho[k + 1]);
+            self.xbar.copy_from(&w);
+            self.ubar.fill(0.0);
+            match p.integrator {
+                Integrator::Rk4 => {
+                    let [y2, y3, y4] = &t.stages[k];
+                    for (kb, c) in self
+                        .kb
+                        .iter_mut()
+                        .zip([dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0])
+                    {
+                        kb.copy_from(&w);
+                        *kb *= c;
+                    }
+                    // Stage i at y_i: ȳ = f_xᵀ k̄_i, ū += f_uᵀ k̄_i, x̄ += ȳ, k̄_{i−1} += c ȳ.
+                    for (stage, y, c) in [(3usize, y4, dt), (2, y3, 0.5 * dt), (1, y2, 0.5 * dt)] {
+                        self.jac(p, y, u);
+                        self.ybar.gemv_tr(1.0, &self.fx, &self.kb[stage], 0.0);
+                        self.ubar.gemv_tr(1.0, &self.fu, &self.kb[stage], 1.0);
+                        self.xbar += &self.ybar;
+                        self.kb[stage - 1].axpy(c, &self.ybar, 1.0);
+                    }
+                    // Stage 1 at (x, u); its f_u is h(x) for g_k below.
+                    self.jac(p, x, u);
+                    self.xbar.gemv_tr(1.0, &self.fx, &self.kb[0], 1.0);
+                    self.ubar.gemv_tr(1.0, &self.fu, &self.kb[0], 1.0);
+                }
+                _ => {
+                    self.jac(p, x, u);
+                    self.xbar.gemv_tr(dt, &self.fx, &w, 1.0);
+                    self.ubar.gemv_tr(dt, &self.fu, &w, 0.0);
+                }
+            }
+            // g_k = h(x_k)ᵀ ρ_{k+1} (f_u at stage 1 is h(x_k) for a control-affine model).
+            self.g[k].gemv_tr(1.0, &self.fu, &w, 0.0);
+            self.rho[k + 1] = w;
+            // Direct terms at x_k, with u_k = μ(x_k).
+            p.cost
+                .running_gradient(x, &t.mus[k], &mut self.lx, &mut self.lu);
+            self.xbar.axpy(dt, &self.lx, 1.0);
+            self.ubar.axpy(dt, &self.lu, 1.0);
+            p.policy.jacobian(x, &mut self.mu_x);
+            let mut rho_k = std::mem::take(&mut self.rho[k]);
+            rho_k.copy_from(&self.xbar);
+            rho_k.gemv_tr(1.0, &self.mu_x, &self.ubar, 1.0);
+            if k >= 1 {
+                self.add_domain_pullback(p, k, &mut rho_k);
+            }
+            ok &= rho_k.iter().all(|v| v.is_finite()) && self.g[k].iter().all(|v| v.is_finite());
+            self.rho[k] = rho_k;
+        }
+        ok
+    }
+}

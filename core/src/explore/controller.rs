@@ -1,0 +1,653 @@
+//! The KL-E3 controller (DESIGN.md "One control cycle", the paper's Algorithm 1): plan an
+//! exploratory window (τ, λ, δμ⋆) from the coverage objective, commit to it, and otherwise apply
+//! the equilibrium policy μ.
+
+use crate::cost::TaskCost;
+use crate::explore::adjoint::Adjoint;
+use crate::explore::coverage::{Coverage, ImportanceError};
+use crate::explore::domain::SearchDomain;
+use crate::explore::mu_star::{
+    clamp_solution, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
+};
+use crate::explore::rollout::{Problem, Traj, TrialWindow};
+use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
+use crate::linalg::{check_pd, check_shape, Matrix, MatrixError, Vector};
+use crate::plant::{check_len, DimensionError, Plant};
+use crate::policy::EquilibriumPolicy;
+
+/// Why a controller could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    /// A setting is out of range.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+    /// Σ or R is not SPD or has the wrong shape.
+    #[error(transparent)]
+    Matrix(#[from] MatrixError),
+    /// Model, policy and domain disagree on sizes.
+    #[error("{0}")]
+    Dimension(String),
+}
+
+/// Why a call during operation was refused (the controller state is unchanged).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// The measured state or a control has the wrong length.
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
+    /// The measured state contains NaN or ±∞.
+    #[error("measured state x[{index}] = {value}: expected a finite value")]
+    NonFiniteState { index: usize, value: f64 },
+}
+
+/// What the robot is doing this cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Applying μ(x), nothing scheduled.
+    #[default]
+    Equilibrium,
+    /// A window is committed and starts later (τ in the future): applying μ(x) until then.
+    Scheduled,
+    /// Inside the committed window: applying the exploratory control.
+    Exploring,
+}
+
+impl Mode {
+    /// A short lowercase name for records (`equilibrium`, `scheduled`, `exploring`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Equilibrium => "equilibrium",
+            Mode::Scheduled => "scheduled",
+            Mode::Exploring => "exploring",
+        }
+    }
+}
+
+/// Why a planning cycle fell back to μ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fallback {
+    /// The importance measure returned an invalid value.
+    InvalidImportance { index: usize, value: f64 },
+    /// The rollout produced a NaN/∞ objective (the model or cost returned one).
+    NonFiniteObjective,
+    /// The adjoint pass produced NaN/∞ (a Jacobian or gradient returned one).
+    NonFiniteAdjoint,
+}
+
+impl std::fmt::Display for Fallback {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Fallback::InvalidImportance { index, value } => {
+                write!(
+                    f,
+                    "importance p̃[{index}] = {value} is not a finite value ≥ 0"
+                )
+            }
+            Fallback::NonFiniteObjective => {
+                write!(f, "the planning rollout gave a non-finite objective")
+            }
+            Fallback::NonFiniteAdjoint => write!(f, "the adjoint pass gave non-finite values"),
+        }
+    }
+}
+
+/// A committed exploratory window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    /// Start time τ [s].
+    pub tau: f64,
+    /// Duration λ [s] (a whole number of steps).
+    pub lambda: f64,
+    /// δμ⋆(τ) = μ⋆(τ) − μ(x(τ)) (length nu).
+    pub delta: Vector,
+    /// μ⋆(τ) (length nu), applied as is with [`WindowControl::Hold`].
+    pub u_star: Vector,
+    /// β on the planning model [V units per second]: the largest per-step rate of the extra rise
+    /// of V caused by the window, [V(Φ(x, u)) − V(Φ(x, μ(x)))]/dt, the discrete form of the
+    /// paper's sup V_x h (u − μ).
+    pub beta: f64,
+}
+
+/// Per-cycle diagnostics. On cycles that do not plan (inside a committed window) the window's
+/// values are repeated and `planned` is false.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CycleDiagnostics {
+    /// Time of the cycle [s].
+    pub t: f64,
+    /// What is applied this cycle.
+    pub mode: Mode,
+    /// Whether this cycle planned (false inside a committed window).
+    pub planned: bool,
+    /// J(0): the objective of the nominal rollout under μ.
+    pub j0: f64,
+    /// J(λ) of the accepted window (J(0) if none).
+    pub j_lambda: f64,
+    /// D_KL of the nominal rollout.
+    pub kl: f64,
+    /// The KL weight used this cycle.
+    pub kl_weight: f64,
+    /// Mode insertion gradient at τ, ρᵀ(f(x, μ⋆) − f(x, μ)) [cost per second]. ≤ 0.
+    pub mig_tau: f64,
+    /// τ [s] (NaN if no window).
+    pub tau: f64,
+    /// λ [s] (0 if no window).
+    pub lambda: f64,
+    /// ‖δμ⋆(τ)‖ (units of u).
+    pub delta_norm: f64,
+    /// β (0 if no window).
+    pub beta: f64,
+    /// The certified bound β·λ on V(x(t)) − V_μ(x(t)).
+    pub bound: f64,
+    /// V(x) at the measured state (NaN without a Lyapunov function).
+    pub v: f64,
+    /// Line-search iterations used.
+    pub line_search_iterations: usize,
+    /// How μ⋆(τ) was computed.
+    pub qp_status: QpStatus,
+    /// Why the cycle fell back to μ, if it did.
+    pub fallback: Option<Fallback>,
+}
+
+/// The KL-E3 controller: coverage objective, adjoint, μ⋆, τ/λ switching, committed windows.
+///
+/// Typical use in your own loop, once per control period `dt`:
+/// ```ignore
+/// let diag = ctl.step(t, &x, &mut |s, out| measure.evaluate(&learner, s, out), &mut u)?;
+/// // apply u to the robot; log diag
+/// ```
+pub struct Kle3Controller {
+    p: Problem,
+    settings: Kle3Settings,
+    coverage: Coverage,
+    nom: Traj,
+    trial: Traj,
+    adj: Adjoint,
+    r: Matrix,
+    r_inv: Matrix,
+    r_diag: Option<Vector>,
+    p_tilde: Vec<f64>,
+    mig: Vec<f64>,
+    delta_k: Vec<Vector>,
+    lo: Vector,
+    hi: Vector,
+    vx: Vector,
+    hx: Matrix,
+    cap_c: Vector,
+    delta: Vector,
+    v_point: Vector,
+    cycle: usize,
+    /// The committed window (preallocated; meaningful while `window_active`).
+    win: Window,
+    window_active: bool,
+    diag: CycleDiagnostics,
+}
+
+impl Kle3Controller {
+    /// Builds a controller for the planning `model`, equilibrium `policy` and task `cost`, a
+    /// search `domain`, coverage covariance `sigma` (d×d SPD) and μ⋆ weight `r` (nu×nu SPD).
+    pub fn new(
+        model: Box<dyn Plant>,
+        policy: Box<dyn EquilibriumPolicy>,
+        cost: Box<dyn TaskCost>,
+        domain: SearchDomain,
+        sigma: &Matrix,
+        r: &Matrix,
+        settings: Kle3Settings,
+    ) -> Result<Self, ControllerError> {
+        settings.validate()?;
+        let dims = model.dims().clone();
+        let (nx, nu) = (dims.nx, dims.nu);
+        if policy.nx() != nx || policy.nu() != nu {
+            return Err(ControllerError::Dimension(format!(
+                "policy is for nx = {}, nu = {} but the model has nx = {nx}, nu = {nu}",
+                policy.nx(),
+                policy.nu()
+            )));
+        }
+        for c in domain.components() {
+            let ok = match *c {
+                crate::explore::domain::Component::State(i) => i < nx,
+                crate::explore::domain::Component::Control(i) => i < nu,
+            };
+            if !ok {
+                return Err(ControllerError::Dimension(format!(
+                    "search domain component {c:?} does not exist in the model (nx = {nx}, nu = {nu})"
+                )));
+            }
+        }
+        check_shape("R (exploration weight)", r, nu, nu)?;
+        check_pd("R (exploration weight)", r)?;
+        let bounds = model.control_bounds().clone();
+        if bounds.len() != nu {
+            return Err(ControllerError::Dimension(format!(
+                "model control bounds have length {} but nu = {nu}",
+                bounds.len()
+            )));
+        }
+        let r_inv = r.clone().cholesky().expect("checked SPD").inverse();
+        let is_diag = (0..nu).all(|i| (0..nu).all(|j| i == j || r[(i, j)] == 0.0));
+        let r_diag = is_diag.then(|| r.diagonal());
+        let h = settings.horizon_steps();
+        let constant_jacobians = model.has_constant_jacobians().then(|| {
+            let (mut a, mut b) = (Matrix::zeros(nx, nx), Matrix::zeros(nx, nu));
+            model.jacobians(&Vector::zeros(nx), &Vector::zeros(nu), &mut a, &mut b);
+            (a, b)
+        });
+        let d = domain.dim();
+        let coverage = Coverage::new(
+            &domain,
+            sigma,
+            settings.samples,
+            settings.memory_points(),
+            h,
+            settings.seed,
+            settings.p_floor,
+        )?;
+        let p = Problem {
+            model,
+            policy,
+            cost,
+            domain,
+            bounds,
+            integrator: settings.integrator,
+            dt: settings.dt,
+            h,
+            nx,
+            nu,
+            barrier_weight: settings.barrier_weight,
+            constant_jacobians,
+        };
+        let nom = Traj::new(&p, d);
+        let trial = Traj::new(&p, d);
+        let adj = Adjoint::new(&p, d);
+        Ok(Self {
+            nom,
+            trial,
+            adj,
+            r: r.clone(),
+            r_inv,
+            r_diag,
+            p_tilde: vec![0.0; settings.samples],
+            mig: vec![0.0; h],
+            delta_k: vec![Vector::zeros(nu); h],
+            lo: Vector::zeros(nu),
+            hi: Vector::zeros(nu),
+            vx: Vector::zeros(nx),
+            hx: Matrix::zeros(nx, nu),
+            cap_c: Vector::zeros(nu),
+            delta: Vector::zeros(nu),
+            v_point: Vector::zeros(d),
+            cycle: 0,
+            win: Window {
+                tau: 0.0,
+                lambda: 0.0,
+                delta: Vector::zeros(nu),
+                u_star: Vector::zeros(nu),
+                beta: 0.0,
+            },
+            window_active: false,
+            diag: CycleDiagnostics::default(),
+            coverage,
+            settings,
+            p,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &Kle3Settings {
+        &self.settings
+    }
+    /// The search domain.
+    pub fn domain(&self) -> &SearchDomain {
+        &self.p.domain
+    }
+    /// The planning model.
+    pub fn model(&self) -> &dyn Plant {
+        self.p.model.as_ref()
+    }
+    /// The equilibrium policy.
+    pub fn policy(&self) -> &dyn EquilibriumPolicy {
+        self.p.policy.as_ref()
+    }
+    /// The coverage state (samples, p, memory).
+    pub fn coverage(&self) -> &Coverage {
+        &self.coverage
+    }
+    /// The committed window, if any.
+    pub fn window(&self) -> Option<&Window> {
+        self.window_active.then_some(&self.win)
+    }
+    /// Diagnostics of the last cycle.
+    pub fn diagnostics(&self) -> &CycleDiagnostics {
+        &self.diag
+    }
+    /// MIG(t_k) over the horizon from the last planning cycle (length H).
+    pub fn mig_profile(&self) -> &[f64] {
+        &self.mig
+    }
+    /// δμ⋆(t_k) = μ⋆(t_k) − μ(x_k) over the horizon from the last planning cycle (length H; the
+    /// exact clamp, or the saturated unconstrained proxy on the QP path — at τ the QP solution).
+    pub fn deviations(&self) -> &[Vector] {
+        &self.delta_k
+    }
+    /// Planning steps H.
+    pub fn horizon_steps(&self) -> usize {
+        self.p.h
+    }
+    /// The KL weight of the next planning cycle, w₀·γ^(i+1).
+    pub fn kl_weight(&self) -> f64 {
+        self.settings.kl_weight * self.settings.kl_decay.powi(self.cycle as i32 + 1)
+    }
+
+    fn check_state(&self, x: &Vector) -> Result<(), ControlError> {
+        check_len("x", x, self.p.nx)?;
+        if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ControlError::NonFiniteState { index, value });
+        }
+        Ok(())
+    }
+
+    /// Starts a planning cycle: draws samples (unless fixed), evaluates `importance` on them and
+    /// sets p, precomputes the memory part of q. Called by [`Self::plan`]; public so that the
+    /// objective can be evaluated on the same cycle data ([`Self::objective`]).
+    pub fn begin_cycle(
+        &mut self,
+        importance: &mut dyn FnMut(&[Vector], &mut [f64]),
+    ) -> Result<(), ImportanceError> {
+        if !self.settings.fixed_samples && self.cycle > 0 {
+            self.coverage.resample(&self.p.domain);
+        }
+        importance(self.coverage.samples(), &mut self.p_tilde);
+        self.coverage.set_importance(&self.p_tilde)?;
+        self.coverage.prepare();
+        Ok(())
+    }
+
+    /// J of the nominal rollout from x0 with the current cycle data (no window).
+    pub fn objective(&mut self, x0: &Vector) -> f64 {
+        let w = self.kl_weight();
+        self.nom.simulate(&self.p, &mut self.coverage, w, x0, None)
+    }
+
+    /// J of a rollout from x0 with a window of `steps` steps starting at step `start` applying
+    /// δ = `delta` (clamped to the horizon).
+    pub fn objective_with_window(
+        &mut self,
+        x0: &Vector,
+        start: usize,
+        steps: usize,
+        delta: &Vector,
+    ) -> f64 {
+        let w = self.kl_weight();
+        let start = start.min(self.p.h - 1);
+        let steps = steps.min(self.p.h - start);
+        let window = TrialWindow {
+            start,
+            steps,
+            delta,
+            hold: self.settings.window_control == WindowControl::Hold,
+        };
+        self.trial
+            .simulate(&self.p, &mut self.coverage, w, x0, Some(window))
+    }
+
+    /// J from x0 and its exact gradient ∂J/∂x0 = ρ_0 (written into `grad`, length nx).
+    pub fn objective_gradient(&mut self, x0: &Vector, grad: &mut Vector) -> f64 {
+        let j = self.objective(x0);
+        let w = self.kl_weight();
+        self.adj.run(&self.p, &mut self.coverage, w, &self.nom);
+        grad.copy_from(&self.adj.rho[0]);
+        j
+    }
+
+    /// The adjoint ρ_k (k = 0..H) of the last [`Self::objective_gradient`] or plan.
+    pub fn costate(&self) -> &[Vector] {
+        &self.adj.rho
+    }
+
+    /// Plans at time `t` from the measured state `x` unless a committed window is pending, and
+    /// returns the diagnostics. Does not apply anything: see [`Self::control`].
+    pub fn plan(
+        &mut self,
+        t: f64,
+        x: &Vector,
+        importance: &mut dyn FnMut(&[Vector], &mut [f64]),
+    ) -> Result<&CycleDiagnostics, ControlError> {
+        self.check_state(x)?;
+        let dt = self.p.dt;
+        self.diag.t = t;
+        self.diag.v = self.p.policy.lyapunov().map_or(f64::NAN, |v| v.value(x));
+        if self.window_active {
+            if t < self.win.tau + self.win.lambda - 0.5 * dt {
+                self.diag.planned = false;
+                self.diag.mode = self.mode_at(t);
+                self.diag.fallback = None;
+                return Ok(&self.diag);
+            }
+            self.window_active = false;
+        }
+        self.plan_now(t, x, importance);
+        self.cycle += 1;
+        self.diag.mode = self.mode_at(t);
+        Ok(&self.diag)
+    }
+
+    fn reset_diag(&mut self, kl_weight: f64) {
+        let d = &mut self.diag;
+        d.planned = true;
+        d.kl_weight = kl_weight;
+        d.j0 = f64::NAN;
+        d.j_lambda = f64::NAN;
+        d.kl = f64::NAN;
+        d.mig_tau = 0.0;
+        d.tau = f64::NAN;
+        d.lambda = 0.0;
+        d.delta_norm = 0.0;
+        d.beta = 0.0;
+        d.bound = 0.0;
+        d.line_search_iterations = 0;
+        d.qp_status = QpStatus::NotRun;
+        d.fallback = None;
+    }
+
+    fn plan_now(&mut self, t: f64, x: &Vector, importance: &mut dyn FnMut(&[Vector], &mut [f64])) {
+        let w_kl = self.kl_weight();
+        self.reset_diag(w_kl);
+        if let Err(ImportanceError::Invalid { index, value }) = self.begin_cycle(importance) {
+            self.diag.fallback = Some(Fallback::InvalidImportance { index, value });
+            return;
+        }
+        // 1–4: nominal rollout and objective.
+        let j0 = self
+            .nom
+            .simulate(&self.p, &mut self.coverage, w_kl, x, None);
+        self.diag.j0 = j0;
+        self.diag.j_lambda = j0;
+        self.diag.kl = self.nom.kl;
+        if !j0.is_finite() {
+            self.diag.fallback = Some(Fallback::NonFiniteObjective);
+            return;
+        }
+        // 5: adjoint.
+        if !self.adj.run(&self.p, &mut self.coverage, w_kl, &self.nom) {
+            self.diag.fallback = Some(Fallback::NonFiniteAdjoint);
+            return;
+        }
+        // 6–7: μ⋆ per step (exact clamp, or the saturated unconstrained proxy for the QP path),
+        // MIG, and τ.
+        let use_clamp = self.settings.qp == QpMethod::Auto
+            && self.r_diag.is_some()
+            && self.settings.beta_max.is_none();
+        let (dt, h) = (self.p.dt, self.p.h);
+        let mut best = (f64::INFINITY, 0usize);
+        let k_range = match self.settings.tau_rule {
+            TauRule::Argmin => h,
+            TauRule::Now => 1,
+        };
+        for k in 0..h {
+            self.lo.copy_from(&self.p.bounds.lower);
+            self.lo -= &self.nom.mus[k];
+            self.hi.copy_from(&self.p.bounds.upper);
+            self.hi -= &self.nom.mus[k];
+            let g = &self.adj.g[k];
+            match &self.r_diag {
+                Some(rd) if use_clamp => {
+                    clamp_solution(rd, g, &self.lo, &self.hi, &mut self.delta_k[k])
+                }
+                _ => {
+                    let prob = MuStarProblem {
+                        r: &self.r,
+                        g,
+                        lower: &self.lo,
+                        upper: &self.hi,
+                        cap: None,
+                    };
+                    saturated_unconstrained(&self.r_inv, &prob, &mut self.delta_k[k]);
+                }
+            }
+            // MIG = ρᵀ(f(x, μ⋆) − f(x, μ)) = ρᵀ h δ for a control-affine model.
+            self.mig[k] = g.dot(&self.delta_k[k]);
+            if k < k_range {
+                let score = self.mig[k]
+                    + self.settings.tau_penalty
+                        * (k as f64 * dt).powf(self.settings.tau_penalty_power);
+                if score < best.0 {
+                    best = (score, k);
+                }
+            }
+        }
+        let k_tau = best.1;
+        self.delta.copy_from(&self.delta_k[k_tau]);
+        self.diag.qp_status = QpStatus::Clamp;
+        if !use_clamp {
+            // The QP at τ, with the Lyapunov cap if set.
+            let xk = &self.nom.xs[k_tau];
+            self.lo.copy_from(&self.p.bounds.lower);
+            self.lo -= &self.nom.mus[k_tau];
+            self.hi.copy_from(&self.p.bounds.upper);
+            self.hi -= &self.nom.mus[k_tau];
+            let cap = match (self.settings.beta_max, self.p.policy.lyapunov()) {
+                (Some(beta_max), Some(v)) => {
+                    v.gradient(xk, &mut self.vx);
+                    self.p.model.control_matrix(xk, &mut self.hx);
+                    self.cap_c.gemv_tr(1.0, &self.hx, &self.vx, 0.0);
+                    Some((&self.cap_c, beta_max))
+                }
+                _ => None,
+            };
+            let prob = MuStarProblem {
+                r: &self.r,
+                g: &self.adj.g[k_tau],
+                lower: &self.lo,
+                upper: &self.hi,
+                cap,
+            };
+            self.diag.qp_status = solve_qp(&prob, &self.r_inv, &mut self.delta);
+            self.mig[k_tau] = self.adj.g[k_tau].dot(&self.delta);
+            self.delta_k[k_tau].copy_from(&self.delta);
+        }
+        let mig_tau = self.mig[k_tau];
+        self.diag.mig_tau = mig_tau;
+        self.diag.delta_norm = self.delta.norm();
+        if !mig_tau.is_finite() || mig_tau >= -self.settings.mig_threshold {
+            return;
+        }
+        // 8: backtracking line search on λ with re-simulation.
+        let hold = self.settings.window_control == WindowControl::Hold;
+        let mut lambda = self.settings.lambda0.min(self.settings.lambda_max);
+        let mut last_steps = 0;
+        for it in 1..=self.settings.k_max {
+            let steps = ((lambda / dt).round() as usize).clamp(1, h - k_tau);
+            lambda *= self.settings.omega;
+            if steps == last_steps {
+                continue;
+            }
+            last_steps = steps;
+            self.diag.line_search_iterations = it;
+            let window = TrialWindow {
+                start: k_tau,
+                steps,
+                delta: &self.delta,
+                hold,
+            };
+            let j = self
+                .trial
+                .simulate(&self.p, &mut self.coverage, w_kl, x, Some(window));
+            let lam = steps as f64 * dt;
+            let beta = self.trial.beta.max(0.0);
+            let beta_ok = self.settings.beta_max.is_none_or(|b| beta <= b);
+            if j.is_finite() && j - j0 < self.settings.armijo * lam * mig_tau && beta_ok {
+                // 9: commit.
+                let tau = t + k_tau as f64 * dt;
+                let w = &mut self.win;
+                w.u_star.copy_from(&self.nom.mus[k_tau]);
+                w.u_star += &self.delta;
+                self.p.bounds.clamp(&mut w.u_star);
+                w.delta.copy_from(&self.delta);
+                w.tau = tau;
+                w.lambda = lam;
+                w.beta = beta;
+                self.window_active = true;
+                let d = &mut self.diag;
+                d.j_lambda = j;
+                d.tau = tau;
+                d.lambda = lam;
+                d.beta = beta;
+                d.bound = beta * lam;
+                return;
+            }
+            if steps == 1 {
+                break;
+            }
+        }
+    }
+
+    fn mode_at(&self, t: f64) -> Mode {
+        let dt = self.p.dt;
+        match self.window() {
+            Some(w) if t >= w.tau - 0.5 * dt && t < w.tau + w.lambda - 0.5 * dt => Mode::Exploring,
+            Some(w) if t < w.tau - 0.5 * dt => Mode::Scheduled,
+            _ => Mode::Equilibrium,
+        }
+    }
+
+    /// The control to apply at time `t` in state `x` (length nx) under the current schedule,
+    /// written into `u` (length nu), saturated. Returns the mode.
+    pub fn control(&self, t: f64, x: &Vector, u: &mut Vector) -> Mode {
+        let mode = self.mode_at(t);
+        match (self.window(), mode) {
+            (Some(w), Mode::Exploring) => match self.settings.window_control {
+                WindowControl::Hold => u.copy_from(&w.u_star),
+                WindowControl::Feedback => {
+                    self.p.policy.control(x, u);
+                    *u += &w.delta;
+                    self.p.bounds.clamp(u);
+                }
+            },
+            _ => self.p.policy.control(x, u),
+        }
+        mode
+    }
+
+    /// Remembers the visited point Π[x; u] for the time-averaged statistics.
+    pub fn remember(&mut self, x: &Vector, u: &Vector) {
+        self.p.domain.project(x, u, &mut self.v_point);
+        self.coverage.remember(&self.v_point);
+    }
+
+    /// One whole cycle: [`Self::plan`], [`Self::control`] into `u`, [`Self::remember`] (x, u).
+    pub fn step(
+        &mut self,
+        t: f64,
+        x: &Vector,
+        importance: &mut dyn FnMut(&[Vector], &mut [f64]),
+        u: &mut Vector,
+    ) -> Result<&CycleDiagnostics, ControlError> {
+        check_len("u", u, self.p.nu)?;
+        self.plan(t, x, importance)?;
+        let mode = self.control(t, x, u);
+        self.diag.mode = mode;
+        self.remember(x, u);
+        Ok(&self.diag)
+    }
+}

@@ -1,0 +1,221 @@
+//! Settings of the KL-E3 controller: one flat struct, a documented default per field, `validate()`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::integrate::Integrator;
+
+/// How τ (the start of an exploratory window) is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TauRule {
+    /// τ = argmin over the horizon of MIG(t) + penalty·(t − tᵢ)^power.
+    #[default]
+    Argmin,
+    /// τ = tᵢ (explore now or not at all).
+    Now,
+}
+
+/// How the control is applied inside a window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowControl {
+    /// u = sat(μ(x(t)) + δμ⋆(τ)): the deviation planned at τ, on top of the feedback.
+    #[default]
+    Feedback,
+    /// u = μ⋆(τ), the value planned at τ, held (open loop inside the window).
+    Hold,
+}
+
+/// How μ⋆ is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpMethod {
+    /// The exact clamp when R is diagonal and there is no Lyapunov cap, clarabel otherwise.
+    #[default]
+    Auto,
+    /// Always clarabel.
+    Clarabel,
+}
+
+/// Settings of [`super::Kle3Controller`]. Times in seconds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Kle3Settings {
+    /// Control period and planning step dt [s] (the model is integrated with this step). Default 0.01.
+    pub dt: f64,
+    /// Planning horizon T [s]; H = round(T/dt) steps. Default 0.2.
+    pub horizon: f64,
+    /// Memory window t_r [s] of past visited points used in q; round(t_r/dt) points. Default 0.2.
+    pub memory: f64,
+    /// Integrator of the planning rollout (`euler` or `rk4`). Default rk4.
+    pub integrator: Integrator,
+    /// Number N of uniform samples of the search domain per cycle. Default 50.
+    pub samples: usize,
+    /// Keep the first set of samples for every cycle instead of redrawing. Default false.
+    pub fixed_samples: bool,
+    /// Seed of the sample generator. Default 0.
+    pub seed: u64,
+    /// Relative floor added to p̃ before normalising (ε·max p̃). Default 1e-6.
+    pub p_floor: f64,
+    /// KL weight w₀ (dimensionless multiplier of D_KL). Default 1.
+    pub kl_weight: f64,
+    /// Per-cycle decay γ of the KL weight: w_i = w₀·γ^(i+1) (1 = no decay). Default 1.
+    pub kl_decay: f64,
+    /// Weight of the quadratic domain barrier on predicted points (0 = off). Default 0.
+    pub barrier_weight: f64,
+    /// Optional cap on the Lyapunov rate V_x h (u − μ) ≤ β_max [units of V per second]. Default none.
+    pub beta_max: Option<f64>,
+    /// How μ⋆ is computed. Default auto.
+    pub qp: QpMethod,
+    /// How τ is chosen. Default argmin.
+    pub tau_rule: TauRule,
+    /// SAC-style time penalty weight on (t − tᵢ)^power added to MIG when choosing τ. Default 0.
+    pub tau_penalty: f64,
+    /// Power of the time penalty. Default 1.
+    pub tau_penalty_power: f64,
+    /// First window length λ₀ tried by the line search [s]. Default 0.05.
+    pub lambda0: f64,
+    /// Largest window length λ_max [s]. Default 0.1.
+    pub lambda_max: f64,
+    /// Line-search shrink factor ω ∈ (0, 1). Default 0.5.
+    pub omega: f64,
+    /// Line-search iterations k_max. Default 8.
+    pub k_max: usize,
+    /// Armijo constant c ≥ 0: accept when J(λ) − J(0) < c·λ·MIG(τ) (0 = any decrease). Default 0.
+    pub armijo: f64,
+    /// Control inside a window. Default feedback.
+    pub window_control: WindowControl,
+    /// MIG(τ) must be below −mig_threshold to try a window. Default 0.
+    pub mig_threshold: f64,
+}
+
+impl Default for Kle3Settings {
+    fn default() -> Self {
+        Self {
+            dt: 0.01,
+            horizon: 0.2,
+            memory: 0.2,
+            integrator: Integrator::Rk4,
+            samples: 50,
+            fixed_samples: false,
+            seed: 0,
+            p_floor: 1e-6,
+            kl_weight: 1.0,
+            kl_decay: 1.0,
+            barrier_weight: 0.0,
+            beta_max: None,
+            qp: QpMethod::Auto,
+            tau_rule: TauRule::Argmin,
+            tau_penalty: 0.0,
+            tau_penalty_power: 1.0,
+            lambda0: 0.05,
+            lambda_max: 0.1,
+            omega: 0.5,
+            k_max: 8,
+            armijo: 0.0,
+            window_control: WindowControl::Feedback,
+            mig_threshold: 0.0,
+        }
+    }
+}
+
+/// A setting out of range: names the field, its value and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("setting `{field}` = {value}: expected {expected}")]
+pub struct SettingsError {
+    /// Field name as in the config.
+    pub field: &'static str,
+    /// The value given.
+    pub value: String,
+    /// What was expected.
+    pub expected: &'static str,
+}
+
+impl Kle3Settings {
+    /// Number of planning steps H = round(T/dt).
+    pub fn horizon_steps(&self) -> usize {
+        (self.horizon / self.dt).round() as usize
+    }
+    /// Number of remembered points round(t_r/dt).
+    pub fn memory_points(&self) -> usize {
+        (self.memory / self.dt).round() as usize
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        fn err(
+            field: &'static str,
+            value: impl ToString,
+            expected: &'static str,
+        ) -> Result<(), SettingsError> {
+            Err(SettingsError {
+                field,
+                value: value.to_string(),
+                expected,
+            })
+        }
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !pos(self.dt) {
+            return err("dt", self.dt, "a finite value > 0");
+        }
+        if !pos(self.horizon) || self.horizon_steps() < 1 {
+            return err("horizon", self.horizon, "a finite value ≥ dt");
+        }
+        if !nonneg(self.memory) {
+            return err("memory", self.memory, "a finite value ≥ 0");
+        }
+        if self.integrator == Integrator::SemiImplicitEuler {
+            return err("integrator", "semi_implicit_euler", "`euler` or `rk4` for the planning rollout (its discrete adjoint is implemented for these)");
+        }
+        if self.samples == 0 {
+            return err("samples", self.samples, "at least 1");
+        }
+        if !(self.p_floor.is_finite() && self.p_floor > 0.0) {
+            return err("p_floor", self.p_floor, "a finite value > 0");
+        }
+        if !nonneg(self.kl_weight) {
+            return err("kl_weight", self.kl_weight, "a finite value ≥ 0");
+        }
+        if !(self.kl_decay.is_finite() && self.kl_decay > 0.0 && self.kl_decay <= 1.0) {
+            return err("kl_decay", self.kl_decay, "a value in (0, 1]");
+        }
+        if !nonneg(self.barrier_weight) {
+            return err("barrier_weight", self.barrier_weight, "a finite value ≥ 0");
+        }
+        if let Some(b) = self.beta_max {
+            if !nonneg(b) {
+                return err("beta_max", b, "a finite value ≥ 0");
+            }
+        }
+        if !nonneg(self.tau_penalty) {
+            return err("tau_penalty", self.tau_penalty, "a finite value ≥ 0");
+        }
+        if !pos(self.tau_penalty_power) {
+            return err(
+                "tau_penalty_power",
+                self.tau_penalty_power,
+                "a finite value > 0",
+            );
+        }
+        if !pos(self.lambda0) {
+            return err("lambda0", self.lambda0, "a finite value > 0");
+        }
+        if !pos(self.lambda_max) || self.lambda_max < self.dt {
+            return err("lambda_max", self.lambda_max, "a finite value ≥ dt");
+        }
+        if !(self.omega > 0.0 && self.omega < 1.0) {
+            return err("omega", self.omega, "a value in (0, 1)");
+        }
+        if self.k_max == 0 {
+            return err("k_max", self.k_max, "at least 1");
+        }
+        if !nonneg(self.armijo) {
+            return err("armijo", self.armijo, "a finite value ≥ 0");
+        }
+        if !nonneg(self.mig_threshold) {
+            return err("mig_threshold", self.mig_threshold, "a finite value ≥ 0");
+        }
+        Ok(())
+    }
+}
