@@ -19,6 +19,7 @@
 
 pub mod cost;
 pub mod explore;
+pub mod fast_exp;
 pub mod importance;
 pub mod integrate;
 pub mod jacobian;

@@ -195,8 +195,8 @@ pub trait Plant: Send + Sync {
 
     /// Writes the Jacobians f_x = ∂f/∂x (nx×nx) and f_u = ∂f/∂u = h(x) (nx×nu) at (x, u).
     ///
-    /// The default uses central differences ([`central_difference_jacobians`]); plants that can
-    /// should give exact ones.
+    /// The default uses central differences ([`central_difference_jacobians`]), which allocates
+    /// scratch vectors; plants on a hot path (a planning model) should give exact ones.
     fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
         central_difference_jacobians(self, x, u, fx, fu);
     }

@@ -5,7 +5,7 @@ mod common;
 
 use common::{bimodal, controller, double_integrator_2d, TwoPendulums};
 use kle3_core::explore::{Kle3Controller, Kle3Settings};
-use kle3_core::{Integrator, Vector};
+use kle3_core::{Integrator, Matrix, Plant, Vector};
 
 fn check_gradient(ctl: &mut Kle3Controller, x0: &Vector, label: &str) {
     ctl.begin_cycle(&mut bimodal).unwrap();
@@ -71,6 +71,24 @@ fn adjoint_matches_finite_differences_on_a_linear_plant() {
             &format!("linear, states + controls, {integrator:?}"),
         );
     }
+}
+
+#[test]
+fn nonlinear_test_plant_jacobians_match_central_differences() {
+    let plant = TwoPendulums::new(100.0);
+    let (x, u) = (
+        Vector::from_vec(vec![0.5, -0.4, 0.3, -0.6]),
+        Vector::from_vec(vec![0.7, -0.2]),
+    );
+    let (mut fx, mut fu, mut fx2, mut fu2) = (
+        Matrix::zeros(4, 4),
+        Matrix::zeros(4, 2),
+        Matrix::zeros(4, 4),
+        Matrix::zeros(4, 2),
+    );
+    plant.jacobians(&x, &u, &mut fx, &mut fu);
+    kle3_core::central_difference_jacobians(&plant, &x, &u, &mut fx2, &mut fu2);
+    assert!((fx - fx2).amax() < 1e-8 && (fu - fu2).amax() < 1e-8);
 }
 
 #[test]

@@ -84,7 +84,8 @@ impl Adjoint {
             g.fill(0.0);
         }
         if kl_weight > 0.0 {
-            cov.kl(&t.vs, Some(&mut self.gv));
+            // The KL kernels of `t` are the coverage cache (t is the last full evaluation).
+            cov.gradient(&t.vs, &mut self.gv);
             for g in &mut self.gv {
                 *g *= kl_weight;
             }
@@ -111,6 +112,11 @@ impl Adjoint {
             self.xbar.copy_from(&w);
             self.ubar.fill(0.0);
             match p.integrator {
+                _ if p.linear_step.is_some() => {
+                    let ls = p.linear_step.as_ref().expect("checked");
+                    self.xbar.gemv_tr(1.0, &ls.phi_x, &w, 0.0);
+                    self.ubar.gemv_tr(1.0, &ls.phi_u, &w, 0.0);
+                }
                 Integrator::Rk4 => {
                     let [y2, y3, y4] = &t.stages[k];
                     for (kb, c) in self

@@ -9,7 +9,7 @@ use crate::explore::domain::SearchDomain;
 use crate::explore::mu_star::{
     clamp_solution, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
 };
-use crate::explore::rollout::{Problem, Traj, TrialWindow};
+use crate::explore::rollout::{LinearStep, Problem, Traj, TrialWindow};
 use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
 use crate::linalg::{check_pd, check_shape, Matrix, MatrixError, Vector};
 use crate::plant::{check_len, DimensionError, Plant};
@@ -150,10 +150,42 @@ pub struct CycleDiagnostics {
 
 /// The KL-E3 controller: coverage objective, adjoint, μ⋆, τ/λ switching, committed windows.
 ///
-/// Typical use in your own loop, once per control period `dt`:
-/// ```ignore
-/// let diag = ctl.step(t, &x, &mut |s, out| measure.evaluate(&learner, s, out), &mut u)?;
-/// // apply u to the robot; log diag
+/// Typical use in your own loop, once per control period `dt` (here a planar double integrator
+/// held at the origin by LQR, exploring where the importance is high):
+/// ```
+/// use kle3_core::explore::{Kle3Controller, Kle3Settings, SearchDomain};
+/// use kle3_core::linalg::diag;
+/// use kle3_core::{Bounds, Dims, LinearPlant, LqrPolicy, Matrix, Plant, QuadraticCost, Vector};
+///
+/// let (mut a, b) = (Matrix::zeros(4, 4), Matrix::from_row_slice(4, 2, &[0., 0., 0., 0., 1., 0., 0., 1.]));
+/// a[(0, 2)] = 1.0;
+/// a[(1, 3)] = 1.0;
+/// let plant = LinearPlant::new(a, b)?
+///     .with_dims(Dims::named(["px", "py", "vx", "vy"], ["ax", "ay"]))?
+///     .with_bounds(Bounds::symmetric(2, 4.0)?)?;
+/// let policy = LqrPolicy::about(&plant, &Vector::zeros(4), &Vector::zeros(2), &Matrix::identity(4, 4), &Matrix::identity(2, 2))?;
+/// let cost = QuadraticCost::new(Matrix::identity(4, 4) * 0.1, Matrix::zeros(2, 2), Matrix::zeros(4, 4), Vector::zeros(4), Vector::zeros(2))?;
+/// let domain = SearchDomain::new(plant.dims(), &[("px", -1.0, 1.0), ("py", -1.0, 1.0)])?;
+/// let settings = Kle3Settings { dt: 0.02, horizon: 0.5, kl_weight: 20.0, ..Default::default() };
+/// let mut ctl = Kle3Controller::new(Box::new(plant.clone()), Box::new(policy), Box::new(cost), domain,
+///     &diag(&[0.02, 0.02]), &diag(&[0.05, 0.05]), settings)?;
+///
+/// // Importance p̃(s) ≥ 0 of search-domain samples: here a bump at (0.5, 0.5).
+/// let mut importance = |s: &[Vector], out: &mut [f64]| {
+///     for (o, si) in out.iter_mut().zip(s) {
+///         *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+///     }
+/// };
+/// let (mut x, mut u, mut next) = (Vector::zeros(4), Vector::zeros(2), Vector::zeros(4));
+/// let mut explored = 0;
+/// for i in 0..200 {
+///     let d = ctl.step(i as f64 * 0.02, &x, &mut importance, &mut u)?; // plan + control + remember
+///     explored += usize::from(d.lambda > 0.0 && d.planned);
+///     plant.step(&x, &u, 0.02, &mut next); // your robot (here: the model itself)
+///     std::mem::swap(&mut x, &mut next);
+/// }
+/// assert!(explored > 0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct Kle3Controller {
     p: Problem,
@@ -233,6 +265,9 @@ impl Kle3Controller {
             model.jacobians(&Vector::zeros(nx), &Vector::zeros(nu), &mut a, &mut b);
             (a, b)
         });
+        let linear_step = constant_jacobians
+            .is_some()
+            .then(|| LinearStep::new(model.as_ref(), settings.integrator, settings.dt));
         let d = domain.dim();
         let coverage = Coverage::new(
             &domain,
@@ -255,6 +290,7 @@ impl Kle3Controller {
             nx,
             nu,
             barrier_weight: settings.barrier_weight,
+            linear_step,
             constant_jacobians,
         };
         let nom = Traj::new(&p, d);
@@ -366,11 +402,12 @@ impl Kle3Controller {
     /// J of the nominal rollout from x0 with the current cycle data (no window).
     pub fn objective(&mut self, x0: &Vector) -> f64 {
         let w = self.kl_weight();
-        self.nom.simulate(&self.p, &mut self.coverage, w, x0, None)
+        self.nom
+            .simulate(&self.p, &mut self.coverage, w, x0, None, None)
     }
 
     /// J of a rollout from x0 with a window of `steps` steps starting at step `start` applying
-    /// δ = `delta` (clamped to the horizon).
+    /// δ = `delta` (clamped to the horizon). Re-evaluates the nominal rollout from x0 first.
     pub fn objective_with_window(
         &mut self,
         x0: &Vector,
@@ -378,6 +415,7 @@ impl Kle3Controller {
         steps: usize,
         delta: &Vector,
     ) -> f64 {
+        self.objective(x0);
         let w = self.kl_weight();
         let start = start.min(self.p.h - 1);
         let steps = steps.min(self.p.h - start);
@@ -387,8 +425,14 @@ impl Kle3Controller {
             delta,
             hold: self.settings.window_control == WindowControl::Hold,
         };
-        self.trial
-            .simulate(&self.p, &mut self.coverage, w, x0, Some(window))
+        self.trial.simulate(
+            &self.p,
+            &mut self.coverage,
+            w,
+            x0,
+            Some(window),
+            Some(&self.nom),
+        )
     }
 
     /// J from x0 and its exact gradient ∂J/∂x0 = ρ_0 (written into `grad`, length nx).
@@ -460,7 +504,7 @@ impl Kle3Controller {
         // 1–4: nominal rollout and objective.
         let j0 = self
             .nom
-            .simulate(&self.p, &mut self.coverage, w_kl, x, None);
+            .simulate(&self.p, &mut self.coverage, w_kl, x, None, None);
         self.diag.j0 = j0;
         self.diag.j_lambda = j0;
         self.diag.kl = self.nom.kl;
@@ -570,9 +614,14 @@ impl Kle3Controller {
                 delta: &self.delta,
                 hold,
             };
-            let j = self
-                .trial
-                .simulate(&self.p, &mut self.coverage, w_kl, x, Some(window));
+            let j = self.trial.simulate(
+                &self.p,
+                &mut self.coverage,
+                w_kl,
+                x,
+                Some(window),
+                Some(&self.nom),
+            );
             let lam = steps as f64 * dt;
             let beta = self.trial.beta.max(0.0);
             let beta_ok = self.settings.beta_max.is_none_or(|b| beta <= b);

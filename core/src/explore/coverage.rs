@@ -1,31 +1,21 @@
 //! The coverage objective: target distribution p over N samples of the search domain, the
 //! time-averaged statistics q of the remembered past and the predicted rollout, their KL
-//! divergence (DESIGN.md step 3–4; the paper's eq. for D_KL) and its exact gradient.
+//! divergence (DESIGN.md steps 3–4; the paper's D_KL) and its exact gradient.
 //!
 //! With Σ = L Lᵀ and whitened points s̃ = L⁻¹s, ṽ = L⁻¹v:
-//!   e_jk = −½ ‖s̃_j − ṽ_k‖²,  ln Q_j = LSE_k e_jk (past and predicted points),
+//!   e_jk = −½ ‖s̃_j − ṽ_k‖²,  ln Q_j = LSE_k e_jk (over remembered and predicted points),
 //!   ln q_j = ln Q_j − LSE_l ln Q_l,  D = Σ_j p_j (ln p_j − ln q_j),
-//!   ∂D/∂v_k = −L⁻ᵀ Σ_j c_jk (s̃_j − ṽ_k),  c_jk = p_j e^{e_jk − ln Q_j} − e^{e_jk − ln S}.
-//! Everything is in log space, so q never underflows to a division by zero.
+//!   ∂D/∂v_k = −L⁻ᵀ Σ_j c_jk (s̃_j − ṽ_k),  c_jk = (p_j − q_j) e^{e_jk − ln Q_j}
+//! (the 1/K of the time average cancels in the normalisation). Everything is in log space, so q
+//! never underflows into a division by zero. Distances come from one matrix product
+//! (‖s̃‖² + ‖ṽ‖² − 2 s̃·ṽ), kernels from [`crate::fast_exp::exp`].
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::explore::domain::SearchDomain;
+use crate::fast_exp::{exp, exp_sum, exp_sum_into, sum};
 use crate::linalg::{check_pd, check_shape, Matrix, MatrixError, Vector};
-
-/// log(e^a + e^b), stable.
-#[inline]
-fn log_add_exp(a: f64, b: f64) -> f64 {
-    if a == f64::NEG_INFINITY {
-        return b;
-    }
-    if b == f64::NEG_INFINITY {
-        return a;
-    }
-    let m = a.max(b);
-    m + ((a - m).exp() + (b - m).exp()).ln()
-}
 
 /// Why importance values were refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -37,31 +27,58 @@ pub enum ImportanceError {
 
 /// Samples, target p, memory of visited points and the KL machinery; no allocation after
 /// construction.
+///
+/// Layout: whitened samples are the columns of a d×N matrix; remembered and predicted points are
+/// rows; kernel matrices are (points × samples), so each sample's kernels are one contiguous
+/// column and every product is a plain `gemm`.
 #[derive(Debug, Clone)]
 pub struct Coverage {
     d: usize,
-    /// L⁻¹ (d×d lower triangular), Σ = L Lᵀ.
+    /// L⁻¹ (d×d lower triangular), Σ = L Lᵀ; its diagonal alone when Σ is diagonal.
     l_inv: Matrix,
-    /// L⁻ᵀ (d×d upper triangular).
-    l_inv_t: Matrix,
+    l_inv_diag: Option<Vector>,
     samples: Vec<Vector>,
-    samples_w: Vec<Vector>,
+    /// Whitened samples as columns (d×N) and their squared norms.
+    s_w: Matrix,
+    s_sq: Vec<f64>,
     p: Vec<f64>,
     ln_p: Vec<f64>,
-    memory_w: Vec<Vector>,
+    /// Whitened remembered points (ring of rows, capacity×d) and squared norms.
+    m_w: Matrix,
+    m_sq: Vec<f64>,
     mem_len: usize,
     mem_head: usize,
-    /// LSE over memory points, per sample.
+    /// ln Σ_memory e^{e_jm}, per sample (−∞ without memory).
     ln_mem: Vec<f64>,
-    e_mem: Vec<f64>,
-    ln_q_raw: Vec<f64>,
-    /// e_jk for predicted points, row j (sample), column k (point).
-    e: Matrix,
-    predicted_w: Vec<Vector>,
+    /// Whitened predicted points (rows, H×d) and squared norms.
+    v_w: Matrix,
+    v_sq: Vec<f64>,
+    /// Kernel scratch: memory × N and H × N.
+    prod_m: Matrix,
+    prod_v: Matrix,
+    /// Cache of the last full evaluation: reference r_j, E_kj = e^{e_jk − r_j} (H×N),
+    /// acc_j = Σ_k E_kj + e^{ln_mem_j − r_j}, ln Q_j, q_j.
+    r: Vec<f64>,
+    big_e: Matrix,
+    acc: Vec<f64>,
+    ln_q: Vec<f64>,
+    q: Vec<f64>,
+    cached_points: usize,
+    /// Per-sample scratch (ln Q of a partial evaluation, gradient weights).
+    scratch: Vec<f64>,
+    /// Gradient scratch: c (N×H) and Gᵀ = S̃ c (d×H).
+    c_t: Matrix,
+    g_t: Matrix,
     tmp: Vector,
     tmp2: Vector,
     rng: ChaCha8Rng,
     p_floor: f64,
+}
+
+/// Σ_k e^{x_k − max} and max over a slice, branch-free inner loops.
+#[inline]
+fn lse_parts(xs: &[f64], floor: f64) -> f64 {
+    xs.iter().fold(floor, |m, &x| m.max(x))
 }
 
 impl Coverage {
@@ -83,23 +100,36 @@ impl Coverage {
         let l_inv = l
             .solve_lower_triangular(&Matrix::identity(d, d))
             .expect("Cholesky factor is invertible");
-        let l_inv_t = l_inv.transpose();
+        let is_diag = (0..d).all(|i| (0..d).all(|j| i == j || sigma[(i, j)] == 0.0));
+        let l_inv_diag = is_diag.then(|| l_inv.diagonal());
+        let n = n_samples;
         let mut c = Self {
             d,
             l_inv,
-            l_inv_t,
-            samples: vec![Vector::zeros(d); n_samples],
-            samples_w: vec![Vector::zeros(d); n_samples],
-            p: vec![1.0 / n_samples.max(1) as f64; n_samples],
-            ln_p: vec![-(n_samples.max(1) as f64).ln(); n_samples],
-            memory_w: vec![Vector::zeros(d); memory],
+            l_inv_diag,
+            samples: vec![Vector::zeros(d); n],
+            s_w: Matrix::zeros(d, n),
+            s_sq: vec![0.0; n],
+            p: vec![1.0 / n.max(1) as f64; n],
+            ln_p: vec![-(n.max(1) as f64).ln(); n],
+            m_w: Matrix::zeros(memory, d),
+            m_sq: vec![0.0; memory],
             mem_len: 0,
             mem_head: 0,
-            ln_mem: vec![f64::NEG_INFINITY; n_samples],
-            e_mem: vec![0.0; memory],
-            ln_q_raw: vec![0.0; n_samples],
-            e: Matrix::zeros(n_samples, max_points),
-            predicted_w: vec![Vector::zeros(d); max_points],
+            ln_mem: vec![f64::NEG_INFINITY; n],
+            v_w: Matrix::zeros(max_points, d),
+            v_sq: vec![0.0; max_points],
+            prod_m: Matrix::zeros(memory, n),
+            prod_v: Matrix::zeros(max_points, n),
+            r: vec![0.0; n],
+            big_e: Matrix::zeros(max_points, n),
+            acc: vec![0.0; n],
+            ln_q: vec![0.0; n],
+            q: vec![0.0; n],
+            cached_points: 0,
+            scratch: vec![0.0; n],
+            c_t: Matrix::zeros(n, max_points),
+            g_t: Matrix::zeros(d, max_points),
             tmp: Vector::zeros(d),
             tmp2: Vector::zeros(d),
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -121,13 +151,38 @@ impl Coverage {
     pub fn p(&self) -> &[f64] {
         &self.p
     }
+    /// The normalised time-averaged statistics q_j of the last full evaluation (sums to 1).
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
     /// Number of remembered points.
     pub fn memory_len(&self) -> usize {
         self.mem_len
     }
 
-    fn whiten(l_inv: &Matrix, v: &Vector, out: &mut Vector) {
-        out.gemv(1.0, l_inv, v, 0.0);
+    /// L⁻¹v into `out[i] = put(i)`; returns ‖L⁻¹v‖².
+    fn whiten(&self, v: &Vector, mut put: impl FnMut(usize, f64)) -> f64 {
+        let mut sq = 0.0;
+        match &self.l_inv_diag {
+            Some(diag) => {
+                for i in 0..self.d {
+                    let s = diag[i] * v[i];
+                    put(i, s);
+                    sq += s * s;
+                }
+            }
+            None => {
+                for i in 0..self.d {
+                    let mut s = 0.0;
+                    for j in 0..=i {
+                        s += self.l_inv[(i, j)] * v[j];
+                    }
+                    put(i, s);
+                    sq += s * s;
+                }
+            }
+        }
+        sq
     }
 
     /// Draws N new uniform samples in the domain box.
@@ -137,7 +192,9 @@ impl Coverage {
                 let (lo, hi) = (domain.lower()[i], domain.upper()[i]);
                 self.samples[j][i] = lo + (hi - lo) * self.rng.random::<f64>();
             }
-            Self::whiten(&self.l_inv, &self.samples[j], &mut self.samples_w[j]);
+            let mut col = std::mem::take(&mut self.s_w);
+            self.s_sq[j] = self.whiten(&self.samples[j], |i, s| col[(i, j)] = s);
+            self.s_w = col;
         }
     }
 
@@ -153,8 +210,8 @@ impl Coverage {
         }
         let floor = if max > 0.0 { self.p_floor * max } else { 1.0 };
         let total: f64 = p_tilde.iter().map(|v| v + floor).sum();
-        for j in 0..self.p.len() {
-            self.p[j] = (p_tilde[j] + floor) / total;
+        for (j, pt) in p_tilde.iter().enumerate() {
+            self.p[j] = (pt + floor) / total;
             self.ln_p[j] = self.p[j].ln();
         }
         Ok(())
@@ -162,12 +219,15 @@ impl Coverage {
 
     /// Remembers a visited point x_v (length d); the oldest is forgotten when memory is full.
     pub fn remember(&mut self, v: &Vector) {
-        if self.memory_w.is_empty() {
+        if self.m_w.nrows() == 0 {
             return;
         }
-        Self::whiten(&self.l_inv, v, &mut self.memory_w[self.mem_head]);
-        self.mem_head = (self.mem_head + 1) % self.memory_w.len();
-        self.mem_len = (self.mem_len + 1).min(self.memory_w.len());
+        let row = self.mem_head;
+        let mut m = std::mem::take(&mut self.m_w);
+        self.m_sq[row] = self.whiten(v, |i, s| m[(row, i)] = s);
+        self.m_w = m;
+        self.mem_head = (self.mem_head + 1) % self.m_w.nrows();
+        self.mem_len = (self.mem_len + 1).min(self.m_w.nrows());
     }
 
     /// Forgets every remembered point.
@@ -179,90 +239,155 @@ impl Coverage {
     /// Recomputes the memory part of ln Q_j (call once per planning cycle, after `remember` and
     /// `resample`).
     pub fn prepare(&mut self) {
-        for j in 0..self.samples_w.len() {
-            let s = &self.samples_w[j];
-            let mut max = f64::NEG_INFINITY;
-            for m in 0..self.mem_len {
-                let mut d2 = 0.0;
-                for i in 0..self.d {
-                    let t = s[i] - self.memory_w[m][i];
-                    d2 += t * t;
-                }
-                self.e_mem[m] = -0.5 * d2;
-                max = max.max(self.e_mem[m]);
+        let (n, m) = (self.samples.len(), self.mem_len);
+        if m == 0 {
+            self.ln_mem.fill(f64::NEG_INFINITY);
+            return;
+        }
+        self.prod_m
+            .rows_mut(0, m)
+            .gemm(1.0, &self.m_w.rows(0, m), &self.s_w, 0.0);
+        let rows = self.prod_m.nrows();
+        let data = self.prod_m.as_mut_slice();
+        for j in 0..n {
+            let col = &mut data[j * rows..j * rows + m];
+            let sj = self.s_sq[j];
+            for (e, msq) in col.iter_mut().zip(&self.m_sq[..m]) {
+                *e = -0.5 * (sj + msq - 2.0 * *e);
             }
-            if max == f64::NEG_INFINITY {
-                self.ln_mem[j] = max;
-                continue;
-            }
-            let acc: f64 = self.e_mem[..self.mem_len]
-                .iter()
-                .map(|e| (e - max).exp())
-                .sum();
-            self.ln_mem[j] = max + acc.ln();
+            let max = lse_parts(col, f64::NEG_INFINITY);
+            self.ln_mem[j] = max + exp_sum(col, max).ln();
         }
     }
 
-    /// D_KL(p ‖ q) for predicted points `v` (search-domain units). With `grad`, also writes
-    /// ∂D/∂v_k into `grad[k]` (length d each).
-    pub fn kl(&mut self, v: &[Vector], grad: Option<&mut [Vector]>) -> f64 {
+    /// Whitens predicted points `v[from..]` and forms their e_jk (rows `from..`) in `prod_v`.
+    fn kernels(&mut self, v: &[Vector], from: usize) {
         let kp = v.len();
-        let n = self.samples_w.len();
-        for k in 0..kp {
-            Self::whiten(&self.l_inv, &v[k], &mut self.predicted_w[k]);
+        for k in from..kp {
+            let mut vw = std::mem::take(&mut self.v_w);
+            self.v_sq[k] = self.whiten(&v[k], |i, s| vw[(k, i)] = s);
+            self.v_w = vw;
         }
-        for j in 0..n {
-            let s = &self.samples_w[j];
-            let mut max = self.ln_mem[j];
-            for k in 0..kp {
-                let w = &self.predicted_w[k];
-                let mut d2 = 0.0;
-                for i in 0..self.d {
-                    let t = s[i] - w[i];
-                    d2 += t * t;
-                }
-                let e = -0.5 * d2;
-                self.e[(j, k)] = e;
-                max = max.max(e);
+        if from >= kp {
+            return;
+        }
+        self.prod_v.rows_mut(from, kp - from).gemm(
+            1.0,
+            &self.v_w.rows(from, kp - from),
+            &self.s_w,
+            0.0,
+        );
+        let rows = self.prod_v.nrows();
+        let data = self.prod_v.as_mut_slice();
+        for j in 0..self.samples.len() {
+            let sj = self.s_sq[j];
+            let col = &mut data[j * rows + from..j * rows + kp];
+            for (e, vsq) in col.iter_mut().zip(&self.v_sq[from..kp]) {
+                *e = -0.5 * (sj + vsq - 2.0 * *e);
             }
+        }
+    }
+
+    fn divergence(&self, ln_q_raw: &[f64]) -> (f64, f64) {
+        let max = lse_parts(ln_q_raw, f64::NEG_INFINITY);
+        let ln_s = max + exp_sum(ln_q_raw, max).ln();
+        let kl = (0..ln_q_raw.len())
+            .map(|j| self.p[j] * (self.ln_p[j] - (ln_q_raw[j] - ln_s)))
+            .sum();
+        (kl, ln_s)
+    }
+
+    /// D_KL(p ‖ q) for predicted points `v` (search-domain units; at most the `max_points` given
+    /// at construction); caches what [`Self::gradient`] and [`Self::kl_from`] reuse.
+    pub fn kl(&mut self, v: &[Vector]) -> f64 {
+        self.kernels(v, 0);
+        let kp = v.len();
+        let rows = self.prod_v.nrows();
+        for j in 0..self.samples.len() {
+            let e_col = &self.prod_v.as_slice()[j * rows..j * rows + kp];
+            let r = lse_parts(e_col, self.ln_mem[j]);
+            let big = &mut self.big_e.as_mut_slice()[j * rows..j * rows + kp];
             let mut acc = if self.ln_mem[j] == f64::NEG_INFINITY {
                 0.0
             } else {
-                (self.ln_mem[j] - max).exp()
+                exp(self.ln_mem[j] - r)
             };
-            for k in 0..kp {
-                acc += (self.e[(j, k)] - max).exp();
-            }
-            self.ln_q_raw[j] = max + acc.ln();
+            acc += exp_sum_into(e_col, r, big);
+            self.r[j] = r;
+            self.acc[j] = acc;
+            self.ln_q[j] = r + acc.ln();
         }
-        let ln_s = self
-            .ln_q_raw
-            .iter()
-            .fold(f64::NEG_INFINITY, |a, &b| log_add_exp(a, b));
-        let mut kl = 0.0;
-        for j in 0..n {
-            kl += self.p[j] * (self.ln_p[j] - (self.ln_q_raw[j] - ln_s));
-        }
-        if let Some(grad) = grad {
-            for k in 0..kp {
-                // G̃ = Σ_j c_jk (s̃_j − ṽ_k); ∂D/∂v_k = −L⁻ᵀ G̃.
-                self.tmp.fill(0.0);
-                let w = &self.predicted_w[k];
-                for j in 0..n {
-                    let e = self.e[(j, k)];
-                    let c = self.p[j] * (e - self.ln_q_raw[j]).exp() - (e - ln_s).exp();
-                    if c == 0.0 {
-                        continue;
-                    }
-                    let s = &self.samples_w[j];
-                    for i in 0..self.d {
-                        self.tmp[i] += c * (s[i] - w[i]);
-                    }
-                }
-                self.tmp2.gemv(-1.0, &self.l_inv_t, &self.tmp, 0.0);
-                grad[k].copy_from(&self.tmp2);
-            }
+        self.cached_points = kp;
+        let (kl, ln_s) = self.divergence(&self.ln_q);
+        for j in 0..self.samples.len() {
+            self.q[j] = exp(self.ln_q[j] - ln_s);
         }
         kl
+    }
+
+    /// D_KL for points `v` that equal those of the last [`Self::kl`] call before index `from`:
+    /// only the kernels of `v[from..]` are evaluated. Does not touch the cache.
+    pub fn kl_from(&mut self, v: &[Vector], from: usize) -> f64 {
+        assert!(
+            v.len() == self.cached_points && from <= v.len(),
+            "kl_from needs the point count of the cached kl"
+        );
+        self.kernels(v, from);
+        let kp = v.len();
+        let rows = self.prod_v.nrows();
+        for j in 0..self.samples.len() {
+            // Prefix from the cache (relative to r_j), the rest fresh, rescaled to a common max.
+            let big = &self.big_e.as_slice()[j * rows..j * rows + from];
+            let mut prefix = if self.ln_mem[j] == f64::NEG_INFINITY {
+                0.0
+            } else {
+                exp(self.ln_mem[j] - self.r[j])
+            };
+            prefix += sum(big);
+            let fresh = &self.prod_v.as_slice()[j * rows + from..j * rows + kp];
+            let m = lse_parts(fresh, self.r[j]);
+            let acc = prefix * exp(self.r[j] - m) + exp_sum(fresh, m);
+            self.scratch[j] = m + acc.ln();
+        }
+        let (kl, _) = self.divergence(&self.scratch);
+        kl
+    }
+
+    /// ∂D/∂v_k for the points of the last [`Self::kl`] call, into `grad[k]` (length d each).
+    pub fn gradient(&mut self, v: &[Vector], grad: &mut [Vector]) {
+        let kp = self.cached_points;
+        assert_eq!(v.len(), kp, "gradient needs the points of the last kl call");
+        let n = self.samples.len();
+        // c_jk = (p_j − q_j) E_kj / acc_j, laid out N×H.
+        let rows = self.big_e.nrows();
+        for j in 0..n {
+            let w = (self.p[j] - self.q[j]) / self.acc[j];
+            let big = &self.big_e.as_slice()[j * rows..j * rows + kp];
+            for (k, b) in big.iter().enumerate() {
+                self.c_t[(j, k)] = w * b;
+            }
+        }
+        // Gᵀ = S̃ c (d×H): column k is Σ_j c_jk s̃_j.
+        self.g_t
+            .columns_mut(0, kp)
+            .gemm(1.0, &self.s_w, &self.c_t.columns(0, kp), 0.0);
+        for (k, g) in grad.iter_mut().enumerate().take(kp) {
+            let csum: f64 = self.c_t.column(k).iter().sum();
+            // G̃ = Σ_j c_jk (s̃_j − ṽ_k); ∂D/∂v_k = −L⁻ᵀ G̃.
+            for i in 0..self.d {
+                self.tmp[i] = self.g_t[(i, k)] - csum * self.v_w[(k, i)];
+            }
+            match &self.l_inv_diag {
+                Some(diag) => {
+                    for i in 0..self.d {
+                        g[i] = -diag[i] * self.tmp[i];
+                    }
+                }
+                None => {
+                    self.tmp2.gemv_tr(-1.0, &self.l_inv, &self.tmp, 0.0);
+                    g.copy_from(&self.tmp2);
+                }
+            }
+        }
     }
 }

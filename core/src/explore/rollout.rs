@@ -13,6 +13,45 @@ use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Plant};
 use crate::policy::EquilibriumPolicy;
 
+/// One integrator step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
+/// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
+pub(crate) struct LinearStep {
+    pub phi_x: Matrix,
+    pub phi_u: Matrix,
+    pub phi_0: Vector,
+}
+
+impl LinearStep {
+    pub fn new(model: &dyn Plant, integrator: Integrator, dt: f64) -> Self {
+        let d = model.dims();
+        let (nx, nu) = (d.nx, d.nu);
+        let mut ws = IntegratorWorkspace::new(nx);
+        let (zx, zu) = (Vector::zeros(nx), Vector::zeros(nu));
+        let mut phi_0 = Vector::zeros(nx);
+        integrator.step(model, &zx, &zu, dt, &mut ws, &mut phi_0);
+        let mut col = Vector::zeros(nx);
+        let mut phi_x = Matrix::zeros(nx, nx);
+        for i in 0..nx {
+            let mut e = zx.clone();
+            e[i] = 1.0;
+            integrator.step(model, &e, &zu, dt, &mut ws, &mut col);
+            phi_x.set_column(i, &(&col - &phi_0));
+        }
+        let mut phi_u = Matrix::zeros(nx, nu);
+        for i in 0..nu {
+            let mut e = zu.clone();
+            e[i] = 1.0;
+            integrator.step(model, &zx, &e, dt, &mut ws, &mut col);
+            phi_u.set_column(i, &(&col - &phi_0));
+        }
+        Self {
+            phi_x,
+            phi_u,
+            phi_0,
+        }
+    }
+}
+
 /// The immutable problem: model, policy, cost, domain and the sizes.
 pub(crate) struct Problem {
     pub model: Box<dyn Plant>,
@@ -28,6 +67,54 @@ pub(crate) struct Problem {
     pub barrier_weight: f64,
     /// (f_x, f_u) when the model's Jacobians are constant.
     pub constant_jacobians: Option<(Matrix, Matrix)>,
+    /// The step as an affine map, for a linear model.
+    pub linear_step: Option<LinearStep>,
+}
+
+impl Problem {
+    /// One integrator step x → `next` under constant u; RK4 stage states y₂, y₃, y₄ into `stages`.
+    pub fn advance(
+        &self,
+        x: &Vector,
+        u: &Vector,
+        next: &mut Vector,
+        k: &mut [Vector; 4],
+        stages: &mut [Vector; 3],
+    ) {
+        let dt = self.dt;
+        if let Some(ls) = &self.linear_step {
+            next.copy_from(&ls.phi_0);
+            next.gemv(1.0, &ls.phi_x, x, 1.0);
+            next.gemv(1.0, &ls.phi_u, u, 1.0);
+            return;
+        }
+        let [k1, k2, k3, k4] = k;
+        match self.integrator {
+            Integrator::Rk4 => {
+                let [y2, y3, y4] = stages;
+                self.model.dynamics(x, u, k1);
+                y2.copy_from(x);
+                y2.axpy(0.5 * dt, k1, 1.0);
+                self.model.dynamics(y2, u, k2);
+                y3.copy_from(x);
+                y3.axpy(0.5 * dt, k2, 1.0);
+                self.model.dynamics(y3, u, k3);
+                y4.copy_from(x);
+                y4.axpy(dt, k3, 1.0);
+                self.model.dynamics(y4, u, k4);
+                next.copy_from(x);
+                next.axpy(dt / 6.0, k1, 1.0);
+                next.axpy(dt / 3.0, k2, 1.0);
+                next.axpy(dt / 3.0, k3, 1.0);
+                next.axpy(dt / 6.0, k4, 1.0);
+            }
+            _ => {
+                self.model.dynamics(x, u, k1);
+                next.copy_from(x);
+                next.axpy(dt, k1, 1.0);
+            }
+        }
+    }
 }
 
 /// An exploratory window inside a rollout: steps [start, start + steps) apply
@@ -52,39 +139,40 @@ pub(crate) struct Traj {
     pub vs: Vec<Vector>,
     /// RK4 stage states y₂, y₃, y₄ per step.
     pub stages: Vec<[Vector; 3]>,
-    /// Stage derivatives k₁..k₄ scratch.
-    k: [Vector; 4],
+    /// cum[k] = Σ_{k'<k} ℓ(x_k', μ(x_k'))·dt.
+    cum: Vec<f64>,
     /// β: largest [V(Φ(x, u)) − V(Φ(x, μ))]/dt over the window steps (−∞ without a window).
     pub beta: f64,
     /// D_KL of the last evaluation.
     pub kl: f64,
-    ws: IntegratorWorkspace,
+    k: [Vector; 4],
+    side_stages: [Vector; 3],
     x_mu: Vector,
 }
 
 impl Traj {
     pub fn new(p: &Problem, d: usize) -> Self {
         let (nx, nu, h) = (p.nx, p.nu, p.h);
+        let z = || Vector::zeros(nx);
         Self {
-            xs: vec![Vector::zeros(nx); h + 1],
+            xs: vec![z(); h + 1],
             us: vec![Vector::zeros(nu); h],
             mus: vec![Vector::zeros(nu); h + 1],
             vs: vec![Vector::zeros(d); h],
-            stages: vec![[Vector::zeros(nx), Vector::zeros(nx), Vector::zeros(nx)]; h],
-            k: [
-                Vector::zeros(nx),
-                Vector::zeros(nx),
-                Vector::zeros(nx),
-                Vector::zeros(nx),
-            ],
+            stages: vec![[z(), z(), z()]; h],
+            cum: vec![0.0; h + 1],
             beta: f64::NEG_INFINITY,
             kl: 0.0,
-            ws: IntegratorWorkspace::new(nx),
-            x_mu: Vector::zeros(nx),
+            k: [z(), z(), z(), z()],
+            side_stages: [z(), z(), z()],
+            x_mu: z(),
         }
     }
 
-    /// Simulates from `x0` and returns J (see the module docs); `kl_weight` = w_KL.
+    /// Simulates from `x0` and returns J (see the module docs); `kl_weight` = w_KL. With a window
+    /// and `prefix` (the nominal trajectory from the same x0, whose KL is the cached one), the
+    /// steps before the window are copied instead of re-simulated, and only the kernels of the
+    /// changed points are evaluated.
     pub fn simulate(
         &mut self,
         p: &Problem,
@@ -92,13 +180,33 @@ impl Traj {
         kl_weight: f64,
         x0: &Vector,
         window: Option<TrialWindow<'_>>,
+        prefix: Option<&Traj>,
     ) -> f64 {
         let dt = p.dt;
-        self.xs[0].copy_from(x0);
         self.beta = f64::NEG_INFINITY;
         let lyap = p.policy.lyapunov();
-        let mut j = 0.0;
-        for k in 0..p.h {
+        let first = match (window, prefix) {
+            (Some(w), Some(nom)) => {
+                for k in 0..=w.start {
+                    self.xs[k].copy_from(&nom.xs[k]);
+                    self.cum[k] = nom.cum[k];
+                }
+                for k in 0..w.start {
+                    self.mus[k].copy_from(&nom.mus[k]);
+                    self.us[k].copy_from(&nom.us[k]);
+                }
+                for k in 0..w.start.saturating_sub(1) {
+                    self.vs[k].copy_from(&nom.vs[k]);
+                }
+                w.start
+            }
+            _ => {
+                self.xs[0].copy_from(x0);
+                self.cum[0] = 0.0;
+                0
+            }
+        };
+        for k in first..p.h {
             let (head, tail) = self.xs.split_at_mut(k + 1);
             let x = &head[k];
             let next = &mut tail[0];
@@ -119,47 +227,20 @@ impl Traj {
             if k >= 1 {
                 p.domain.project(x, &self.mus[k], &mut self.vs[k - 1]);
             }
-            j += dt * p.cost.running(x, &self.mus[k]);
-            match p.integrator {
-                Integrator::Rk4 => {
-                    let [k1, k2, k3, k4] = &mut self.k;
-                    let [y2, y3, y4] = &mut self.stages[k];
-                    p.model.dynamics(x, u, k1);
-                    y2.copy_from(x);
-                    y2.axpy(0.5 * dt, k1, 1.0);
-                    p.model.dynamics(y2, u, k2);
-                    y3.copy_from(x);
-                    y3.axpy(0.5 * dt, k2, 1.0);
-                    p.model.dynamics(y3, u, k3);
-                    y4.copy_from(x);
-                    y4.axpy(dt, k3, 1.0);
-                    p.model.dynamics(y4, u, k4);
-                    next.copy_from(x);
-                    next.axpy(dt / 6.0, k1, 1.0);
-                    next.axpy(dt / 3.0, k2, 1.0);
-                    next.axpy(dt / 3.0, k3, 1.0);
-                    next.axpy(dt / 6.0, k4, 1.0);
-                }
-                _ => {
-                    let k1 = &mut self.k[0];
-                    p.model.dynamics(x, u, k1);
-                    next.copy_from(x);
-                    next.axpy(dt, k1, 1.0);
-                }
-            }
+            self.cum[k + 1] = self.cum[k] + dt * p.cost.running(x, &self.mus[k]);
+            p.advance(x, u, next, &mut self.k, &mut self.stages[k]);
             // β: the largest rate of the extra rise of V caused by u instead of μ over a window
             // step, [V(Φ(x, u)) − V(Φ(x, μ(x)))]/dt — the discrete form of the paper's
             // sup V_x h (u − μ) (Theorem 1), to which it tends as dt → 0. Summed over the window
             // it bounds V(x(t)) − V_μ(x(t)) by β·λ exactly for the model's own integrator.
             if in_window {
                 if let Some(v) = lyap {
-                    p.integrator.step(
-                        p.model.as_ref(),
+                    p.advance(
                         x,
                         &self.mus[k],
-                        dt,
-                        &mut self.ws,
                         &mut self.x_mu,
+                        &mut self.k,
+                        &mut self.side_stages,
                     );
                     let rate = (v.value(next) - v.value(&self.x_mu)) / dt;
                     self.beta = self.beta.max(rate);
@@ -170,16 +251,17 @@ impl Traj {
         p.policy.control(&self.xs[h], &mut self.mus[h]);
         p.domain
             .project(&self.xs[h], &self.mus[h], &mut self.vs[h - 1]);
-        j += p.cost.terminal(&self.xs[h]);
+        let mut j = self.cum[h] + p.cost.terminal(&self.xs[h]);
         if p.barrier_weight > 0.0 {
             for v in &self.vs {
                 j += p.barrier_weight * dt * p.domain.barrier(v, 0.0, None);
             }
         }
-        self.kl = if kl_weight > 0.0 {
-            cov.kl(&self.vs, None)
-        } else {
-            0.0
+        self.kl = match (kl_weight > 0.0, window, prefix) {
+            (false, _, _) => 0.0,
+            // Points v_1..v_start are the nominal ones whose kernels the cache holds.
+            (true, Some(w), Some(_)) => cov.kl_from(&self.vs, w.start),
+            (true, _, _) => cov.kl(&self.vs),
         };
         j + kl_weight * self.kl
     }

@@ -6,11 +6,12 @@ use kle3_core::{Bounds, Dims, LinearPlant, LqrPolicy, Matrix, Plant, QuadraticCo
 
 /// Two coupled nonlinear pendulums on a cart-like base, x = (q1, q2, v1, v2), u = (u1, u2):
 /// v̇1 = −sin q1 + 0.3 sin(q2 − q1) − 0.1 v1 + u1 (1 + 0.2 cos q2), v̇2 = −sin q2 − 0.3 sin(q2 − q1) + u2.
-/// Control-affine; Jacobians by central differences (the default).
+/// Control-affine; exact Jacobians, or central differences (the trait default) with `fd_jacobians`.
 #[derive(Clone)]
 pub struct TwoPendulums {
     pub dims: Dims,
     pub bounds: Bounds,
+    pub fd_jacobians: bool,
 }
 
 impl TwoPendulums {
@@ -18,6 +19,7 @@ impl TwoPendulums {
         Self {
             dims: Dims::named(["q1", "q2", "v1", "v2"], ["u1", "u2"]).second_order(2),
             bounds: Bounds::symmetric(2, limit).unwrap(),
+            fd_jacobians: false,
         }
     }
 }
@@ -35,6 +37,24 @@ impl Plant for TwoPendulums {
         xdot[1] = v2;
         xdot[2] = -q1.sin() + 0.3 * (q2 - q1).sin() - 0.1 * v1 + u[0] * (1.0 + 0.2 * q2.cos());
         xdot[3] = -q2.sin() - 0.3 * (q2 - q1).sin() + u[1];
+    }
+    fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
+        if self.fd_jacobians {
+            return kle3_core::central_difference_jacobians(self, x, u, fx, fu);
+        }
+        let (q1, q2) = (x[0], x[1]);
+        let c21 = (q2 - q1).cos();
+        fx.fill(0.0);
+        fx[(0, 2)] = 1.0;
+        fx[(1, 3)] = 1.0;
+        fx[(2, 0)] = -q1.cos() - 0.3 * c21;
+        fx[(2, 1)] = 0.3 * c21 - 0.2 * u[0] * q2.sin();
+        fx[(2, 2)] = -0.1;
+        fx[(3, 0)] = 0.3 * c21;
+        fx[(3, 1)] = -q2.cos() - 0.3 * c21;
+        fu.fill(0.0);
+        fu[(2, 0)] = 1.0 + 0.2 * q2.cos();
+        fu[(3, 1)] = 1.0;
     }
 }
 
