@@ -67,6 +67,24 @@ pub fn exp_sum(xs: &[f64], shift: f64) -> f64 {
     s
 }
 
+/// Σᵢ aᵢbᵢ with four accumulators.
+#[inline]
+pub fn sum_products(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
 /// Σᵢ xᵢ with four accumulators.
 #[inline]
 pub fn sum(xs: &[f64]) -> f64 {

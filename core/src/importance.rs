@@ -11,13 +11,3 @@ pub trait ImportanceMeasure: Send {
     /// Sees a new measurement y at learner input z (for measures with their own state).
     fn observe(&mut self, _z: &Vector, _y: &Vector) {}
 }
-
-/// p̃(s) = 1 everywhere: uniform coverage of the search domain.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct UniformImportance;
-
-impl ImportanceMeasure for UniformImportance {
-    fn evaluate(&self, _learner: &dyn Learner, _s: &[Vector], out: &mut [f64]) {
-        out.fill(1.0);
-    }
-}

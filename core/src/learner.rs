@@ -57,4 +57,10 @@ pub trait Learner: Send {
     /// Novelty of z with respect to what is stored (for a GP: the linear-independence measure
     /// δ(z) = k(z, z) − kᵀK⁻¹k, in units of the kernel's signal variance). ≥ 0.
     fn novelty(&self, z: &Vector) -> f64;
+    /// [`Learner::novelty`] of a batch into `out` (implementations may vectorise).
+    fn novelty_batch(&self, zs: &[Vector], out: &mut [f64]) {
+        for (z, o) in zs.iter().zip(out.iter_mut()) {
+            *o = self.novelty(z);
+        }
+    }
 }

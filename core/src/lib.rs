@@ -20,6 +20,7 @@
 pub mod cost;
 pub mod explore;
 pub mod fast_exp;
+pub mod gp;
 pub mod importance;
 pub mod integrate;
 pub mod jacobian;
@@ -27,18 +28,20 @@ pub mod learner;
 pub mod linalg;
 pub mod linear;
 pub mod lqr;
+pub mod measures;
 pub mod plant;
 pub mod policy;
 
 pub use cost::{QuadraticCost, TaskCost};
 pub use explore::{CycleDiagnostics, Kle3Controller, Kle3Settings, Mode, SearchDomain};
-pub use importance::{ImportanceMeasure, UniformImportance};
+pub use importance::ImportanceMeasure;
 pub use integrate::{Integrator, IntegratorWorkspace};
 pub use jacobian::{central_difference, central_difference_jacobians};
 pub use learner::{Learner, LearnerError, Observed, Prediction};
 pub use linalg::{Matrix, MatrixError, Vector};
 pub use linear::{LinearPlant, Linearized};
 pub use lqr::{solve_care, solve_dare, LqrError, LqrKind, LqrPolicy, RiccatiSolution};
+pub use measures::{GaussianMixture, GpVariance, LinearIndependence, UniformImportance};
 pub use plant::{Bounds, BoundsError, DimensionError, Dims, Plant};
 pub use policy::{EquilibriumPolicy, Lyapunov, QuadraticLyapunov};
 
