@@ -1,12 +1,35 @@
 //! # kle3-robots
 //!
-//! Robot plants for kle3. For now: the cart double pendulum of the paper's first experiment as a
-//! closed-form Lagrangian model ([`CartDoublePendulum`]); the URDF rigid-body machinery builds on
-//! the same [`kle3_core::Plant`] role.
+//! Robot plants for kle3: URDF → rigid-body model (Model/Data split as in Pinocchio), spatial
+//! algebra and the RNEA/CRBA/ABA algorithms generic over the scalar (dual numbers give exact
+//! Jacobians), a [`RigidBodyPlant`], and the closed-form cart double pendulum.
 
-// Index loops mirror the subscripts of the equations they implement (Σ_j p_j …).
+// Index loops mirror the subscripts of the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod aba;
 pub mod cart_double_pendulum;
+pub mod config;
+pub mod crba;
+pub mod data;
+pub mod kinematics;
+pub mod model;
+pub mod rigid_body_plant;
+pub mod rnea;
+pub mod spatial;
+pub mod urdf;
 
+pub use aba::aba;
 pub use cart_double_pendulum::{CartDoublePendulum, CartDoublePendulumParams};
+pub use config::{ConfigError, RobotConfig};
+pub use crba::crba;
+pub use data::Data;
+pub use model::{Body, JointKind, JointLimits, Model, ModelBuilder};
+pub use rigid_body_plant::{RigidBodyPlant, RobotError};
+pub use rnea::rnea;
+pub use urdf::{load_urdf, parse_urdf, UrdfError};
+
+/// The folder of the shipped robot files (`robots/urdf/`).
+pub fn urdf_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf")
+}

@@ -1,0 +1,204 @@
+//! The robot config (TOML, beside the URDF): what URDF cannot say — which joints are actuated and
+//! how (gear, control limits), armature, joint stiffness and damping overrides, gravity.
+//!
+//! ```toml
+//! gravity = [0.0, 0.0, -9.81]      # optional, m/s²
+//!
+//! [[actuators]]
+//! joint = "cart_slider"            # must be a joint of the URDF
+//! gear = 1.0                       # τ = gear · u (default 1)
+//! limit = [-100.0, 100.0]          # bounds on u (default ± effort / gear from the URDF)
+//!
+//! [joints.pole1_hinge]
+//! armature = 0.0                   # kg·m² (or kg for a prismatic joint)
+//! stiffness = 0.0                  # τ = −k q
+//! damping = 0.0                    # τ = −b q̇, overrides the URDF <dynamics damping>
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::model::Model;
+
+/// The config file's contents.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Gravity in the base frame [m/s²]; default (0, 0, −9.81).
+    #[serde(default)]
+    pub gravity: Option<[f64; 3]>,
+    /// Actuated joints, in the order of the control vector u.
+    #[serde(default)]
+    pub actuators: Vec<ActuatorConfig>,
+    /// Per-joint passive properties.
+    #[serde(default)]
+    pub joints: BTreeMap<String, JointConfig>,
+}
+
+/// One actuator.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorConfig {
+    /// The joint it drives.
+    pub joint: String,
+    /// τ = gear · u. Default 1.
+    #[serde(default = "one")]
+    pub gear: f64,
+    /// Bounds [lower, upper] on u; default ± effort/gear.
+    #[serde(default)]
+    pub limit: Option<[f64; 2]>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Passive properties of one joint.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointConfig {
+    /// Rotor inertia on M's diagonal.
+    #[serde(default)]
+    pub armature: Option<f64>,
+    /// Stiffness k (τ = −k q).
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    /// Damping b (τ = −b q̇).
+    #[serde(default)]
+    pub damping: Option<f64>,
+}
+
+/// Why a config was refused; names the file and the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {message}")]
+    Io { file: String, message: String },
+    /// TOML syntax or schema error (the message has line and column).
+    #[error("{file}: {message}")]
+    Toml { file: String, message: String },
+    /// A joint name that the URDF does not have.
+    #[error("{file}: {field} = \"{joint}\": no such joint in the URDF{hint}; joints: {available}")]
+    UnknownJoint {
+        file: String,
+        field: String,
+        joint: String,
+        hint: String,
+        available: String,
+    },
+    /// A value out of range.
+    #[error("{file}: {field} = {value}: expected {expected}")]
+    Value {
+        file: String,
+        field: String,
+        value: String,
+        expected: &'static str,
+    },
+}
+
+impl RobotConfig {
+    /// Reads a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Self::parse(&text, &file)
+    }
+
+    /// Parses config text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError::Toml {
+            file: file.into(),
+            message: e.to_string().trim_end().to_string(),
+        })
+    }
+
+    /// Applies the passive properties and gravity to `model` and returns the actuation
+    /// (joint index, gear, u bounds) in control order.
+    pub fn apply(
+        &self,
+        model: &mut Model,
+        file: &str,
+    ) -> Result<Vec<(usize, f64, [f64; 2])>, ConfigError> {
+        let names = model.joint_names();
+        let unknown = |field: String, joint: &str| {
+            let hint = kle3_core::explore::closest(joint, names.iter().map(String::as_str))
+                .map(|c| format!(" (did you mean `{c}`?)"))
+                .unwrap_or_default();
+            ConfigError::UnknownJoint {
+                file: file.into(),
+                field,
+                joint: joint.into(),
+                hint,
+                available: names.join(", "),
+            }
+        };
+        let value = |field: String, v: f64, expected: &'static str| ConfigError::Value {
+            file: file.into(),
+            field,
+            value: v.to_string(),
+            expected,
+        };
+        if let Some(g) = self.gravity {
+            if !g.iter().all(|v| v.is_finite()) {
+                return Err(value("gravity".into(), f64::NAN, "three finite numbers"));
+            }
+            model.gravity = nalgebra::Vector3::new(g[0], g[1], g[2]);
+        }
+        for (name, jc) in &self.joints {
+            let i = model
+                .joint_index(name)
+                .ok_or_else(|| unknown(format!("[joints.{name}]"), name))?;
+            let b = &mut model.bodies[i];
+            for (field, v, slot) in [
+                ("armature", jc.armature, &mut b.armature),
+                ("stiffness", jc.stiffness, &mut b.stiffness),
+                ("damping", jc.damping, &mut b.damping),
+            ] {
+                if let Some(v) = v {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(value(
+                            format!("joints.{name}.{field}"),
+                            v,
+                            "a finite value ≥ 0",
+                        ));
+                    }
+                    *slot = v;
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (k, a) in self.actuators.iter().enumerate() {
+            let i = model
+                .joint_index(&a.joint)
+                .ok_or_else(|| unknown(format!("actuators[{k}].joint"), &a.joint))?;
+            if !(a.gear.is_finite() && a.gear != 0.0) {
+                return Err(value(
+                    format!("actuators[{k}].gear"),
+                    a.gear,
+                    "a finite non-zero value",
+                ));
+            }
+            let limit = match a.limit {
+                Some([lo, hi]) if lo.is_nan() || hi.is_nan() || lo > hi => {
+                    return Err(value(
+                        format!("actuators[{k}].limit"),
+                        lo,
+                        "[lower, upper] with lower ≤ upper",
+                    ))
+                }
+                Some(l) => l,
+                None => {
+                    let e = model.bodies[i].limits.effort / a.gear.abs();
+                    [-e, e]
+                }
+            };
+            out.push((i, a.gear, limit));
+        }
+        Ok(out)
+    }
+}

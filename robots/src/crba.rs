@@ -1,0 +1,36 @@
+//! Composite rigid-body algorithm: the joint-space mass matrix M(q) (Featherstone Table 6.2).
+
+use nalgebra::RealField;
+
+use crate::data::Data;
+use crate::kinematics::update_transforms;
+use crate::model::Model;
+use crate::spatial::c;
+
+/// Writes M(q) (n×n, symmetric positive definite, armature on the diagonal) into `data.m`.
+pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
+    update_transforms(model, data, q);
+    let n = model.nq();
+    for i in 0..n {
+        data.ia[i] = data.inertia[i];
+    }
+    for i in (0..n).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            let x = data.x_up[i].matrix();
+            let add = x.transpose() * data.ia[i] * x;
+            data.ia[p] += add;
+        }
+    }
+    for i in 0..n {
+        let mut f = data.ia[i] * data.s[i];
+        data.m[(i, i)] = data.s[i].dot(&f) + c::<T>(model.bodies[i].armature);
+        let mut j = i;
+        while let Some(p) = model.bodies[j].parent {
+            f = data.x_up[j].tr_force(&f);
+            j = p;
+            let h = data.s[j].dot(&f);
+            data.m[(i, j)] = h;
+            data.m[(j, i)] = h;
+        }
+    }
+}

@@ -1,0 +1,61 @@
+//! The per-call workspace of the rigid-body algorithms (Pinocchio's `Data`): allocated once per
+//! model and scalar type, reused by every call.
+
+use nalgebra::{DMatrix, DVector, Matrix6, RealField, Vector6};
+
+use crate::model::Model;
+use crate::spatial::Xform;
+
+/// Workspace for RNEA, CRBA and ABA over scalar T.
+#[derive(Debug, Clone)]
+pub struct Data<T: RealField + Copy> {
+    /// Parent-to-body transforms X_up(i) = X_J(qᵢ) X_tree(i).
+    pub x_up: Vec<Xform<T>>,
+    /// Motion subspace Sᵢ (body frame).
+    pub s: Vec<Vector6<T>>,
+    /// Body velocities.
+    pub v: Vec<Vector6<T>>,
+    /// Body accelerations (RNEA, ABA).
+    pub a: Vec<Vector6<T>>,
+    /// Body forces (RNEA) / bias forces pA (ABA).
+    pub f: Vec<Vector6<T>>,
+    /// Velocity-product accelerations cᵢ (ABA).
+    pub c: Vec<Vector6<T>>,
+    /// Articulated (ABA) or composite (CRBA) inertias.
+    pub ia: Vec<Matrix6<T>>,
+    /// Uᵢ = IAᵢSᵢ.
+    pub u_vec: Vec<Vector6<T>>,
+    /// Dᵢ = SᵢᵀUᵢ (+ armature).
+    pub d: Vec<T>,
+    /// uᵢ = τᵢ − SᵢᵀpAᵢ.
+    pub u: Vec<T>,
+    /// Spatial inertias of the bodies in scalar T (constant).
+    pub inertia: Vec<Matrix6<T>>,
+    /// Joint-space output (τ from RNEA, q̈ from ABA), length n.
+    pub out: DVector<T>,
+    /// Mass matrix (CRBA), n×n.
+    pub m: DMatrix<T>,
+}
+
+impl<T: RealField + Copy> Data<T> {
+    /// A workspace for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.nq();
+        let z6 = Vector6::zeros();
+        Self {
+            x_up: vec![Xform::identity(); n],
+            s: vec![z6; n],
+            v: vec![z6; n],
+            a: vec![z6; n],
+            f: vec![z6; n],
+            c: vec![z6; n],
+            ia: vec![Matrix6::zeros(); n],
+            u_vec: vec![z6; n],
+            d: vec![T::zero(); n],
+            u: vec![T::zero(); n],
+            inertia: model.bodies.iter().map(|b| b.inertia.matrix()).collect(),
+            out: DVector::zeros(n),
+            m: DMatrix::zeros(n, n),
+        }
+    }
+}

@@ -1,0 +1,183 @@
+//! A URDF robot as a [`Plant`]: x = (q, q̇), u = actuator commands, τ = B u − b∘q̇ − k∘q,
+//! q̈ = ABA(q, q̇, τ). Jacobians ∂q̈/∂q, ∂q̈/∂q̇ exact through dual numbers; ∂f/∂u = [0; M⁻¹B].
+
+use std::path::Path;
+use std::sync::Mutex;
+
+use kle3_core::{Bounds, Dims, Matrix, Plant, Vector};
+use nalgebra::DMatrix;
+use nalgebra::RealField;
+use num_dual::Dual64;
+
+use crate::spatial::c;
+
+use crate::aba::aba;
+use crate::config::{ConfigError, RobotConfig};
+use crate::crba::crba;
+use crate::data::Data;
+use crate::model::Model;
+use crate::urdf::{load_urdf, UrdfError};
+
+/// Why a robot could not be loaded.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RobotError {
+    /// The URDF was refused.
+    #[error(transparent)]
+    Urdf(#[from] UrdfError),
+    /// The config was refused.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+}
+
+/// A rigid-body tree driven by actuators at some joints.
+#[derive(Debug)]
+pub struct RigidBodyPlant {
+    model: Model,
+    dims: Dims,
+    bounds: Bounds,
+    /// B (n×nu): τ = B u.
+    b: Matrix,
+    data: Mutex<Data<f64>>,
+    dual: Mutex<Data<Dual64>>,
+}
+
+impl RigidBodyPlant {
+    /// A plant from a model and actuation list (joint index, gear, u bounds).
+    pub fn new(model: Model, actuation: &[(usize, f64, [f64; 2])]) -> Self {
+        let n = model.nq();
+        let nu = actuation.len();
+        let mut b = Matrix::zeros(n, nu);
+        for (k, (i, gear, _)) in actuation.iter().enumerate() {
+            b[(*i, k)] = *gear;
+        }
+        let names = model.joint_names();
+        let states: Vec<String> = names
+            .iter()
+            .cloned()
+            .chain(names.iter().map(|n| format!("{n}_dot")))
+            .collect();
+        let controls: Vec<String> = actuation
+            .iter()
+            .map(|(i, _, _)| names[*i].clone())
+            .collect();
+        let dims = Dims::named(states, controls).second_order(n);
+        let bounds = Bounds::new(
+            Vector::from_iterator(nu, actuation.iter().map(|a| a.2[0])),
+            Vector::from_iterator(nu, actuation.iter().map(|a| a.2[1])),
+        )
+        .expect("bounds checked by the config");
+        Self {
+            data: Mutex::new(Data::new(&model)),
+            dual: Mutex::new(Data::new(&model)),
+            model,
+            dims,
+            bounds,
+            b,
+        }
+    }
+
+    /// Loads a URDF and, optionally, its robot config (actuators, armature, stiffness, …).
+    /// Without a config, no joint is actuated.
+    pub fn from_files(urdf: &Path, config: Option<&Path>) -> Result<Self, RobotError> {
+        let mut model = load_urdf(urdf)?;
+        let actuation = match config {
+            Some(c) => RobotConfig::load(c)?.apply(&mut model, &c.display().to_string())?,
+            None => Vec::new(),
+        };
+        Ok(Self::new(model, &actuation))
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    /// The actuation matrix B (n×nu).
+    pub fn actuation(&self) -> &Matrix {
+        &self.b
+    }
+
+    /// τ = B u − b∘q̇ − k∘q.
+    fn tau<T: RealField + Copy>(&self, q: &[T], v: &[T], u: &Vector, out: &mut [T]) {
+        for i in 0..self.model.nq() {
+            let bi = &self.model.bodies[i];
+            let mut t = 0.0;
+            for k in 0..u.len() {
+                t += self.b[(i, k)] * u[k];
+            }
+            out[i] = c::<T>(t) - v[i] * c(bi.damping) - q[i] * c(bi.stiffness);
+        }
+    }
+
+    /// M(q) (n×n) by CRBA.
+    pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
+        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+        crba(&self.model, &mut d, q);
+        d.m.clone()
+    }
+}
+
+impl Plant for RigidBodyPlant {
+    fn dims(&self) -> &Dims {
+        &self.dims
+    }
+    fn control_bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+    fn dynamics(&self, x: &Vector, u: &Vector, xdot: &mut Vector) {
+        let n = self.model.nq();
+        let (q, v) = (&x.as_slice()[..n], &x.as_slice()[n..]);
+        let mut tau = [0.0f64; 64];
+        let tau = &mut tau[..n.min(64)];
+        let mut heap;
+        let tau: &mut [f64] = if n <= 64 {
+            tau
+        } else {
+            heap = vec![0.0; n];
+            &mut heap
+        };
+        self.tau(q, v, u, tau);
+        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+        aba(&self.model, &mut d, q, v, tau, None);
+        for i in 0..n {
+            xdot[i] = v[i];
+            xdot[n + i] = d.out[i];
+        }
+    }
+    fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
+        let n = self.model.nq();
+        let mut dd = self.dual.lock().unwrap_or_else(|e| e.into_inner());
+        let mut qd = vec![Dual64::from(0.0); n];
+        let mut vd = vec![Dual64::from(0.0); n];
+        let mut td = vec![Dual64::from(0.0); n];
+        fx.fill(0.0);
+        for i in 0..n {
+            fx[(i, n + i)] = 1.0;
+        }
+        // One forward-mode pass per direction e_j of (q, q̇).
+        for j in 0..2 * n {
+            for i in 0..n {
+                qd[i] = Dual64::new(x[i], if j == i { 1.0 } else { 0.0 });
+                vd[i] = Dual64::new(x[n + i], if j == n + i { 1.0 } else { 0.0 });
+            }
+            self.tau(&qd, &vd, u, &mut td);
+            aba(&self.model, &mut dd, &qd, &vd, &td, None);
+            for i in 0..n {
+                fx[(n + i, j)] = dd.out[i].eps;
+            }
+        }
+        // ∂f/∂u = [0; M⁻¹B].
+        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+        crba(&self.model, &mut d, &x.as_slice()[..n]);
+        let minv_b = d.m.clone().cholesky().map(|c| c.solve(&self.b));
+        fu.fill(0.0);
+        if let Some(mb) = minv_b {
+            for i in 0..n {
+                for k in 0..self.b.ncols() {
+                    fu[(n + i, k)] = mb[(i, k)];
+                }
+            }
+        } else {
+            fu.fill(f64::NAN);
+        }
+    }
+}

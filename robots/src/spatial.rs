@@ -1,0 +1,209 @@
+//! Spatial algebra after Featherstone (Rigid Body Dynamics Algorithms, ch. 2), generic over the
+//! scalar so that dual numbers give exact derivatives. Spatial vectors are [angular; linear].
+
+use nalgebra::{Matrix3, Matrix6, RealField, Vector3, Vector6};
+
+/// f64 → T.
+#[inline]
+pub fn c<T: RealField + Copy>(x: f64) -> T {
+    nalgebra::convert(x)
+}
+
+/// The skew matrix [v]× with [v]× w = v × w.
+#[inline]
+pub fn skew<T: RealField + Copy>(v: &Vector3<T>) -> Matrix3<T> {
+    Matrix3::new(
+        T::zero(),
+        -v.z,
+        v.y,
+        v.z,
+        T::zero(),
+        -v.x,
+        -v.y,
+        v.x,
+        T::zero(),
+    )
+}
+
+/// Rotation matrix from URDF roll–pitch–yaw: R = Rz(yaw) Ry(pitch) Rx(roll).
+pub fn rpy(r: f64, p: f64, y: f64) -> Matrix3<f64> {
+    *nalgebra::Rotation3::from_euler_angles(r, p, y).matrix()
+}
+
+/// Rodrigues: rotation by angle q about the unit axis a (child axes in parent coordinates).
+#[inline]
+pub fn axis_angle<T: RealField + Copy>(a: &Vector3<T>, q: T) -> Matrix3<T> {
+    let (s, co) = (q.sin(), q.cos());
+    let k = skew(a);
+    Matrix3::identity() + k * s + k * k * (T::one() - co)
+}
+
+/// A Plücker coordinate transform B ← A: E rotates A coordinates into B coordinates, r is B's
+/// origin in A coordinates. As a 6×6 matrix, X = [[E, 0], [−E[r]×, E]].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Xform<T: RealField + Copy> {
+    /// Rotation A → B coordinates (3×3).
+    pub e: Matrix3<T>,
+    /// Origin of B in A coordinates.
+    pub r: Vector3<T>,
+}
+
+impl<T: RealField + Copy> Xform<T> {
+    /// The identity.
+    pub fn identity() -> Self {
+        Self {
+            e: Matrix3::identity(),
+            r: Vector3::zeros(),
+        }
+    }
+    /// A frame placed at `p` with axes R (child vectors in parent coordinates: v_A = R v_B).
+    pub fn from_placement(rot: &Matrix3<T>, p: &Vector3<T>) -> Self {
+        Self {
+            e: rot.transpose(),
+            r: *p,
+        }
+    }
+    /// Converts the scalar type.
+    pub fn cast<U: RealField + Copy>(&self) -> Xform<U>
+    where
+        T: Into<f64>,
+    {
+        Xform {
+            e: self.e.map(|v| c(v.into())),
+            r: self.r.map(|v| c(v.into())),
+        }
+    }
+    /// X m for a motion vector m = [ω; v]: [Eω; E(v − r × ω)].
+    #[inline]
+    pub fn motion(&self, m: &Vector6<T>) -> Vector6<T> {
+        let w = m.fixed_rows::<3>(0).into_owned();
+        let v = m.fixed_rows::<3>(3).into_owned();
+        let ew = self.e * w;
+        let ev = self.e * (v - self.r.cross(&w));
+        Vector6::new(ew.x, ew.y, ew.z, ev.x, ev.y, ev.z)
+    }
+    /// X⁻¹ m (B → A) for a motion vector.
+    #[inline]
+    pub fn inv_motion(&self, m: &Vector6<T>) -> Vector6<T> {
+        let w = self.e.tr_mul(&m.fixed_rows::<3>(0).into_owned());
+        let v = self.e.tr_mul(&m.fixed_rows::<3>(3).into_owned()) + self.r.cross(&w);
+        Vector6::new(w.x, w.y, w.z, v.x, v.y, v.z)
+    }
+    /// Xᵀ f (B → A) for a force vector f = [n; f]: [Eᵀn + r × Eᵀf; Eᵀf].
+    #[inline]
+    pub fn tr_force(&self, f: &Vector6<T>) -> Vector6<T> {
+        let ff = self.e.tr_mul(&f.fixed_rows::<3>(3).into_owned());
+        let n = self.e.tr_mul(&f.fixed_rows::<3>(0).into_owned()) + self.r.cross(&ff);
+        Vector6::new(n.x, n.y, n.z, ff.x, ff.y, ff.z)
+    }
+    /// `self ∘ inner`: first `inner` (B ← A), then `self` (C ← B).
+    pub fn compose(&self, inner: &Self) -> Self {
+        Self {
+            e: self.e * inner.e,
+            r: inner.r + inner.e.tr_mul(&self.r),
+        }
+    }
+    /// The 6×6 matrix.
+    pub fn matrix(&self) -> Matrix6<T> {
+        let mut x = Matrix6::zeros();
+        let erx = -(self.e * skew(&self.r));
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.e);
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.e);
+        x.fixed_view_mut::<3, 3>(3, 0).copy_from(&erx);
+        x
+    }
+}
+
+/// Motion cross product m × n = [ω×ω₂; ω×v₂ + v×ω₂].
+#[inline]
+pub fn cross_motion<T: RealField + Copy>(m: &Vector6<T>, n: &Vector6<T>) -> Vector6<T> {
+    let (w, v) = (
+        m.fixed_rows::<3>(0).into_owned(),
+        m.fixed_rows::<3>(3).into_owned(),
+    );
+    let (w2, v2) = (
+        n.fixed_rows::<3>(0).into_owned(),
+        n.fixed_rows::<3>(3).into_owned(),
+    );
+    let a = w.cross(&w2);
+    let b = w.cross(&v2) + v.cross(&w2);
+    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
+}
+
+/// Force cross product m ×* f = [ω×n + v×f; ω×f].
+#[inline]
+pub fn cross_force<T: RealField + Copy>(m: &Vector6<T>, f: &Vector6<T>) -> Vector6<T> {
+    let (w, v) = (
+        m.fixed_rows::<3>(0).into_owned(),
+        m.fixed_rows::<3>(3).into_owned(),
+    );
+    let (n, ff) = (
+        f.fixed_rows::<3>(0).into_owned(),
+        f.fixed_rows::<3>(3).into_owned(),
+    );
+    let a = w.cross(&n) + v.cross(&ff);
+    let b = w.cross(&ff);
+    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
+}
+
+/// A rigid body's spatial inertia in its own frame: mass m [kg], centre of mass c [m] and
+/// rotational inertia about the centre of mass I_c [kg·m²].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inertia {
+    /// Mass.
+    pub mass: f64,
+    /// Centre of mass in the body frame.
+    pub com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, body axes.
+    pub inertia_com: Matrix3<f64>,
+}
+
+impl Inertia {
+    /// No mass.
+    pub fn zero() -> Self {
+        Self {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia_com: Matrix3::zeros(),
+        }
+    }
+    /// This inertia expressed in a parent frame where this body's frame sits at `p` with axes R.
+    pub fn transformed(&self, rot: &Matrix3<f64>, p: &Vector3<f64>) -> Self {
+        Self {
+            mass: self.mass,
+            com: p + rot * self.com,
+            inertia_com: rot * self.inertia_com * rot.transpose(),
+        }
+    }
+    /// The sum of two inertias in the same frame (parallel-axis theorem).
+    pub fn add(&self, o: &Self) -> Self {
+        let m = self.mass + o.mass;
+        if m == 0.0 {
+            return Self::zero();
+        }
+        let com = (self.com * self.mass + o.com * o.mass) / m;
+        let shift = |i: &Self| {
+            let d = i.com - com;
+            i.inertia_com + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * i.mass
+        };
+        Self {
+            mass: m,
+            com,
+            inertia_com: shift(self) + shift(o),
+        }
+    }
+    /// The 6×6 spatial inertia [[I_c + m[c]×[c]×ᵀ, m[c]×], [m[c]×ᵀ, m·1]].
+    pub fn matrix<T: RealField + Copy>(&self) -> Matrix6<T> {
+        let cx = skew(&self.com);
+        let mut out = Matrix6::<f64>::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(self.inertia_com + cx * cx.transpose() * self.mass));
+        out.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(cx * self.mass));
+        out.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(cx.transpose() * self.mass));
+        out.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(Matrix3::identity() * self.mass));
+        out.map(c)
+    }
+}

@@ -1,0 +1,285 @@
+//! Rigid-body algorithms: Pinocchio oracle, self-consistency on random trees, exact Jacobians,
+//! the URDF cart double pendulum against the closed form, energy.
+
+use kle3_core::{
+    central_difference_jacobians, Integrator, IntegratorWorkspace, Matrix, Plant, Vector,
+};
+use kle3_robots::spatial::{rpy, Inertia};
+use kle3_robots::{
+    aba, crba, load_urdf, rnea, urdf_dir, CartDoublePendulum, Data, JointKind, Model, ModelBuilder,
+    RigidBodyPlant,
+};
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::Value;
+
+fn root() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+fn rel(a: &[f64], b: &[f64]) -> f64 {
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt();
+    let n: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt();
+    d / n.max(1.0)
+}
+
+#[test]
+fn mass_matrix_bias_and_aba_match_pinocchio() {
+    let text = std::fs::read_to_string(root().join("robots/tests/fixtures/pinocchio_oracle.json"))
+        .unwrap();
+    let doc: Value = serde_json::from_str(&text).unwrap();
+    for (name, r) in doc["robots"].as_object().unwrap() {
+        let model = load_urdf(&root().join(r["urdf"].as_str().unwrap())).unwrap();
+        let names: Vec<String> = serde_json::from_value(r["joint_names"].clone()).unwrap();
+        assert_eq!(model.nq(), names.len(), "{name}: dof");
+        // perm[k] = our index of Pinocchio's k-th joint.
+        let perm: Vec<usize> = names
+            .iter()
+            .map(|n| {
+                model
+                    .joint_index(n)
+                    .unwrap_or_else(|| panic!("{name}: joint {n}"))
+            })
+            .collect();
+        let n = model.nq();
+        let mut data = Data::<f64>::new(&model);
+        let mut worst: f64 = 0.0;
+        for st in r["states"].as_array().unwrap() {
+            let get = |k: &str| -> Vec<f64> { serde_json::from_value(st[k].clone()).unwrap() };
+            let (qp, vp, tp) = (get("q"), get("v"), get("tau"));
+            let (mut q, mut v, mut tau) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            for k in 0..n {
+                q[perm[k]] = qp[k];
+                v[perm[k]] = vp[k];
+                tau[perm[k]] = tp[k];
+            }
+            crba(&model, &mut data, &q);
+            let m_ref: Vec<Vec<f64>> = serde_json::from_value(st["M"].clone()).unwrap();
+            let m_ours: Vec<f64> = (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .map(|(i, j)| data.m[(perm[i], perm[j])])
+                .collect();
+            let m_flat: Vec<f64> = m_ref.iter().flatten().copied().collect();
+            let e_m = rel(&m_ours, &m_flat);
+            rnea(&model, &mut data, &q, &v, &vec![0.0; n], None);
+            let nle: Vec<f64> = (0..n).map(|k| data.out[perm[k]]).collect();
+            let e_n = rel(&nle, &get("nle"));
+            aba(&model, &mut data, &q, &v, &tau, None);
+            let acc: Vec<f64> = (0..n).map(|k| data.out[perm[k]]).collect();
+            let e_a = rel(&acc, &get("aba"));
+            worst = worst.max(e_m).max(e_n).max(e_a);
+            assert!(
+                e_m < 1e-9 && e_n < 1e-9 && e_a < 1e-9,
+                "{name}: M {e_m:e}, nle {e_n:e}, aba {e_a:e}"
+            );
+        }
+        eprintln!("{name} ({n} dof): worst relative error vs Pinocchio {worst:.2e}");
+    }
+}
+
+/// A random tree with mixed joint types, offsets, rotations and non-unit axes.
+fn random_tree(rng: &mut ChaCha8Rng, n: usize) -> Model {
+    let mut b = ModelBuilder::new("random");
+    let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
+    for i in 0..n {
+        let parent = if i == 0 {
+            None
+        } else {
+            Some((r(0.0, 1.0) * i as f64) as usize)
+        };
+        let axis = Vector3::new(r(-1.0, 1.0), r(-1.0, 1.0), r(-1.0, 1.0)) * r(0.5, 3.0);
+        let kind = if r(0.0, 1.0) < 0.3 {
+            JointKind::Prismatic(axis)
+        } else {
+            JointKind::Revolute(axis)
+        };
+        let rot = rpy(r(-3.0, 3.0), r(-1.5, 1.5), r(-3.0, 3.0));
+        let p = Vector3::new(r(-0.5, 0.5), r(-0.5, 0.5), r(-0.5, 0.5));
+        let l = Matrix3::new(
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+            r(-1.0, 1.0),
+        );
+        let inertia = Inertia {
+            mass: r(0.2, 3.0),
+            com: Vector3::new(r(-0.3, 0.3), r(-0.3, 0.3), r(-0.3, 0.3)),
+            inertia_com: l * l.transpose() * 0.1 + Matrix3::identity() * 0.01,
+        };
+        b.body(&format!("j{i}"), parent, kind, (rot, p), inertia);
+    }
+    b.build()
+}
+
+#[test]
+fn aba_inverts_rnea_and_crba_agrees_with_rnea_on_random_trees() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    for trial in 0..20 {
+        let n = 1 + trial % 9;
+        let mut model = random_tree(&mut rng, n);
+        for b in &mut model.bodies {
+            b.armature = if trial % 2 == 0 { 0.05 } else { 0.0 };
+        }
+        let mut d = Data::<f64>::new(&model);
+        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let v: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let a: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        rnea(&model, &mut d, &q, &v, &a, None);
+        let tau: Vec<f64> = d.out.iter().copied().collect();
+        aba(&model, &mut d, &q, &v, &tau, None);
+        let a2: Vec<f64> = d.out.iter().copied().collect();
+        assert!(
+            rel(&a2, &a) < 1e-10,
+            "trial {trial}: ABA(RNEA(a)) = {a2:?} vs {a:?}"
+        );
+        // M's columns from RNEA: τ(q, 0, e_i) − τ(q, 0, 0).
+        crba(&model, &mut d, &q);
+        let m = d.m.clone();
+        rnea(&model, &mut d, &q, &vec![0.0; n], &vec![0.0; n], None);
+        let g: Vec<f64> = d.out.iter().copied().collect();
+        let mut m_rnea = DMatrix::zeros(n, n);
+        for i in 0..n {
+            let mut e = vec![0.0; n];
+            e[i] = 1.0;
+            rnea(&model, &mut d, &q, &vec![0.0; n], &e, None);
+            for k in 0..n {
+                m_rnea[(k, i)] = d.out[k] - g[k];
+            }
+        }
+        assert!(
+            (&m - &m_rnea).amax() < 1e-10 * m.amax(),
+            "trial {trial}: CRBA vs RNEA"
+        );
+        assert!(
+            (&m - m.transpose()).amax() < 1e-12 * m.amax(),
+            "M symmetric"
+        );
+        assert!(m.clone().cholesky().is_some(), "M positive definite");
+        // External forces: ABA and RNEA agree with them too.
+        let fe: Vec<nalgebra::Vector6<f64>> = (0..n)
+            .map(|_| nalgebra::Vector6::from_fn(|_, _| rng.random_range(-1.0..1.0)))
+            .collect();
+        rnea(&model, &mut d, &q, &v, &a, Some(&fe));
+        let tau_e: Vec<f64> = d.out.iter().copied().collect();
+        aba(&model, &mut d, &q, &v, &tau_e, Some(&fe));
+        assert!(rel(d.out.as_slice(), &a) < 1e-10, "with external forces");
+    }
+}
+
+#[test]
+fn plant_jacobians_are_exact_against_central_differences() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    for n in [1, 3, 6] {
+        let mut model = random_tree(&mut rng, n);
+        for b in &mut model.bodies {
+            b.damping = 0.3;
+            b.stiffness = 0.7;
+        }
+        let act: Vec<(usize, f64, [f64; 2])> =
+            (0..n).step_by(2).map(|i| (i, 2.0, [-10.0, 10.0])).collect();
+        let plant = RigidBodyPlant::new(model, &act);
+        let x = Vector::from_fn(2 * n, |_, _| rng.random_range(-1.0..1.0));
+        let u = Vector::from_fn(act.len(), |_, _| rng.random_range(-1.0..1.0));
+        let (mut fx, mut fu) = (Matrix::zeros(2 * n, 2 * n), Matrix::zeros(2 * n, act.len()));
+        let (mut fx2, mut fu2) = (fx.clone(), fu.clone());
+        plant.jacobians(&x, &u, &mut fx, &mut fu);
+        central_difference_jacobians(&plant, &x, &u, &mut fx2, &mut fu2);
+        let scale = fx2.amax().max(1.0);
+        assert!(
+            (&fx - &fx2).amax() < 1e-7 * scale,
+            "n = {n}: f_x {fx} vs {fx2}"
+        );
+        assert!(
+            (&fu - &fu2).amax() < 1e-7 * fu2.amax().max(1.0),
+            "n = {n}: f_u"
+        );
+    }
+}
+
+fn urdf_cdp() -> RigidBodyPlant {
+    let d = urdf_dir();
+    RigidBodyPlant::from_files(
+        &d.join("cart_double_pendulum.urdf"),
+        Some(&d.join("cart_double_pendulum.toml")),
+    )
+    .unwrap()
+}
+
+#[test]
+fn urdf_cart_double_pendulum_matches_the_closed_form_model() {
+    let urdf = urdf_cdp();
+    assert_eq!(
+        urdf.dims().state_names,
+        vec![
+            "cart_slider",
+            "pole1_hinge",
+            "pole2_hinge",
+            "cart_slider_dot",
+            "pole1_hinge_dot",
+            "pole2_hinge_dot"
+        ]
+    );
+    assert_eq!(urdf.dims().control_names, vec!["cart_slider"]);
+    assert_eq!(urdf.control_bounds().upper[0], 100.0);
+    let cf = CartDoublePendulum::new(Default::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..20 {
+        let x_abs = Vector::from_fn(6, |_, _| rng.random_range(-1.5..1.5));
+        let u = Vector::from_element(1, rng.random_range(-20.0..20.0));
+        // absolute angles → URDF's relative second joint
+        let mut x_rel = x_abs.clone();
+        x_rel[2] = x_abs[2] - x_abs[1];
+        x_rel[5] = x_abs[5] - x_abs[4];
+        let (mut f_abs, mut f_rel) = (Vector::zeros(6), Vector::zeros(6));
+        cf.dynamics(&x_abs, &u, &mut f_abs);
+        urdf.dynamics(&x_rel, &u, &mut f_rel);
+        let qdd = [f_rel[3], f_rel[4], f_rel[4] + f_rel[5]];
+        for k in 0..3 {
+            assert!(
+                (qdd[k] - f_abs[3 + k]).abs() < 1e-9 * f_abs[3 + k].abs().max(1.0),
+                "q̈{k}: {} vs {}",
+                qdd[k],
+                f_abs[3 + k]
+            );
+        }
+    }
+}
+
+#[test]
+fn urdf_cart_double_pendulum_conserves_energy_under_rk4() {
+    let urdf = urdf_cdp();
+    let cf = CartDoublePendulum::new(Default::default()).unwrap();
+    // Energy from the closed form (the same physics) on the absolute-angle state.
+    let energy = |x: &Vector| {
+        let mut a = x.clone();
+        a[2] = x[1] + x[2];
+        a[5] = x[4] + x[5];
+        cf.energy(&a)
+    };
+    let mut x = Vector::from_vec(vec![0.0, 0.8, -1.4, 0.5, 1.0, -3.0]);
+    let (u, mut next) = (Vector::zeros(1), Vector::zeros(6));
+    let mut ws = IntegratorWorkspace::new(6);
+    let e0 = energy(&x);
+    let mut drift: f64 = 0.0;
+    for _ in 0..5000 {
+        Integrator::Rk4.step(&urdf, &x, &u, 0.002, &mut ws, &mut next);
+        std::mem::swap(&mut x, &mut next);
+        drift = drift.max((energy(&x) - e0).abs());
+    }
+    // Stated bound: relative drift below 1e-5 over 10 s at 500 Hz (RK4 error only).
+    assert!(drift / e0.abs() < 1e-5, "energy drift {drift:e} of {e0}");
+}
