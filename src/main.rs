@@ -35,11 +35,58 @@ enum Command {
         #[arg(long, default_value = "runs/demo")]
         out: PathBuf,
     },
+    /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
+    /// ABA accelerations and Jacobians at a state (zeros by default).
+    Inspect {
+        /// The URDF file.
+        urdf: PathBuf,
+        /// Robot config (TOML: actuators, armature, stiffness, damping).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Joint positions, comma-separated, one per joint in tree order.
+        #[arg(long, allow_hyphen_values = true)]
+        q: Option<String>,
+        /// Joint velocities.
+        #[arg(long, allow_hyphen_values = true)]
+        v: Option<String>,
+        /// Joint torques/forces for ABA.
+        #[arg(long, allow_hyphen_values = true)]
+        tau: Option<String>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Inspect {
+            urdf,
+            config,
+            q,
+            v,
+            tau,
+            json,
+        } => {
+            match kle3::inspect::inspect(
+                &urdf,
+                config.as_deref(),
+                q.as_deref(),
+                v.as_deref(),
+                tau.as_deref(),
+                json,
+            ) {
+                Ok(text) => {
+                    println!("{text}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
         Command::Demo {
             duration,
             theta1,

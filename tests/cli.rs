@@ -82,3 +82,53 @@ fn demo_rejects_a_non_positive_duration() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("duration = -1"));
 }
+
+fn urdf(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("robots/urdf")
+        .join(name)
+}
+
+#[test]
+fn inspect_json_reports_the_tree_and_dynamics() {
+    let out = kle3()
+        .arg("inspect")
+        .arg(urdf("cart_double_pendulum.urdf"))
+        .arg("--config")
+        .arg(urdf("cart_double_pendulum.toml"))
+        .args(["--q", "0.1,0.2,-0.3", "--v", "0,1,0", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["nq"], 3);
+    assert_eq!(v["joints"][1]["name"], "pole1_hinge");
+    assert_eq!(v["joints"][0]["type"], "prismatic");
+    assert_eq!(v["actuators"][0]["joint"], "cart_slider");
+    assert!((v["total_moving_mass"].as_f64().unwrap() - 2.75).abs() < 1e-12);
+    let m = &v["mass_matrix"];
+    assert!(
+        (m[0][0].as_f64().unwrap() - 2.75).abs() < 1e-12,
+        "cart row of M is the total mass"
+    );
+    assert_eq!(v["dqdd_dq"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn inspect_refuses_a_wrong_state_length_and_a_missing_file() {
+    let out = kle3()
+        .arg("inspect")
+        .arg(urdf("cart_double_pendulum.urdf"))
+        .args(["--q", "0.1,0.2"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--q has 2 numbers; expected 3"));
+    let out = kle3().args(["inspect", "no/such.urdf"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such.urdf: cannot read"));
+}

@@ -68,7 +68,7 @@ pub enum UrdfError {
         z: f64,
     },
     /// A moving body without positive mass.
-    #[error("{file}: <link name=\"{link}\"> <mass value=\"{mass}\">: a moving link needs a mass > 0 (give it an <inertial>)")]
+    #[error("{file}: <link name=\"{link}\"> <mass value=\"{mass}\">: a moving link needs a mass > 0, or links below it that have mass (give it an <inertial>)")]
     BadMass {
         file: String,
         link: String,
@@ -236,7 +236,8 @@ pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
                     f64::INFINITY
                 }
             };
-            let no_range = unlimited || lim.lower.is_nan() || lim.upper.is_nan() || lim.lower >= lim.upper;
+            let no_range =
+                unlimited || lim.lower.is_nan() || lim.upper.is_nan() || lim.lower >= lim.upper;
             let dynamics = j.dynamics.clone().unwrap_or_default();
             model.bodies.push(Body {
                 joint_name: j.name.clone(),
@@ -338,8 +339,16 @@ pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
     if model.bodies.is_empty() {
         return Err(UrdfError::NoJoints { file: file.into() });
     }
-    for b in &model.bodies {
-        if b.inertia.mass <= 0.0 {
+    // A moving link may be massless (a virtual link between two joints, as in the
+    // half-cheetah's root) only if what it carries has mass; otherwise M is singular.
+    let mut subtree: Vec<f64> = model.bodies.iter().map(|b| b.inertia.mass).collect();
+    for i in (0..model.bodies.len()).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            subtree[p] += subtree[i];
+        }
+    }
+    for (b, m) in model.bodies.iter().zip(&subtree) {
+        if *m <= 0.0 {
             return Err(UrdfError::BadMass {
                 file: file.into(),
                 link: b.link_name.clone(),

@@ -85,7 +85,7 @@ fn zero_or_negative_mass_on_a_moving_link_is_refused() {
         link("base"),
         joint("j", "revolute", "base", "arm")
     ));
-    assert_eq!(err(&massless), "bad.urdf: <link name=\"arm\"> <mass value=\"0\">: a moving link needs a mass > 0 (give it an <inertial>)");
+    assert_eq!(err(&massless), "bad.urdf: <link name=\"arm\"> <mass value=\"0\">: a moving link needs a mass > 0, or links below it that have mass (give it an <inertial>)");
     let negative = robot(&format!(
         "{}<link name=\"arm\"><inertial><mass value=\"-2\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>{}",
         link("base"),

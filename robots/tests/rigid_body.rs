@@ -283,3 +283,55 @@ fn urdf_cart_double_pendulum_conserves_energy_under_rk4() {
     // Stated bound: relative drift below 1e-5 over 10 s at 500 Hz (RK4 error only).
     assert!(drift / e0.abs() < 1e-5, "energy drift {drift:e} of {e0}");
 }
+
+#[test]
+fn half_cheetah_mass_matrix_bias_and_passive_forces_match_mujoco() {
+    let text =
+        std::fs::read_to_string(root().join("robots/tests/fixtures/mujoco_half_cheetah.json"))
+            .unwrap();
+    let doc: Value = serde_json::from_str(&text).unwrap();
+    let d = urdf_dir();
+    let plant = RigidBodyPlant::from_files(
+        &d.join("half_cheetah.urdf"),
+        Some(&d.join("half_cheetah.toml")),
+    )
+    .unwrap();
+    let model = plant.model();
+    let names: Vec<String> = serde_json::from_value(doc["joint_names"].clone()).unwrap();
+    assert_eq!(model.joint_names(), names, "MuJoCo's joint order");
+    assert!(
+        (model.moving_mass() - 14.0).abs() < 1e-9,
+        "total mass {}",
+        model.moving_mass()
+    );
+    assert_eq!(plant.dims().nu, 6);
+    assert_eq!(plant.actuation()[(3, 0)], 120.0, "bthigh gear");
+    let n = model.nq();
+    let mut data = Data::<f64>::new(model);
+    let mut worst: f64 = 0.0;
+    for st in doc["states"].as_array().unwrap() {
+        let get = |k: &str| -> Vec<f64> { serde_json::from_value(st[k].clone()).unwrap() };
+        let (q, v) = (get("q"), get("v"));
+        crba(model, &mut data, &q);
+        let m_ref: Vec<f64> = serde_json::from_value::<Vec<Vec<f64>>>(st["M"].clone())
+            .unwrap()
+            .concat();
+        let m_ours: Vec<f64> = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| data.m[(i, j)])
+            .collect();
+        let e_m = rel(&m_ours, &m_ref);
+        rnea(model, &mut data, &q, &v, &vec![0.0; n], None);
+        let e_b = rel(data.out.as_slice(), &get("bias"));
+        let passive: Vec<f64> = (0..n)
+            .map(|i| -model.bodies[i].damping * v[i] - model.bodies[i].stiffness * q[i])
+            .collect();
+        let e_p = rel(&passive, &get("passive"));
+        worst = worst.max(e_m).max(e_b).max(e_p);
+        assert!(
+            e_m < 1e-6 && e_b < 1e-6 && e_p < 1e-12,
+            "M {e_m:e}, bias {e_b:e}, passive {e_p:e}"
+        );
+    }
+    eprintln!("half-cheetah vs MuJoCo: worst relative error {worst:.2e}");
+}

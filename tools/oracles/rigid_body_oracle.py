@@ -25,6 +25,7 @@ ROOT = os.path.abspath(os.path.join(_venv.HERE, "..", ".."))
 OUT = os.path.join(ROOT, "robots", "tests", "fixtures", "pinocchio_oracle.json")
 URDFS = {
     "cart_double_pendulum": "robots/urdf/cart_double_pendulum.urdf",
+    "half_cheetah": "robots/urdf/half_cheetah.urdf",
     "panda": "robots/tests/fixtures/urdf/panda.urdf",
     "double_pendulum": "robots/tests/fixtures/urdf/double_pendulum.urdf",
 }
