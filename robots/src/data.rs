@@ -31,6 +31,10 @@ pub struct Data<T: RealField + Copy> {
     pub u: Vec<T>,
     /// Spatial inertias of the bodies in scalar T (constant).
     pub inertia: Vec<Matrix6<T>>,
+    /// X_tree and joint axes in scalar T (constant; converted once).
+    pub x_tree: Vec<Xform<T>>,
+    /// Joint axes in scalar T.
+    pub axis: Vec<nalgebra::Vector3<T>>,
     /// Joint-space output (τ from RNEA, q̈ from ABA), length n.
     pub out: DVector<T>,
     /// Mass matrix (CRBA), n×n.
@@ -54,6 +58,22 @@ impl<T: RealField + Copy> Data<T> {
             d: vec![T::zero(); n],
             u: vec![T::zero(); n],
             inertia: model.bodies.iter().map(|b| b.inertia.matrix()).collect(),
+            x_tree: model
+                .bodies
+                .iter()
+                .map(|b| Xform {
+                    e: b.x_tree.e.map(crate::spatial::c),
+                    r: b.x_tree.r.map(crate::spatial::c),
+                })
+                .collect(),
+            axis: model
+                .bodies
+                .iter()
+                .map(|b| match b.kind {
+                    crate::model::JointKind::Revolute(a)
+                    | crate::model::JointKind::Prismatic(a) => a.map(crate::spatial::c),
+                })
+                .collect(),
             out: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
         }

@@ -4,14 +4,18 @@ use nalgebra::{Matrix3, RealField, Vector3, Vector6};
 
 use crate::data::Data;
 use crate::model::{JointKind, Model};
-use crate::spatial::{axis_angle, c, Xform};
+use crate::spatial::{axis_angle, Xform};
 
-/// X_J(q) and S for one joint, in scalar T.
+/// X_J(q) and S for one joint with axis `a` (already in scalar T).
 #[inline]
-pub fn joint_transform<T: RealField + Copy>(kind: &JointKind, q: T) -> (Xform<T>, Vector6<T>) {
+pub fn joint_transform<T: RealField + Copy>(
+    kind: &JointKind,
+    a: &Vector3<T>,
+    q: T,
+) -> (Xform<T>, Vector6<T>) {
+    let a = *a;
     match kind {
-        JointKind::Revolute(a) => {
-            let a: Vector3<T> = a.map(c);
+        JointKind::Revolute(_) => {
             let rot = axis_angle(&a, q);
             (
                 Xform {
@@ -21,28 +25,21 @@ pub fn joint_transform<T: RealField + Copy>(kind: &JointKind, q: T) -> (Xform<T>
                 Vector6::new(a.x, a.y, a.z, T::zero(), T::zero(), T::zero()),
             )
         }
-        JointKind::Prismatic(a) => {
-            let a: Vector3<T> = a.map(c);
-            (
-                Xform {
-                    e: Matrix3::identity(),
-                    r: a * q,
-                },
-                Vector6::new(T::zero(), T::zero(), T::zero(), a.x, a.y, a.z),
-            )
-        }
+        JointKind::Prismatic(_) => (
+            Xform {
+                e: Matrix3::identity(),
+                r: a * q,
+            },
+            Vector6::new(T::zero(), T::zero(), T::zero(), a.x, a.y, a.z),
+        ),
     }
 }
 
 /// Fills `data.x_up` and `data.s` for configuration q (length n).
 pub fn update_transforms<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
     for (i, b) in model.bodies.iter().enumerate() {
-        let (xj, s) = joint_transform(&b.kind, q[i]);
-        let xt = Xform {
-            e: b.x_tree.e.map(c),
-            r: b.x_tree.r.map(c),
-        };
-        data.x_up[i] = xj.compose(&xt);
+        let (xj, s) = joint_transform(&b.kind, &data.axis[i], q[i]);
+        data.x_up[i] = xj.compose(&data.x_tree[i]);
         data.s[i] = s;
     }
 }

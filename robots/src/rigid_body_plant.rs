@@ -1,5 +1,6 @@
 //! A URDF robot as a [`Plant`]: x = (q, q̇), u = actuator commands, τ = B u − b∘q̇ − k∘q,
-//! q̈ = ABA(q, q̇, τ). Jacobians ∂q̈/∂q, ∂q̈/∂q̇ exact through dual numbers; ∂f/∂u = [0; M⁻¹B].
+//! q̈ = ABA(q, q̇, τ). Jacobians ∂q̈/∂q, ∂q̈/∂q̇ exact (dual-number RNEA derivatives and M⁻¹);
+//! ∂f/∂u = [0; M⁻¹B].
 
 use std::path::Path;
 use std::sync::Mutex;
@@ -16,6 +17,7 @@ use crate::config::{ConfigError, RobotConfig};
 use crate::crba::crba;
 use crate::data::Data;
 use crate::model::Model;
+use crate::rnea::rnea;
 use crate::urdf::{load_urdf, UrdfError};
 
 /// Why a robot could not be loaded.
@@ -143,41 +145,63 @@ impl Plant for RigidBodyPlant {
             xdot[n + i] = d.out[i];
         }
     }
+    /// Exact Jacobians by differentiating inverse dynamics: with q̈ = ABA(q, q̇, τ(q, q̇, u)) and
+    /// τ = RNEA(q, q̇, q̈) − τ_passive, ∂q̈/∂(q, q̇) = −M⁻¹ [∂RNEA/∂(q, q̇) + (diag k, diag b)] at
+    /// that q̈; the RNEA derivatives by dual numbers (one pass per direction, RNEA being far
+    /// cheaper than ABA), M by CRBA. ∂f/∂u = [0; M⁻¹B].
     fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
         let n = self.model.nq();
+        let (q, v) = (&x.as_slice()[..n], &x.as_slice()[n..]);
+        let mut xdot = Vector::zeros(2 * n);
+        self.dynamics(x, u, &mut xdot);
+        let qdd = &xdot.as_slice()[n..];
+        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+        crba(&self.model, &mut d, q);
+        let Some(chol) = d.m.clone().cholesky() else {
+            fx.fill(f64::NAN);
+            fu.fill(f64::NAN);
+            return;
+        };
+        drop(d);
         let mut dd = self.dual.lock().unwrap_or_else(|e| e.into_inner());
-        let mut qd = vec![Dual64::from(0.0); n];
-        let mut vd = vec![Dual64::from(0.0); n];
-        let mut td = vec![Dual64::from(0.0); n];
+        let mut qd: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
+        let mut vd: Vec<Dual64> = v.iter().map(|&x| Dual64::from(x)).collect();
+        let ad: Vec<Dual64> = qdd.iter().map(|&x| Dual64::from(x)).collect();
+        // rhs = −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b]  (n × 2n)
+        let mut rhs = DMatrix::zeros(n, 2 * n);
+        for j in 0..2 * n {
+            if j < n {
+                qd[j].eps = 1.0;
+            } else {
+                vd[j - n].eps = 1.0;
+            }
+            rnea(&self.model, &mut dd, &qd, &vd, &ad, None);
+            for i in 0..n {
+                rhs[(i, j)] = -dd.out[i].eps;
+            }
+            if j < n {
+                qd[j].eps = 0.0;
+                rhs[(j, j)] -= self.model.bodies[j].stiffness;
+            } else {
+                vd[j - n].eps = 0.0;
+                rhs[(j - n, j)] -= self.model.bodies[j - n].damping;
+            }
+        }
+        drop(dd);
+        chol.solve_mut(&mut rhs);
         fx.fill(0.0);
         for i in 0..n {
             fx[(i, n + i)] = 1.0;
-        }
-        // One forward-mode pass per direction e_j of (q, q̇).
-        for j in 0..2 * n {
-            for i in 0..n {
-                qd[i] = Dual64::new(x[i], if j == i { 1.0 } else { 0.0 });
-                vd[i] = Dual64::new(x[n + i], if j == n + i { 1.0 } else { 0.0 });
-            }
-            self.tau(&qd, &vd, u, &mut td);
-            aba(&self.model, &mut dd, &qd, &vd, &td, None);
-            for i in 0..n {
-                fx[(n + i, j)] = dd.out[i].eps;
+            for j in 0..2 * n {
+                fx[(n + i, j)] = rhs[(i, j)];
             }
         }
-        // ∂f/∂u = [0; M⁻¹B].
-        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
-        crba(&self.model, &mut d, &x.as_slice()[..n]);
-        let minv_b = d.m.clone().cholesky().map(|c| c.solve(&self.b));
+        let mb = chol.solve(&self.b);
         fu.fill(0.0);
-        if let Some(mb) = minv_b {
-            for i in 0..n {
-                for k in 0..self.b.ncols() {
-                    fu[(n + i, k)] = mb[(i, k)];
-                }
+        for i in 0..n {
+            for k in 0..self.b.ncols() {
+                fu[(n + i, k)] = mb[(i, k)];
             }
-        } else {
-            fu.fill(f64::NAN);
         }
     }
 }
