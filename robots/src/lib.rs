@@ -14,6 +14,7 @@ pub mod crba;
 pub mod data;
 pub mod kinematics;
 pub mod model;
+pub mod quadrotor;
 pub mod rigid_body_plant;
 pub mod rnea;
 pub mod spatial;
@@ -25,9 +26,10 @@ pub use config::{ConfigError, RobotConfig};
 pub use crba::crba;
 pub use data::Data;
 pub use model::{Body, JointKind, JointLimits, Model, ModelBuilder};
+pub use quadrotor::{minimal_error, Quadrotor, QuadrotorError, QuadrotorLqr, ThrusterConfig};
 pub use rigid_body_plant::{RigidBodyPlant, RobotError};
 pub use rnea::rnea;
-pub use urdf::{load_urdf, parse_urdf, UrdfError};
+pub use urdf::{load_rigid_body, load_urdf, parse_urdf, RigidBodyUrdf, UrdfError};
 
 /// The folder of the shipped robot files (`robots/urdf/`).
 pub fn urdf_dir() -> std::path::PathBuf {

@@ -145,6 +145,54 @@ pub fn load_urdf(path: &Path) -> Result<Model, UrdfError> {
 
 /// Parses URDF text into a [`Model`]; `file` names the source in errors.
 pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
+    let (model, _) = build(text, file)?;
+    check_moving(model, file)
+}
+
+/// A URDF whose joints are all fixed, lumped into one rigid body (the quadrotor's frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigidBodyUrdf {
+    /// Robot name.
+    pub name: String,
+    /// The lumped inertia in the root link's frame.
+    pub inertia: Inertia,
+    /// Every link's placement (axes R, origin p) in the root link's frame.
+    pub links: HashMap<String, (Matrix3<f64>, Vector3<f64>)>,
+}
+
+/// Reads a URDF of one rigid body (fixed joints only) and lumps it.
+pub fn load_rigid_body(path: &Path) -> Result<RigidBodyUrdf, UrdfError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| UrdfError::Io {
+        file: file.clone(),
+        message: e.to_string(),
+    })?;
+    let (model, links) = build(&text, &file)?;
+    if let Some(b) = model.bodies.first() {
+        return Err(UrdfError::UnsupportedJoint {
+            file,
+            joint: b.joint_name.clone(),
+            kind: "moving joint in a single rigid body".into(),
+        });
+    }
+    if model.base_inertia.mass <= 0.0 {
+        return Err(UrdfError::BadMass {
+            file,
+            link: model.name.clone(),
+            mass: model.base_inertia.mass,
+        });
+    }
+    Ok(RigidBodyUrdf {
+        name: model.name,
+        inertia: model.base_inertia,
+        links: links.into_iter().map(|(n, _, r, p)| (n, (r, p))).collect(),
+    })
+}
+
+type LinkPlacement = (String, Option<usize>, Matrix3<f64>, Vector3<f64>);
+
+/// The tree checks and the model; also every link's placement in its owner body's frame.
+fn build(text: &str, file: &str) -> Result<(Model, Vec<LinkPlacement>), UrdfError> {
     let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Xml {
         file: file.into(),
         message: e.to_string(),
@@ -216,6 +264,7 @@ pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
         /// The moving joint leading to this link, if any.
         joint: Option<(&'a urdf_rs::Joint, JointKind)>,
     }
+    let mut placements = Vec::new();
     let mut stack = vec![Frame {
         link: roots[0],
         owner: None,
@@ -265,6 +314,7 @@ pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
             fr.rot = Matrix3::identity();
             fr.pos = Vector3::zeros();
         }
+        placements.push((fr.link.to_string(), fr.owner, fr.rot, fr.pos));
         let inertia = link_inertia(file, link)?.transformed(&fr.rot, &fr.pos);
         match fr.owner {
             Some(b) => model.bodies[b].inertia = model.bodies[b].inertia.add(&inertia),
@@ -336,6 +386,11 @@ pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
             links: cyc.join(", "),
         });
     }
+    Ok((model, placements))
+}
+
+/// The checks a model with moving joints must pass.
+fn check_moving(model: Model, file: &str) -> Result<Model, UrdfError> {
     if model.bodies.is_empty() {
         return Err(UrdfError::NoJoints { file: file.into() });
     }
