@@ -35,6 +35,24 @@ pub struct RobotConfig {
     /// Per-joint passive properties.
     #[serde(default)]
     pub joints: BTreeMap<String, JointConfig>,
+    /// Ground-contact parameters (defaults when contacts are given without them).
+    #[serde(default)]
+    pub contact: Option<crate::contact::ContactParams>,
+    /// Contact spheres against the ground plane z = 0.
+    #[serde(default)]
+    pub contacts: Vec<ContactConfig>,
+}
+
+/// A contact sphere: on link `link` (a moving link), centred at `position` (link frame) [m].
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactConfig {
+    /// The link.
+    pub link: String,
+    /// Centre in the link frame [m].
+    pub position: [f64; 3],
+    /// Radius [m].
+    pub radius: f64,
 }
 
 /// One actuator.
@@ -115,6 +133,88 @@ impl RobotConfig {
             file: file.into(),
             message: e.to_string().trim_end().to_string(),
         })
+    }
+
+    /// The contact points on `model` (links looked up by name) and the contact parameters.
+    pub fn contact_points(
+        &self,
+        model: &Model,
+        file: &str,
+    ) -> Result<
+        (
+            Vec<crate::contact::ContactPoint>,
+            crate::contact::ContactParams,
+        ),
+        ConfigError,
+    > {
+        let links: Vec<&str> = model.bodies.iter().map(|b| b.link_name.as_str()).collect();
+        let mut out = Vec::new();
+        for (k, cp) in self.contacts.iter().enumerate() {
+            let Some(body) = links.iter().position(|l| *l == cp.link) else {
+                let hint = kle3_core::explore::closest(&cp.link, links.iter().copied())
+                    .map(|c| format!(" (did you mean `{c}`?)"))
+                    .unwrap_or_default();
+                return Err(ConfigError::UnknownJoint {
+                    file: file.into(),
+                    field: format!("contacts[{k}].link"),
+                    joint: cp.link.clone(),
+                    hint,
+                    available: links.join(", "),
+                });
+            };
+            if !(cp.radius.is_finite() && cp.radius >= 0.0)
+                || !cp.position.iter().all(|v| v.is_finite())
+            {
+                return Err(ConfigError::Value {
+                    file: file.into(),
+                    field: format!("contacts[{k}]"),
+                    value: format!("position {:?}, radius {}", cp.position, cp.radius),
+                    expected: "a finite position and a radius ≥ 0",
+                });
+            }
+            out.push(crate::contact::ContactPoint {
+                body,
+                position: nalgebra::Vector3::from(cp.position),
+                radius: cp.radius,
+            });
+        }
+        let params = self.contact.unwrap_or_default();
+        for (field, v) in [
+            ("stiffness", params.stiffness),
+            ("damping", params.damping),
+            ("friction", params.friction),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::Value {
+                    file: file.into(),
+                    field: format!("contact.{field}"),
+                    value: v.to_string(),
+                    expected: "a finite value ≥ 0",
+                });
+            }
+        }
+        for (field, v) in [
+            ("smoothing", params.smoothing),
+            ("velocity_smoothing", params.velocity_smoothing),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::Value {
+                    file: file.into(),
+                    field: format!("contact.{field}"),
+                    value: v.to_string(),
+                    expected: "a finite value > 0",
+                });
+            }
+        }
+        if params.substeps == 0 {
+            return Err(ConfigError::Value {
+                file: file.into(),
+                field: "contact.substeps".into(),
+                value: "0".into(),
+                expected: "at least 1",
+            });
+        }
+        Ok((out, params))
     }
 
     /// Applies the passive properties and gravity to `model` and returns the actuation

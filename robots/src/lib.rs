@@ -10,6 +10,7 @@
 pub mod aba;
 pub mod cart_double_pendulum;
 pub mod config;
+pub mod contact;
 pub mod crba;
 pub mod data;
 pub mod kinematics;
@@ -22,7 +23,8 @@ pub mod urdf;
 
 pub use aba::aba;
 pub use cart_double_pendulum::{CartDoublePendulum, CartDoublePendulumParams};
-pub use config::{ConfigError, RobotConfig};
+pub use config::{ConfigError, ContactConfig, RobotConfig};
+pub use contact::{ContactParams, ContactPoint};
 pub use crba::crba;
 pub use data::Data;
 pub use model::{Body, JointKind, JointLimits, Model, ModelBuilder};

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::sync::Mutex;
 
-use kle3_core::{Bounds, Dims, Matrix, Plant, Vector};
+use kle3_core::{Bounds, Dims, Integrator, IntegratorWorkspace, Matrix, Plant, Vector};
 use nalgebra::DMatrix;
 use nalgebra::RealField;
 use num_dual::Dual64;
@@ -14,8 +14,10 @@ use crate::spatial::c;
 
 use crate::aba::aba;
 use crate::config::{ConfigError, RobotConfig};
+use crate::contact::{contact_forces, ContactParams, ContactPoint};
 use crate::crba::crba;
 use crate::data::Data;
+use crate::kinematics::update_transforms;
 use crate::model::Model;
 use crate::rnea::rnea;
 use crate::urdf::{load_urdf, UrdfError};
@@ -41,6 +43,9 @@ pub struct RigidBodyPlant {
     b: Matrix,
     data: Mutex<Data<f64>>,
     dual: Mutex<Data<Dual64>>,
+    contacts: Vec<ContactPoint>,
+    contact: ContactParams,
+    ws: Mutex<IntegratorWorkspace>,
 }
 
 impl RigidBodyPlant {
@@ -71,6 +76,9 @@ impl RigidBodyPlant {
         Self {
             data: Mutex::new(Data::new(&model)),
             dual: Mutex::new(Data::new(&model)),
+            contacts: Vec::new(),
+            contact: ContactParams::default(),
+            ws: Mutex::new(IntegratorWorkspace::new(2 * n)),
             model,
             dims,
             bounds,
@@ -78,15 +86,45 @@ impl RigidBodyPlant {
         }
     }
 
-    /// Loads a URDF and, optionally, its robot config (actuators, armature, stiffness, …).
+    /// Adds soft ground contact at these points (see [`crate::contact`]).
+    pub fn with_contacts(mut self, points: Vec<ContactPoint>, params: ContactParams) -> Self {
+        self.contacts = points;
+        self.contact = params;
+        self
+    }
+
+    /// Loads a URDF and, optionally, its robot config (actuators, armature, stiffness, contacts).
     /// Without a config, no joint is actuated.
     pub fn from_files(urdf: &Path, config: Option<&Path>) -> Result<Self, RobotError> {
         let mut model = load_urdf(urdf)?;
-        let actuation = match config {
-            Some(c) => RobotConfig::load(c)?.apply(&mut model, &c.display().to_string())?,
-            None => Vec::new(),
+        let Some(c) = config else {
+            return Ok(Self::new(model, &[]));
         };
-        Ok(Self::new(model, &actuation))
+        let file = c.display().to_string();
+        let cfg = RobotConfig::load(c)?;
+        let actuation = cfg.apply(&mut model, &file)?;
+        let (points, params) = cfg.contact_points(&model, &file)?;
+        Ok(Self::new(model, &actuation).with_contacts(points, params))
+    }
+
+    /// The contact points.
+    pub fn contacts(&self) -> &[ContactPoint] {
+        &self.contacts
+    }
+
+    /// External contact forces at (q, q̇) in scalar T into `f_ext` (zeros without contacts).
+    fn external<T: RealField + Copy>(
+        &self,
+        d: &mut Data<T>,
+        q: &[T],
+        v: &[T],
+        f_ext: &mut [nalgebra::Vector6<T>],
+    ) {
+        if self.contacts.is_empty() {
+            return;
+        }
+        update_transforms(&self.model, d, q);
+        contact_forces(&self.model, d, v, &self.contacts, &self.contact, f_ext);
     }
 
     /// The model.
@@ -139,12 +177,35 @@ impl Plant for RigidBodyPlant {
         };
         self.tau(q, v, u, tau);
         let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
-        aba(&self.model, &mut d, q, v, tau, None);
+        if self.contacts.is_empty() {
+            aba(&self.model, &mut d, q, v, tau, None);
+        } else {
+            let mut fe = vec![nalgebra::Vector6::zeros(); n];
+            self.external(&mut d, q, v, &mut fe);
+            aba(&self.model, &mut d, q, v, tau, Some(&fe));
+        }
         for i in 0..n {
             xdot[i] = v[i];
             xdot[n + i] = d.out[i];
         }
     }
+    /// RK4, with `contact.substeps` substeps when there are contacts (stiff penalty forces).
+    fn step(&self, x: &Vector, u: &Vector, dt: f64, next: &mut Vector) {
+        let subs = if self.contacts.is_empty() {
+            1
+        } else {
+            self.contact.substeps
+        };
+        let mut ws = self.ws.lock().unwrap_or_else(|e| e.into_inner());
+        let h = dt / subs as f64;
+        next.copy_from(x);
+        let mut cur = x.clone();
+        for _ in 0..subs {
+            Integrator::Rk4.step(self, &cur, u, h, &mut ws, next);
+            cur.copy_from(next);
+        }
+    }
+
     /// Exact Jacobians by differentiating inverse dynamics: with q̈ = ABA(q, q̇, τ(q, q̇, u)) and
     /// τ = RNEA(q, q̇, q̈) − τ_passive, ∂q̈/∂(q, q̇) = −M⁻¹ [∂RNEA/∂(q, q̇) + (diag k, diag b)] at
     /// that q̈; the RNEA derivatives by dual numbers (one pass per direction, RNEA being far
@@ -167,6 +228,7 @@ impl Plant for RigidBodyPlant {
         let mut qd: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
         let mut vd: Vec<Dual64> = v.iter().map(|&x| Dual64::from(x)).collect();
         let ad: Vec<Dual64> = qdd.iter().map(|&x| Dual64::from(x)).collect();
+        let mut fe = vec![nalgebra::Vector6::<Dual64>::zeros(); n];
         // rhs = −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b]  (n × 2n)
         let mut rhs = DMatrix::zeros(n, 2 * n);
         for j in 0..2 * n {
@@ -175,7 +237,12 @@ impl Plant for RigidBodyPlant {
             } else {
                 vd[j - n].eps = 1.0;
             }
-            rnea(&self.model, &mut dd, &qd, &vd, &ad, None);
+            if self.contacts.is_empty() {
+                rnea(&self.model, &mut dd, &qd, &vd, &ad, None);
+            } else {
+                self.external(&mut dd, &qd, &vd, &mut fe);
+                rnea(&self.model, &mut dd, &qd, &vd, &ad, Some(&fe));
+            }
             for i in 0..n {
                 rhs[(i, j)] = -dd.out[i].eps;
             }

@@ -99,6 +99,21 @@ def main():
         d = m.jnt_dofadr[j]
         cfg += [f"[joints.{name(J, j)}]", f"armature = {f(m.dof_armature[d])}", f"damping = {f(m.dof_damping[d])}",
                 f"stiffness = {f(m.jnt_stiffness[j])}", ""]
+    # Contact spheres at both ends of every capsule geom (radius = the capsule's), in the frame of
+    # the link that carries it (MuJoCo's body frame = the URDF link frame here).
+    cfg += ["[contact]", "stiffness = 20000.0", "damping = 300.0",
+            f"friction = {f(m.geom_friction[1][0])}", "smoothing = 0.001", "velocity_smoothing = 0.01", "substeps = 4", ""]
+    for g in range(m.ngeom):
+        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE:
+            continue
+        body = m.geom_bodyid[g]
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+        axis = rot.reshape(3, 3)[:, 2] * m.geom_size[g][1]
+        for sign in (1.0, -1.0):
+            c = m.geom_pos[g] + sign * axis
+            cfg += ["[[contacts]]", f'link = "{name(B, body)}"', f"position = [{f(c[0])}, {f(c[1])}, {f(c[2])}]",
+                    f"radius = {f(m.geom_size[g][0])}", ""]
     with open(TOML, "w") as fh:
         fh.write("\n".join(cfg))
     # Oracle.
