@@ -162,9 +162,10 @@ impl RobotConfig {
                     available: links.join(", "),
                 });
             };
-            if !(cp.radius.is_finite() && cp.radius >= 0.0)
-                || !cp.position.iter().all(|v| v.is_finite())
-            {
+            let ok = cp.radius.is_finite()
+                && cp.radius >= 0.0
+                && cp.position.iter().all(|v| v.is_finite());
+            if !ok {
                 return Err(ConfigError::Value {
                     file: file.into(),
                     field: format!("contacts[{k}]"),
