@@ -257,6 +257,21 @@ impl Quadrotor {
         pinv * target
     }
 
+    /// Body-frame accelerations (ω̇, v̇) under a body wrench (τ about the centre of mass, F):
+    /// J ω̇ = τ − ω × Jω,  v̇ = F/m − ω × v + Rᵀg.
+    pub fn accelerations(
+        &self,
+        rot: &Matrix3<f64>,
+        w: &Vector3<f64>,
+        v: &Vector3<f64>,
+        tau: &Vector3<f64>,
+        f: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let wdot = self.j_inv * (tau - w.cross(&(self.j * w)));
+        let vdot = f / self.mass - w.cross(v) + rot.transpose() * self.gravity;
+        (wdot, vdot)
+    }
+
     /// (A, B) of the 12-D error e = (p − p₀, e_R, ω, v) about hover (R₀ = I).
     pub fn hover_linearization(&self) -> LinearPlant {
         let mut a = Matrix::zeros(12, 12);
@@ -309,8 +324,7 @@ impl Plant for Quadrotor {
         let f = Vector3::new(wrench[3], wrench[4], wrench[5]);
         let rdot = rot * skew(&w);
         let pdot = rot * v;
-        let wdot = self.j_inv * (tau - w.cross(&(self.j * w)));
-        let vdot = f / self.mass - w.cross(&v) + rot.transpose() * self.gravity;
+        let (wdot, vdot) = self.accelerations(&rot, &w, &v, &tau, &f);
         xdot.fill(0.0);
         for r in 0..3 {
             for c in 0..3 {

@@ -38,6 +38,9 @@ fn mass_matrix_bias_and_aba_match_pinocchio() {
         .unwrap();
     let doc: Value = serde_json::from_str(&text).unwrap();
     for (name, r) in doc["robots"].as_object().unwrap() {
+        if r.get("joint_names").is_none() {
+            continue; // the free-flyer case has its own test
+        }
         let model = load_urdf(&root().join(r["urdf"].as_str().unwrap())).unwrap();
         let names: Vec<String> = serde_json::from_value(r["joint_names"].clone()).unwrap();
         assert_eq!(model.nq(), names.len(), "{name}: dof");
@@ -334,4 +337,78 @@ fn half_cheetah_mass_matrix_bias_and_passive_forces_match_mujoco() {
         );
     }
     eprintln!("half-cheetah vs MuJoCo: worst relative error {worst:.2e}");
+}
+
+#[test]
+fn quadrotor_body_accelerations_match_pinocchio_free_flyer() {
+    let text = std::fs::read_to_string(root().join("robots/tests/fixtures/pinocchio_oracle.json"))
+        .unwrap();
+    let doc: Value = serde_json::from_str(&text).unwrap();
+    let d = urdf_dir();
+    let quad =
+        kle3_robots::Quadrotor::from_files(&d.join("quadrotor.urdf"), &d.join("quadrotor.toml"))
+            .unwrap();
+    let v3 = |v: &Value| -> Vector3<f64> {
+        Vector3::from_vec(serde_json::from_value(v.clone()).unwrap())
+    };
+    let mut worst: f64 = 0.0;
+    for st in doc["robots"]["quadrotor_free_flyer"]["states"]
+        .as_array()
+        .unwrap()
+    {
+        let qv: Vec<f64> = serde_json::from_value(st["quat_xyzw"].clone()).unwrap();
+        let rot = *nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            qv[3], qv[0], qv[1], qv[2],
+        ))
+        .to_rotation_matrix()
+        .matrix();
+        let (wdot, vdot) = quad.accelerations(
+            &rot,
+            &v3(&st["w"]),
+            &v3(&st["v"]),
+            &v3(&st["torque"]),
+            &v3(&st["force"]),
+        );
+        let e = (wdot - v3(&st["wdot"]))
+            .amax()
+            .max((vdot - v3(&st["vdot"])).amax());
+        worst = worst.max(e);
+        assert!(e < 1e-9, "accelerations differ by {e:e}");
+    }
+    eprintln!("quadrotor vs Pinocchio free-flyer: worst {worst:.2e}");
+}
+
+#[test]
+fn frame_jacobian_matches_differentiated_forward_kinematics() {
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let model = random_tree(&mut rng, 6);
+    let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let qd: Vec<f64> = (0..6).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let h = 1e-6;
+    let shifted = |s: f64| -> Vec<f64> { q.iter().zip(&qd).map(|(a, b)| a + s * b).collect() };
+    let (fp, fm) = (
+        kle3_robots::kinematics::forward_kinematics(&model, &shifted(h)),
+        kle3_robots::kinematics::forward_kinematics(&model, &shifted(-h)),
+    );
+    let f0 = kle3_robots::kinematics::forward_kinematics(&model, &q);
+    for body in 0..6 {
+        let jac = kle3_robots::kinematics::frame_jacobian(&model, &q, body);
+        let twist = &jac * nalgebra::DVector::from_vec(qd.clone());
+        let (r, _) = f0[body];
+        let rdot = (fp[body].0 - fm[body].0) / (2.0 * h);
+        let pdot = (fp[body].1 - fm[body].1) / (2.0 * h);
+        let w_hat = r.transpose() * rdot; // body-frame ω̂
+        let w = Vector3::new(w_hat[(2, 1)], w_hat[(0, 2)], w_hat[(1, 0)]);
+        let v = r.transpose() * pdot;
+        for i in 0..3 {
+            assert!(
+                (twist[i] - w[i]).abs() < 1e-7,
+                "body {body}: ω {twist} vs {w}"
+            );
+            assert!(
+                (twist[3 + i] - v[i]).abs() < 1e-7,
+                "body {body}: v {twist} vs {v}"
+            );
+        }
+    }
 }

@@ -44,6 +44,27 @@ def pin_q(model, angles):
     return q
 
 
+def quadrotor(rng):
+    """The quadrotor URDF on a free-flyer root: body-frame accelerations under random wrenches."""
+    rel = "robots/urdf/quadrotor.urdf"
+    model = pin.buildModelFromUrdf(os.path.join(ROOT, rel), pin.JointModelFreeFlyer())
+    data = model.createData()
+    states = []
+    for _ in range(25):
+        quat = pin.Quaternion(rng.standard_normal(4)).normalized()  # (x, y, z, w) coefficients
+        p = rng.uniform(-1, 1, 3)
+        q = np.concatenate([p, quat.coeffs()])
+        v = rng.uniform(-2, 2, 6)  # (linear, angular), local frame
+        force = rng.uniform(-5, 5, 3)
+        torque = rng.uniform(-0.5, 0.5, 3)
+        fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        fext[1] = pin.Force(force, torque)
+        a = pin.aba(model, data, q, v, np.zeros(6), fext)
+        states.append({"quat_xyzw": quat.coeffs().tolist(), "p": p.tolist(), "v": v[:3].tolist(), "w": v[3:].tolist(),
+                       "force": force.tolist(), "torque": torque.tolist(), "vdot": a[:3].tolist(), "wdot": a[3:].tolist()})
+    return {"urdf": rel, "states": states}
+
+
 def main():
     rng = np.random.default_rng(SEED)
     robots = {}
@@ -64,6 +85,7 @@ def main():
                            "M": m.tolist(), "nle": nle.tolist(), "aba": a.tolist()})
         robots[name] = {"urdf": rel, "joint_names": [model.names[j] for j in range(1, model.njoints)],
                         "nv": model.nv, "states": states}
+    robots["quadrotor_free_flyer"] = quadrotor(rng)
     meta = {"generator": "tools/oracles/rigid_body_oracle.py", "seed": SEED, "pinocchio": pin.__version__}
     with open(OUT, "w") as f:
         json.dump({"meta": meta, "robots": robots}, f)
