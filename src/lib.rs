@@ -10,6 +10,7 @@
 pub struct ReadmeDoctests;
 
 pub mod demo;
+pub mod explore_demo;
 pub mod inspect;
 
 pub use kle3_core;

@@ -35,6 +35,16 @@ enum Command {
         #[arg(long, default_value = "runs/demo")]
         out: PathBuf,
     },
+    /// KL-E3 on a planar point robot held at the origin by LQR, covering a two-bump target,
+    /// against LQR alone: trajectories (CSV) and a summary (JSON).
+    Explore {
+        /// Control cycles (0.02 s each).
+        #[arg(long, default_value_t = 2000)]
+        steps: usize,
+        /// Output folder.
+        #[arg(long, default_value = "runs/explore")]
+        out: PathBuf,
+    },
     /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
     /// ABA accelerations and Jacobians at a state (zeros by default).
     Inspect {
@@ -61,6 +71,16 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Explore { steps, out } => match kle3::explore_demo::compare(steps, &out) {
+            Ok(text) => {
+                println!("{text}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Inspect {
             urdf,
             config,

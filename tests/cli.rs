@@ -132,3 +132,34 @@ fn inspect_refuses_a_wrong_state_length_and_a_missing_file() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no/such.urdf: cannot read"));
 }
+
+#[test]
+fn explore_covers_the_target_better_than_lqr_alone_and_writes_its_outputs() {
+    let dir = std::env::temp_dir().join(format!("kle3-explore-{}", std::process::id()));
+    let out = kle3()
+        .args(["explore", "--steps", "800", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let (k, l) = (
+        s["kle3"]["kl_visits"].as_f64().unwrap(),
+        s["lqr"]["kl_visits"].as_f64().unwrap(),
+    );
+    assert!(k < l - 3.0, "KL-E3 {k} vs LQR {l}");
+    assert!(s["kle3"]["windows"].as_u64().unwrap() > 10);
+    let csv = std::fs::read_to_string(dir.join("kle3.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap(),
+        "t,px,py,vx,vy,ax,ay,V,mode,MIG,tau,lambda,beta,bound"
+    );
+    assert_eq!(csv.lines().count(), 801);
+    assert!(csv.contains(",exploring,"));
+    std::fs::remove_dir_all(&dir).ok();
+}
