@@ -10,6 +10,7 @@
 pub struct ReadmeDoctests;
 
 pub mod demo;
+pub mod experiment;
 pub mod explore_demo;
 pub mod inspect;
 

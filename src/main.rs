@@ -45,6 +45,28 @@ enum Command {
         #[arg(long, default_value = "runs/explore")]
         out: PathBuf,
     },
+    /// Run an experiment file: KL-E3 and its baseline on the same seeds; writes config.toml,
+    /// trajectory.csv, baseline.csv, dataset.csv and summary.json.
+    Run {
+        /// The experiment (TOML).
+        config: PathBuf,
+        /// Output folder (default runs/<name>-<time>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Trials (overrides [run] trials).
+        #[arg(long)]
+        trials: Option<usize>,
+        /// Seed of trial 0 (overrides [run] seed).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// Build everything an experiment file describes, run nothing.
+    Validate {
+        /// The experiment (TOML).
+        config: PathBuf,
+    },
+    /// Every type of every role, with its parameters.
+    List,
     /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
     /// ABA accelerations and Jacobians at a state (zeros by default).
     Inspect {
@@ -71,6 +93,71 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Run {
+            config,
+            out,
+            trials,
+            seed,
+        } => {
+            let result = kle3::experiment::Experiment::load(&config).map_err(|e| e.to_string()).and_then(|exp| {
+                let out = out.unwrap_or_else(|| exp.default_out());
+                let report = exp.run(trials, seed).map_err(|e| e.to_string())?;
+                exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
+                let (a, b) = &report.trials[0];
+                Ok(format!(
+                    "{}: {} trial(s) in {:.2} s wall\n  trial 0 KL-E3:    {}\n  trial 0 baseline: {}\n  written: {}",
+                    config.display(),
+                    report.trials.len(),
+                    report.wall_seconds,
+                    a.summary,
+                    b.summary,
+                    out.display()
+                ))
+            });
+            match result {
+                Ok(text) => {
+                    println!("{text}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Validate { config } => match kle3::experiment::Experiment::load(&config) {
+            Ok(_) => {
+                println!("{}: valid", config.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        Command::List => {
+            use kle3::experiment as x;
+            let mut s = String::new();
+            let mut section = |role: &str, rows: Vec<(&str, &str)>| {
+                s.push_str(&format!("[{role}]\n"));
+                for (n, p) in rows {
+                    s.push_str(&format!("  {n:<22} {p}\n"));
+                }
+            };
+            section(
+                "world] / [model",
+                x::PLANTS.iter().map(|e| (e.0, e.1)).collect(),
+            );
+            section("policy", x::POLICIES.iter().map(|e| (e.0, e.1)).collect());
+            section("task", x::TASKS.iter().map(|e| (e.0, e.1)).collect());
+            section("measure", x::MEASURES.iter().map(|e| (e.0, e.1)).collect());
+            section("learner", x::LEARNERS.to_vec());
+            section("measurement", x::MEASUREMENTS.to_vec());
+            section("baseline", x::BASELINES.to_vec());
+            print!("{s}");
+            println!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials");
+            ExitCode::SUCCESS
+        }
         Command::Explore { steps, out } => match kle3::explore_demo::compare(steps, &out) {
             Ok(text) => {
                 println!("{text}");

@@ -1,0 +1,913 @@
+//! Building an experiment from its file and running it (Algorithm 1 with a learner in the loop),
+//! with the baseline on the same seeds, trials in parallel, and the outputs.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use kle3_core::explore::{Component, Kle3Controller, Kle3Settings, Mode, SearchDomain};
+use kle3_core::gp::{Rbf, SparseGp};
+use kle3_core::linalg::diag;
+use kle3_core::{
+    EquilibriumPolicy, ImportanceMeasure, Learner, LearnerError, Observed, Plant, Prediction,
+    Vector,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+use serde_json::json;
+
+use super::registry::{self, lookup, SparseGpSpec};
+use super::spec::{ConfigError, ExperimentFile};
+
+/// One entry of the search domain.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainEntry {
+    /// State or control component name.
+    pub name: String,
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+/// `[coverage]`: the search domain, Σ (diagonal) and the μ⋆ weight R (diagonal).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoverageSpec {
+    /// Search-domain components and bounds.
+    pub domain: Vec<DomainEntry>,
+    /// Σ diagonal (one per domain component, or one for all). Default 0.1.
+    #[serde(default)]
+    pub sigma: Vec<f64>,
+    /// R for μ⋆, diagonal (one per control, or one for all). Default 1.
+    #[serde(default)]
+    pub r: Vec<f64>,
+}
+
+/// `[run]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunSpec {
+    /// Experiment name (output folder prefix). Default: the file's stem.
+    pub name: Option<String>,
+    /// Simulated duration [s]. Default 10.
+    pub duration: f64,
+    /// Seed of trial 0 (trial k uses seed + k). Default 0.
+    pub seed: u64,
+    /// Trials. Default 1.
+    pub trials: usize,
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        Self {
+            name: None,
+            duration: 10.0,
+            seed: 0,
+            trials: 1,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Measurement {
+    ShapeHeight {
+        component: usize,
+        amplitude: f64,
+        wavelength: f64,
+        noise: f64,
+    },
+    StateDerivative {
+        components: Vec<usize>,
+        noise: f64,
+    },
+}
+
+#[derive(Debug, Clone)]
+enum Baseline {
+    PolicyOnly,
+    Noise { fraction: f64 },
+}
+
+/// A loaded, validated experiment.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    file: ExperimentFile,
+    /// `[run]`.
+    pub run: RunSpec,
+    explore: Kle3Settings,
+    coverage: CoverageSpec,
+    learner: Option<(SparseGpSpec, Vec<Component>)>,
+    measurement: Option<Measurement>,
+    baseline: Baseline,
+}
+
+struct Trial {
+    world: Box<dyn Plant>,
+    x0: Vector,
+    policy: Box<dyn EquilibriumPolicy>,
+    controller: Kle3Controller,
+    measure: Box<dyn ImportanceMeasure>,
+    learner: Option<SparseGp<Rbf>>,
+}
+
+/// A learner that knows nothing (measures without a learner ignore it).
+struct NoLearner;
+impl Learner for NoLearner {
+    fn input_dim(&self) -> usize {
+        0
+    }
+    fn output_dim(&self) -> usize {
+        0
+    }
+    fn observe(&mut self, _: &Vector, _: &Vector) -> Result<Observed, LearnerError> {
+        Ok(Observed::Discarded)
+    }
+    fn predict(&self, _: &Vector) -> Prediction {
+        Prediction {
+            mean: Vector::zeros(0),
+            variance: Vector::zeros(0),
+        }
+    }
+    fn novelty(&self, _: &Vector) -> f64 {
+        1.0
+    }
+}
+
+fn component(dims: &kle3_core::Dims, name: &str) -> Option<Component> {
+    dims.state_names
+        .iter()
+        .position(|n| n == name)
+        .map(Component::State)
+        .or_else(|| {
+            dims.control_names
+                .iter()
+                .position(|n| n == name)
+                .map(Component::Control)
+        })
+}
+
+/// Why a run failed after validation.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The config was refused.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// An output could not be written.
+    #[error("writing {path}: {message}")]
+    Io { path: String, message: String },
+    /// The controller refused a state (e.g. the world produced NaN).
+    #[error("trial {trial}, t = {t:.3} s: {message}")]
+    Control {
+        trial: usize,
+        t: f64,
+        message: String,
+    },
+}
+
+/// Per-step record.
+#[derive(Debug, Clone)]
+pub struct StepRecord {
+    /// Time [s].
+    pub t: f64,
+    /// State.
+    pub x: Vec<f64>,
+    /// Control applied.
+    pub u: Vec<f64>,
+    /// Mode.
+    pub mode: Mode,
+    /// V(x).
+    pub v: f64,
+    /// MIG(τ), τ, λ, β, βλ of the current window (planning cycle).
+    pub mig: f64,
+    /// τ.
+    pub tau: f64,
+    /// λ.
+    pub lambda: f64,
+    /// β.
+    pub beta: f64,
+    /// βλ.
+    pub bound: f64,
+    /// The learner's smallest stored δ (NaN without a learner).
+    pub min_delta: f64,
+}
+
+/// One run (explore or baseline) of one trial.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Steps.
+    pub records: Vec<StepRecord>,
+    /// The learner's data-set CSV.
+    pub dataset_csv: String,
+    /// Summary numbers.
+    pub summary: serde_json::Value,
+}
+
+/// All trials: (explore, baseline) per trial.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// Per trial.
+    pub trials: Vec<(RunResult, RunResult)>,
+    /// Wall time [s].
+    pub wall_seconds: f64,
+}
+
+impl Experiment {
+    /// Loads and validates (builds every object once) an experiment file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        Self::from_file(ExperimentFile::load(path)?)
+    }
+
+    /// From parsed text.
+    pub fn from_file(file: ExperimentFile) -> Result<Self, ConfigError> {
+        let run: RunSpec = file.section("run")?;
+        if !(run.duration.is_finite() && run.duration > 0.0) {
+            return Err(file.error(
+                "run",
+                format!(
+                    "[run] duration = {}: expected a finite value > 0",
+                    run.duration
+                ),
+            ));
+        }
+        if run.trials == 0 {
+            return Err(file.error("run", "[run] trials = 0: expected at least 1".into()));
+        }
+        let explore: Kle3Settings = file.section("explore")?;
+        explore
+            .validate()
+            .map_err(|e| file.error("explore", format!("[explore] {e}")))?;
+        if !file.has("coverage") {
+            return Err(file.error(
+                "coverage",
+                "missing [coverage] (domain = [{ name = ..., lower = ..., upper = ... }])".into(),
+            ));
+        }
+        let coverage: CoverageSpec = file.section("coverage")?;
+        let mut me = Self {
+            file,
+            run,
+            explore,
+            coverage,
+            learner: None,
+            measurement: None,
+            baseline: Baseline::PolicyOnly,
+        };
+        // Build once to validate everything and resolve names against the plants.
+        let world = me.world()?;
+        let dims = world.0.dims().clone();
+        if let Some((kind, t)) = me.file.role("learner")? {
+            if kind != "sparse_gp" {
+                return Err(registry::unknown(
+                    &me.file,
+                    "learner",
+                    &kind,
+                    registry::LEARNERS.iter().map(|e| e.0),
+                ));
+            }
+            let spec: SparseGpSpec = me.file.params("learner", &kind, &t)?;
+            let comps = spec
+                .inputs
+                .iter()
+                .map(|n| {
+                    component(&dims, n)
+                        .ok_or_else(|| me.unknown_name("learner", "inputs", n, &dims))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            me.learner = Some((spec, comps));
+        }
+        if let Some((kind, t)) = me.file.role("measurement")? {
+            me.measurement = Some(me.measurement_spec(&kind, &t, &dims)?);
+        }
+        if let Some((kind, t)) = me.file.role("baseline")? {
+            me.baseline = match kind.as_str() {
+                "policy_only" => Baseline::PolicyOnly,
+                "noise" => {
+                    #[derive(Deserialize)]
+                    #[serde(deny_unknown_fields)]
+                    struct N {
+                        fraction: f64,
+                    }
+                    let n: N = me.file.params("baseline", &kind, &t)?;
+                    if !(n.fraction.is_finite() && (0.0..=1.0).contains(&n.fraction)) {
+                        return Err(me.file.error(
+                            "baseline",
+                            format!(
+                                "[baseline] fraction = {}: expected a value in [0, 1]",
+                                n.fraction
+                            ),
+                        ));
+                    }
+                    Baseline::Noise {
+                        fraction: n.fraction,
+                    }
+                }
+                _ => {
+                    return Err(registry::unknown(
+                        &me.file,
+                        "baseline",
+                        &kind,
+                        registry::BASELINES.iter().map(|e| e.0),
+                    ))
+                }
+            };
+        }
+        if me.learner.is_some() != me.measurement.is_some() {
+            return Err(me.file.error(
+                "learner",
+                "[learner] and [measurement] go together: give both or neither".into(),
+            ));
+        }
+        me.build_trial(0)?;
+        Ok(me)
+    }
+
+    fn unknown_name(
+        &self,
+        section: &str,
+        field: &str,
+        name: &str,
+        dims: &kle3_core::Dims,
+    ) -> ConfigError {
+        let all: Vec<&str> = dims
+            .state_names
+            .iter()
+            .chain(dims.control_names.iter())
+            .map(String::as_str)
+            .collect();
+        let hint = kle3_core::explore::closest(name, all.iter().copied())
+            .map(|c| format!(" (did you mean `{c}`?)"))
+            .unwrap_or_default();
+        self.file.error(section, format!("[{section}] {field}: `{name}` is not a state or control of the world{hint}; expected one of {}", all.join(", ")))
+    }
+
+    fn measurement_spec(
+        &self,
+        kind: &str,
+        t: &toml::Table,
+        dims: &kle3_core::Dims,
+    ) -> Result<Measurement, ConfigError> {
+        let f = &self.file;
+        let state = |n: &str| -> Result<usize, ConfigError> {
+            dims.state_names
+                .iter()
+                .position(|s| s == n)
+                .ok_or_else(|| self.unknown_name("measurement", "component", n, dims))
+        };
+        match kind {
+            "shape_height" => {
+                #[derive(Deserialize)]
+                #[serde(deny_unknown_fields)]
+                struct S {
+                    component: String,
+                    amplitude: f64,
+                    wavelength: f64,
+                    #[serde(default)]
+                    noise: f64,
+                }
+                let s: S = f.params("measurement", kind, t)?;
+                Ok(Measurement::ShapeHeight {
+                    component: state(&s.component)?,
+                    amplitude: s.amplitude,
+                    wavelength: s.wavelength,
+                    noise: s.noise,
+                })
+            }
+            "state_derivative" => {
+                #[derive(Deserialize)]
+                #[serde(deny_unknown_fields)]
+                struct S {
+                    components: Vec<String>,
+                    #[serde(default)]
+                    noise: f64,
+                }
+                let s: S = f.params("measurement", kind, t)?;
+                let components = s
+                    .components
+                    .iter()
+                    .map(|c| state(c))
+                    .collect::<Result<Vec<_>, _>>()?;
+                Ok(Measurement::StateDerivative {
+                    components,
+                    noise: s.noise,
+                })
+            }
+            _ => Err(registry::unknown(
+                f,
+                "measurement",
+                kind,
+                registry::MEASUREMENTS.iter().map(|e| e.0),
+            )),
+        }
+    }
+
+    fn world(&self) -> Result<registry::BuiltPlant, ConfigError> {
+        let (kind, t) = self.file.role("world")?.ok_or_else(|| {
+            self.file
+                .error("world", "missing [world] (the simulated robot)".into())
+        })?;
+        if kind == "linearized" {
+            return Err(self.file.error(
+                "world",
+                "[world] type \"linearized\" is only valid for [model]".into(),
+            ));
+        }
+        let b = lookup(&self.file, "world", &kind, registry::PLANTS)?;
+        b(&self.file, "world", &t, None)
+    }
+
+    fn build_trial(&self, trial: usize) -> Result<Trial, ConfigError> {
+        let f = &self.file;
+        let (world, x0) = self.world()?;
+        let model = match f.role("model")? {
+            None => self.world()?.0,
+            Some((kind, t)) => {
+                lookup(f, "model", &kind, registry::PLANTS)?(f, "model", &t, Some(world.as_ref()))?
+                    .0
+            }
+        };
+        if model.dims().nx != world.dims().nx || model.dims().nu != world.dims().nu {
+            return Err(f.error(
+                "model",
+                format!(
+                    "[model] has nx = {}, nu = {} but the world has {}, {}",
+                    model.dims().nx,
+                    model.dims().nu,
+                    world.dims().nx,
+                    world.dims().nu
+                ),
+            ));
+        }
+        let (pk, pt) = f
+            .role("policy")?
+            .ok_or_else(|| f.error("policy", "missing [policy] (the equilibrium policy)".into()))?;
+        let pb = lookup(f, "policy", &pk, registry::POLICIES)?;
+        let policy = pb(f, &pt, model.as_ref())?;
+        let policy2 = pb(f, &pt, model.as_ref())?;
+        let task = match f.role("task")? {
+            None => registry::TASKS[0].2(f, &toml::Table::new(), model.as_ref())?,
+            Some((k, t)) => lookup(f, "task", &k, registry::TASKS)?(f, &t, model.as_ref())?,
+        };
+        let measure = match f.role("measure")? {
+            None => Box::new(kle3_core::UniformImportance) as Box<dyn ImportanceMeasure>,
+            Some((k, t)) => lookup(f, "measure", &k, registry::MEASURES)?(f, &t)?,
+        };
+        let c = &self.coverage;
+        let names: Vec<(&str, f64, f64)> = c
+            .domain
+            .iter()
+            .map(|d| (d.name.as_str(), d.lower, d.upper))
+            .collect();
+        let domain = SearchDomain::new(model.dims(), &names)
+            .map_err(|e| f.error("coverage", format!("[coverage] domain: {e}")))?;
+        let d = domain.dim();
+        let sigma = match c.sigma.len() {
+            0 => vec![0.1; d],
+            1 => vec![c.sigma[0]; d],
+            _ => c.sigma.clone(),
+        };
+        if sigma.len() != d {
+            return Err(f.error(
+                "coverage",
+                format!(
+                    "[coverage] sigma: {} numbers given, expected {d} (one per domain component)",
+                    sigma.len()
+                ),
+            ));
+        }
+        let nu = model.dims().nu;
+        let r = match c.r.len() {
+            0 => vec![1.0; nu],
+            1 => vec![c.r[0]; nu],
+            _ => c.r.clone(),
+        };
+        if r.len() != nu {
+            return Err(f.error(
+                "coverage",
+                format!(
+                    "[coverage] r: {} numbers given, expected {nu} (one per control)",
+                    r.len()
+                ),
+            ));
+        }
+        let settings = Kle3Settings {
+            seed: self
+                .explore
+                .seed
+                .wrapping_add(self.run.seed)
+                .wrapping_add(trial as u64),
+            ..self.explore.clone()
+        };
+        let controller = Kle3Controller::new(
+            model,
+            policy,
+            task,
+            domain,
+            &diag(&sigma),
+            &diag(&r),
+            settings,
+        )
+        .map_err(|e| f.error("coverage", format!("controller: {e}")))?;
+        let learner = match &self.learner {
+            None => None,
+            Some((spec, _)) => {
+                let outputs = match &self.measurement {
+                    Some(Measurement::StateDerivative { components, .. }) => components.len(),
+                    _ => 1,
+                };
+                Some(spec.build(f, outputs)?)
+            }
+        };
+        Ok(Trial {
+            world,
+            x0,
+            policy: policy2,
+            controller,
+            measure,
+            learner,
+        })
+    }
+
+    fn truth(&self, x: &Vector, next: &Vector, dt: f64) -> Vector {
+        match &self.measurement {
+            Some(Measurement::ShapeHeight {
+                component,
+                amplitude,
+                wavelength,
+                ..
+            }) => Vector::from_element(
+                1,
+                amplitude * (2.0 * std::f64::consts::PI * next[*component] / wavelength).sin(),
+            ),
+            Some(Measurement::StateDerivative { components, .. }) => Vector::from_iterator(
+                components.len(),
+                components.iter().map(|&c| (next[c] - x[c]) / dt),
+            ),
+            None => Vector::zeros(0),
+        }
+    }
+
+    /// Runs one trial's explore (`explore = true`) or baseline run.
+    fn run_one(&self, trial: usize, explore: bool) -> Result<RunResult, RunError> {
+        let mut tr = self.build_trial(trial)?;
+        let seed = self.run.seed.wrapping_add(trial as u64);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
+        let dt = self.explore.dt;
+        let steps = (self.run.duration / dt).round() as usize;
+        let (nx, nu) = (tr.world.dims().nx, tr.world.dims().nu);
+        let bounds = tr.world.control_bounds().clone();
+        let lyap_v =
+            |p: &dyn EquilibriumPolicy, x: &Vector| p.lyapunov().map_or(f64::NAN, |l| l.value(x));
+        let mut x = tr.x0.clone();
+        let (mut u, mut next) = (Vector::zeros(nu), Vector::zeros(nx));
+        let comps: Vec<Component> = self
+            .learner
+            .as_ref()
+            .map(|l| l.1.clone())
+            .unwrap_or_default();
+        let dom: Vec<Component> = tr.controller.domain().components().to_vec();
+        let mut records = Vec::with_capacity(steps);
+        let started = Instant::now();
+        let mut windows = 0usize;
+        let mut max_bound = 0.0f64;
+        let mut z = Vector::zeros(comps.len());
+        let mut mu = Vector::zeros(nu);
+        for i in 0..steps {
+            let t = i as f64 * dt;
+            let (mode, mig, tau, lambda, beta, bound) = if explore {
+                let learner_ref: &dyn Learner = match &tr.learner {
+                    Some(g) => g,
+                    None => &NoLearner,
+                };
+                let measure = &tr.measure;
+                let policy = &tr.policy;
+                let xs = x.clone();
+                // Samples of the search domain → learner inputs: domain components from the sample,
+                // other states from the current state, controls from μ at that state.
+                let mut imp = |s: &[Vector], out: &mut [f64]| {
+                    if comps.is_empty() {
+                        measure.evaluate(learner_ref, s, out);
+                        return;
+                    }
+                    let zs: Vec<Vector> = s
+                        .iter()
+                        .map(|sj| {
+                            let mut xf = xs.clone();
+                            for (k, c) in dom.iter().enumerate() {
+                                if let Component::State(i) = c {
+                                    xf[*i] = sj[k];
+                                }
+                            }
+                            let mut uf = Vector::zeros(nu);
+                            policy.control(&xf, &mut uf);
+                            for (k, c) in dom.iter().enumerate() {
+                                if let Component::Control(i) = c {
+                                    uf[*i] = sj[k];
+                                }
+                            }
+                            Vector::from_iterator(
+                                comps.len(),
+                                comps.iter().map(|c| match c {
+                                    Component::State(i) => xf[*i],
+                                    Component::Control(i) => uf[*i],
+                                }),
+                            )
+                        })
+                        .collect();
+                    measure.evaluate(learner_ref, &zs, out);
+                };
+                let d =
+                    tr.controller
+                        .step(t, &x, &mut imp, &mut u)
+                        .map_err(|e| RunError::Control {
+                            trial,
+                            t,
+                            message: e.to_string(),
+                        })?;
+                if d.planned && d.lambda > 0.0 {
+                    windows += 1;
+                    max_bound = max_bound.max(d.bound);
+                }
+                (d.mode, d.mig_tau, d.tau, d.lambda, d.beta, d.bound)
+            } else {
+                tr.policy.control(&x, &mut u);
+                if let Baseline::Noise { fraction } = self.baseline {
+                    for k in 0..nu {
+                        let range = bounds.upper[k] - bounds.lower[k];
+                        if range.is_finite() {
+                            u[k] += fraction * 0.5 * range * rng.random_range(-1.0..1.0);
+                        }
+                    }
+                    bounds.clamp(&mut u);
+                }
+                (Mode::Equilibrium, 0.0, f64::NAN, 0.0, 0.0, 0.0)
+            };
+            tr.world.step(&x, &u, dt, &mut next);
+            if !next.iter().all(|v| v.is_finite()) {
+                return Err(RunError::Control {
+                    trial,
+                    t,
+                    message: "the world's state became non-finite".into(),
+                });
+            }
+            if let Some(g) = tr.learner.as_mut() {
+                let mut y = self.truth(&x, &next, dt);
+                let noise = match &self.measurement {
+                    Some(Measurement::ShapeHeight { noise, .. })
+                    | Some(Measurement::StateDerivative { noise, .. }) => *noise,
+                    None => 0.0,
+                };
+                for v in y.iter_mut() {
+                    *v += noise * rng.random_range(-1.0..1.0);
+                }
+                tr.policy.control(&next, &mut mu);
+                for (k, c) in comps.iter().enumerate() {
+                    z[k] = match c {
+                        Component::State(i) => next[*i],
+                        Component::Control(i) => u[*i],
+                    };
+                }
+                let _ = g.add(&z, &y);
+                tr.measure.observe(&z, &y);
+            }
+            let min_delta = tr
+                .learner
+                .as_ref()
+                .and_then(|g| g.min_stored_delta())
+                .map_or(f64::NAN, |v| v.1);
+            records.push(StepRecord {
+                t,
+                x: x.iter().copied().collect(),
+                u: u.iter().copied().collect(),
+                mode,
+                v: lyap_v(tr.policy.as_ref(), &x),
+                mig,
+                tau,
+                lambda,
+                beta,
+                bound,
+                min_delta,
+            });
+            std::mem::swap(&mut x, &mut next);
+        }
+        let wall = started.elapsed().as_secs_f64();
+        // Summary: coverage of the first domain component, the shape RMSE, V.
+        let c0 = &self.coverage.domain[0];
+        let comp0 = dom[0];
+        let sigma0 = self.coverage.sigma.first().copied().unwrap_or(0.1).sqrt();
+        let grid: Vec<f64> = (0..201)
+            .map(|k| c0.lower + (c0.upper - c0.lower) * k as f64 / 200.0)
+            .collect();
+        let visited: Vec<f64> = records
+            .iter()
+            .map(|r| match comp0 {
+                Component::State(i) => r.x[i],
+                Component::Control(i) => r.u[i],
+            })
+            .collect();
+        let covered = grid
+            .iter()
+            .filter(|g| visited.iter().any(|v| (*v - **g).abs() <= 2.0 * sigma0))
+            .count() as f64
+            / grid.len() as f64;
+        let rmse = match (&self.measurement, &tr.learner) {
+            (
+                Some(Measurement::ShapeHeight {
+                    component,
+                    amplitude,
+                    wavelength,
+                    ..
+                }),
+                Some(g),
+            ) if comps == [Component::State(*component)] => {
+                let e2: f64 = grid
+                    .iter()
+                    .map(|s| {
+                        let truth = amplitude * (2.0 * std::f64::consts::PI * s / wavelength).sin();
+                        (g.predict(&Vector::from_element(1, *s)).mean[0] - truth).powi(2)
+                    })
+                    .sum::<f64>()
+                    / grid.len() as f64;
+                Some(e2.sqrt())
+            }
+            _ => None,
+        };
+        let max_v = records
+            .iter()
+            .map(|r| r.v)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut dataset_csv = Vec::new();
+        if let Some(g) = &tr.learner {
+            let names: Vec<String> = self
+                .learner
+                .as_ref()
+                .map(|l| l.0.inputs.clone())
+                .unwrap_or_default();
+            g.dataset()
+                .write_csv(&mut dataset_csv, Some(&names), None)
+                .map_err(|e| RunError::Io {
+                    path: "dataset".into(),
+                    message: e.to_string(),
+                })?;
+        }
+        let summary = json!({
+            "trial": trial, "seed": seed, "mode": if explore { "kl_e3" } else { "baseline" },
+            "steps": steps, "windows": windows, "max_bound": max_bound, "max_v": max_v,
+            "final_v": records.last().map_or(f64::NAN, |r| r.v),
+            "coverage": covered, "rmse": rmse,
+            "dataset_size": tr.learner.as_ref().map_or(0, |g| g.len()),
+            "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_delta()).map(|v| v.1),
+            "wall_seconds": wall,
+        });
+        Ok(RunResult {
+            records,
+            dataset_csv: String::from_utf8(dataset_csv).unwrap_or_default(),
+            summary,
+        })
+    }
+
+    /// Runs every trial (in parallel) and its baseline; `trials`/`seed` override `[run]`.
+    pub fn run(&self, trials: Option<usize>, seed: Option<u64>) -> Result<Report, RunError> {
+        let mut me = self.clone();
+        if let Some(t) = trials {
+            me.run.trials = t.max(1);
+        }
+        if let Some(s) = seed {
+            me.run.seed = s;
+        }
+        let started = Instant::now();
+        let n = me.run.trials;
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |v| v.get())
+            .min(n);
+        let mut out: Vec<Option<Result<(RunResult, RunResult), RunError>>> =
+            (0..n).map(|_| None).collect();
+        std::thread::scope(|scope| {
+            let chunks: Vec<Vec<usize>> = (0..threads)
+                .map(|t| (0..n).filter(|k| k % threads == t).collect())
+                .collect();
+            let handles: Vec<_> = chunks
+                .into_iter()
+                .map(|ks| {
+                    let me = &me;
+                    scope.spawn(move || {
+                        ks.into_iter()
+                            .map(|k| {
+                                (
+                                    k,
+                                    me.run_one(k, true)
+                                        .and_then(|a| me.run_one(k, false).map(|b| (a, b))),
+                                )
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            for h in handles {
+                for (k, r) in h.join().expect("trial thread panicked") {
+                    out[k] = Some(r);
+                }
+            }
+        });
+        let trials = out
+            .into_iter()
+            .map(|r| r.expect("every trial ran"))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Report {
+            trials,
+            wall_seconds: started.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// The file.
+    pub fn file(&self) -> &ExperimentFile {
+        &self.file
+    }
+
+    /// The default output folder: runs/<name>-<unix seconds>.
+    pub fn default_out(&self) -> PathBuf {
+        let name = self.run.name.clone().unwrap_or_else(|| {
+            self.file
+                .path
+                .file_stem()
+                .map_or("experiment".into(), |s| s.to_string_lossy().into_owned())
+        });
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        PathBuf::from("runs").join(format!("{name}-{secs}"))
+    }
+
+    /// Writes config.toml, trajectory.csv (trial 0), baseline.csv, dataset.csv and summary.json.
+    pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<(), RunError> {
+        let io = |p: &Path| {
+            let path = p.display().to_string();
+            move |e: std::io::Error| RunError::Io {
+                path: path.clone(),
+                message: e.to_string(),
+            }
+        };
+        std::fs::create_dir_all(out).map_err(io(out))?;
+        std::fs::write(
+            out.join("config.toml"),
+            format!(
+                "# resolved from {}\n{}",
+                self.file.path.display(),
+                self.file.text
+            ),
+        )
+        .map_err(io(out))?;
+        let (dims_s, dims_c) = {
+            let (w, _) = self.world()?;
+            (w.dims().state_names.clone(), w.dims().control_names.clone())
+        };
+        let (a, b) = &report.trials[0];
+        for (name, r) in [("trajectory.csv", a), ("baseline.csv", b)] {
+            let path = out.join(name);
+            let mut w = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io(&path))?);
+            writeln!(
+                w,
+                "t,{},{},mode,V,MIG,tau,lambda,beta,bound,min_delta",
+                dims_s.join(","),
+                dims_c.join(",")
+            )
+            .map_err(io(&path))?;
+            for rec in &r.records {
+                let xs: Vec<String> = rec.x.iter().map(|v| format!("{v:.6e}")).collect();
+                let us: Vec<String> = rec.u.iter().map(|v| format!("{v:.6e}")).collect();
+                writeln!(
+                    w,
+                    "{:.4},{},{},{},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{:.6e},{:.6e}",
+                    rec.t,
+                    xs.join(","),
+                    us.join(","),
+                    rec.mode.as_str(),
+                    rec.v,
+                    rec.mig,
+                    rec.tau,
+                    rec.lambda,
+                    rec.beta,
+                    rec.bound,
+                    rec.min_delta
+                )
+                .map_err(io(&path))?;
+            }
+            w.flush().map_err(io(&path))?;
+        }
+        std::fs::write(out.join("dataset.csv"), &a.dataset_csv).map_err(io(out))?;
+        let summary = json!({
+            "experiment": self.file.path.display().to_string(),
+            "kle3_version": kle3_core::VERSION,
+            "trials": report.trials.iter().map(|(a, b)| json!({"kl_e3": a.summary, "baseline": b.summary})).collect::<Vec<_>>(),
+            "wall_seconds": report.wall_seconds,
+        });
+        std::fs::write(
+            out.join("summary.json"),
+            serde_json::to_string_pretty(&summary).expect("serialisable"),
+        )
+        .map_err(io(out))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,227 @@
+//! Reading experiment files: TOML sections with their locations, typed role tables
+//! (`{ type = "...", ...params }`), and errors that name the file, line, column and field.
+
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use toml::{Spanned, Table, Value};
+
+/// A config error: file, position, the section and field, and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}:{line}:{column}: {message}")]
+pub struct ConfigError {
+    /// The config file.
+    pub file: String,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
+    /// What is wrong (names the section and field).
+    pub message: String,
+}
+
+/// A parsed experiment file: its sections with their positions.
+#[derive(Debug, Clone)]
+pub struct ExperimentFile {
+    /// The path.
+    pub path: PathBuf,
+    /// The text.
+    pub text: String,
+    root: Table,
+    spans: Vec<(String, std::ops::Range<usize>)>,
+}
+
+/// The sections an experiment file may have.
+pub const SECTIONS: [&str; 12] = [
+    "world",
+    "model",
+    "policy",
+    "task",
+    "coverage",
+    "explore",
+    "learner",
+    "measure",
+    "measurement",
+    "baseline",
+    "run",
+    "plugins",
+];
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before
+        .rfind('\n')
+        .map_or(before.len(), |i| before.len() - i - 1)
+        + 1;
+    (line, column)
+}
+
+/// Adds " (did you mean `x`?)" to serde's "unknown field `a`, expected one of `b`, `c`" and
+/// "unknown variant" messages.
+pub fn with_hint(message: &str) -> String {
+    let grab = |s: &str| -> Vec<String> {
+        s.split('`')
+            .skip(1)
+            .step_by(2)
+            .map(str::to_string)
+            .collect()
+    };
+    if let Some(pos) = message.find("expected one of") {
+        let names = grab(&message[..pos]);
+        let candidates = grab(&message[pos..]);
+        if let Some(bad) = names.first() {
+            if let Some(c) = kle3_core::explore::closest(bad, candidates.iter().map(String::as_str))
+            {
+                return format!("{message} (did you mean `{c}`?)");
+            }
+        }
+    }
+    message.to_string()
+}
+
+impl ExperimentFile {
+    /// Reads and parses `path`.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: file.clone(),
+            line: 1,
+            column: 1,
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses experiment text; `path` names it and anchors relative paths.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let spanned: Table = toml::from_str(text).map_err(|e: toml::de::Error| {
+            let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
+            ConfigError {
+                file: file.clone(),
+                line,
+                column,
+                message: e.message().to_string(),
+            }
+        })?;
+        // Positions of every top-level section, from a second parse with spans.
+        let with_spans: std::collections::BTreeMap<Spanned<String>, Spanned<Value>> =
+            toml::from_str(text).map_err(|e: toml::de::Error| ConfigError {
+                file: file.clone(),
+                line: 1,
+                column: 1,
+                message: e.message().to_string(),
+            })?;
+        let spans: Vec<(String, std::ops::Range<usize>)> = with_spans
+            .keys()
+            .map(|k| (k.get_ref().clone(), k.span()))
+            .collect();
+        let me = Self {
+            path: path.to_path_buf(),
+            text: text.to_string(),
+            root: spanned,
+            spans,
+        };
+        for key in me.root.keys() {
+            if !SECTIONS.contains(&key.as_str()) {
+                let hint = kle3_core::explore::closest(key, SECTIONS.iter().copied())
+                    .map(|c| format!(" (did you mean `[{c}]`?)"))
+                    .unwrap_or_default();
+                return Err(me.error(
+                    key,
+                    format!(
+                        "unknown section `[{key}]`{hint}; expected one of {}",
+                        SECTIONS.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(me)
+    }
+
+    /// An error located at section `section`.
+    pub fn error(&self, section: &str, message: String) -> ConfigError {
+        let offset = self
+            .spans
+            .iter()
+            .find(|(k, _)| k == section)
+            .map_or(0, |(_, s)| s.start);
+        let (line, column) = line_col(&self.text, offset);
+        ConfigError {
+            file: self.path.display().to_string(),
+            line,
+            column,
+            message,
+        }
+    }
+
+    /// The section's table, if present.
+    pub fn table(&self, section: &str) -> Option<&Table> {
+        self.root.get(section).and_then(Value::as_table)
+    }
+
+    /// Whether a section is present.
+    pub fn has(&self, section: &str) -> bool {
+        self.root.contains_key(section)
+    }
+
+    /// Deserializes a whole section (missing: the type's default).
+    pub fn section<T: DeserializeOwned + Default>(&self, section: &str) -> Result<T, ConfigError> {
+        match self.root.get(section) {
+            None => Ok(T::default()),
+            Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
+                self.error(section, format!("[{section}]: {}", with_hint(e.message())))
+            }),
+        }
+    }
+
+    /// A role section `{ type = "...", ... }`: its type and the remaining parameters.
+    pub fn role(&self, section: &str) -> Result<Option<(String, Table)>, ConfigError> {
+        let Some(v) = self.root.get(section) else {
+            return Ok(None);
+        };
+        let Some(t) = v.as_table() else {
+            return Err(self.error(
+                section,
+                format!("[{section}] must be a table with a `type` key"),
+            ));
+        };
+        let mut t = t.clone();
+        match t.remove("type") {
+            Some(Value::String(s)) => Ok(Some((s, t))),
+            Some(other) => Err(self.error(
+                section,
+                format!("[{section}] type = {other}: expected a string"),
+            )),
+            None => Err(self.error(section, format!("[{section}] needs `type = \"...\"`"))),
+        }
+    }
+
+    /// Deserializes role parameters, naming the section and type in errors.
+    pub fn params<T: DeserializeOwned>(
+        &self,
+        section: &str,
+        kind: &str,
+        table: &Table,
+    ) -> Result<T, ConfigError> {
+        Value::Table(table.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                self.error(
+                    section,
+                    format!("[{section}] type \"{kind}\": {}", with_hint(e.message())),
+                )
+            })
+    }
+
+    /// A path given in the file, resolved against the file's folder.
+    pub fn resolve(&self, p: &str) -> PathBuf {
+        let p = Path::new(p);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.path.parent().unwrap_or(Path::new(".")).join(p)
+        }
+    }
+}

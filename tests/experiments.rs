@@ -1,0 +1,284 @@
+//! Experiment files: every shipped config validates and runs, producing every output; malformed
+//! configs give the expected message with its location.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use kle3::experiment::{Experiment, ExperimentFile};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn every_shipped_config_validates_and_runs_with_every_output() {
+    let mut n = 0;
+    for entry in std::fs::read_dir(root().join("examples")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        n += 1;
+        let exp = Experiment::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let out = std::env::temp_dir().join(format!(
+            "kle3-exp-{}-{}",
+            std::process::id(),
+            path.file_stem().unwrap().to_string_lossy()
+        ));
+        let report = exp
+            .run(Some(1), Some(1))
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        exp.write_outputs(&report, &out).unwrap();
+        for f in [
+            "config.toml",
+            "trajectory.csv",
+            "baseline.csv",
+            "dataset.csv",
+            "summary.json",
+        ] {
+            assert!(out.join(f).exists(), "{}: {f} missing", path.display());
+        }
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        assert_eq!(header[0], "t");
+        assert!(
+            header.ends_with(&[
+                "mode",
+                "V",
+                "MIG",
+                "tau",
+                "lambda",
+                "beta",
+                "bound",
+                "min_delta"
+            ]),
+            "{header:?}"
+        );
+        let width = header.len();
+        assert!(
+            csv.lines().skip(1).all(|l| l.split(',').count() == width),
+            "ragged CSV"
+        );
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["trials"].as_array().unwrap().len(), 1);
+        assert_eq!(s["trials"][0]["kl_e3"]["mode"], "kl_e3");
+        assert!(s["trials"][0]["baseline"]["steps"].as_u64().unwrap() > 0);
+        std::fs::remove_dir_all(&out).ok();
+    }
+    assert!(n >= 2, "shipped configs: {n}");
+}
+
+#[test]
+fn point_coverage_beats_its_baseline_and_trials_are_deterministic() {
+    let exp = Experiment::load(&root().join("examples/point_coverage.toml")).unwrap();
+    let a = exp.run(Some(2), Some(5)).unwrap();
+    let b = exp.run(Some(2), Some(5)).unwrap();
+    for k in 0..2 {
+        let (e, base) = &a.trials[k];
+        assert!(
+            e.summary["coverage"].as_f64().unwrap()
+                > base.summary["coverage"].as_f64().unwrap() + 0.3
+        );
+        assert_eq!(
+            e.records.last().unwrap().x,
+            b.trials[k].0.records.last().unwrap().x,
+            "same seed, same run"
+        );
+    }
+}
+
+#[test]
+fn state_columns_use_the_urdf_joint_names() {
+    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
+        .unwrap()
+        .replace("type = \"cart_double_pendulum\"\nforce_limit = 100.0\ninitial_state = [0.0, 0.02, -0.01, 0.0, 0.0, 0.0]", "type = \"urdf\"\nfile = \"../robots/urdf/cart_double_pendulum.urdf\"\nconfig = \"../robots/urdf/cart_double_pendulum.toml\"\ninitial_state = [0.0, 0.02, -0.03, 0.0, 0.0, 0.0]")
+        .replace("domain = [{ name = \"x\"", "domain = [{ name = \"cart_slider\"")
+        .replace("inputs = [\"x\"]", "inputs = [\"cart_slider\"]")
+        .replace("component = \"x\"", "component = \"cart_slider\"")
+        .replace("duration = 20.0", "duration = 1.0");
+    let file = ExperimentFile::parse(&text, &root().join("examples/urdf_cdp.toml")).unwrap();
+    let exp = Experiment::from_file(file).unwrap_or_else(|e| panic!("{e}"));
+    let report = exp.run(None, None).unwrap();
+    let out = std::env::temp_dir().join(format!("kle3-urdf-{}", std::process::id()));
+    exp.write_outputs(&report, &out).unwrap();
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert!(csv.starts_with("t,cart_slider,pole1_hinge,pole2_hinge,cart_slider_dot,pole1_hinge_dot,pole2_hinge_dot,cart_slider,mode"), "{}", csv.lines().next().unwrap());
+    std::fs::remove_dir_all(&out).ok();
+}
+
+fn err(text: &str) -> String {
+    let p = root().join("examples/bad.toml");
+    match ExperimentFile::parse(text, &p).and_then(Experiment::from_file) {
+        Ok(_) => panic!("must be refused:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+const GOOD: &str = r#"
+[world]
+type = "point_mass"
+dims = 2
+accel_limit = 4.0
+
+[policy]
+type = "lqr"
+q = [10.0, 10.0, 10.0, 10.0]
+r = [1.0, 1.0]
+
+[coverage]
+domain = [{ name = "x", lower = -1.0, upper = 1.0 }]
+sigma = [0.02]
+
+[run]
+duration = 1.0
+"#;
+
+#[test]
+fn the_reference_config_is_valid() {
+    let p = root().join("examples/bad.toml");
+    Experiment::from_file(ExperimentFile::parse(GOOD, &p).unwrap()).unwrap();
+}
+
+fn located(msg: &str, line: usize) {
+    let prefix = format!("{}:{line}:", root().join("examples/bad.toml").display());
+    assert!(
+        msg.starts_with(&prefix),
+        "expected location {prefix} in: {msg}"
+    );
+}
+
+#[test]
+fn malformed_configs_name_file_line_field_and_expectation() {
+    // 1. bad TOML
+    let e = err("[world\ntype = 1");
+    assert!(e.contains("bad.toml:1:"), "{e}");
+    // 2. misspelt key in a role
+    let e = err(&GOOD.replace("accel_limit", "accel_limt"));
+    located(&e, 2);
+    assert!(
+        e.contains("[world] type \"point_mass\": unknown field `accel_limt`")
+            && e.contains("did you mean `accel_limit`?"),
+        "{e}"
+    );
+    // 3. unknown type
+    let e = err(&GOOD.replace("type = \"point_mass\"", "type = \"pointmass\""));
+    assert!(
+        e.contains("[world] type = \"pointmass\": unknown type (did you mean `point_mass`?)"),
+        "{e}"
+    );
+    // 4. wrong vector length
+    let e = err(&GOOD.replace("q = [10.0, 10.0, 10.0, 10.0]", "q = [10.0, 10.0]"));
+    located(&e, 7);
+    assert!(e.contains("[policy] q: 2 numbers given, expected 4"), "{e}");
+    // 5. non-SPD matrix
+    let e = err(&GOOD.replace("sigma = [0.02]", "sigma = [-0.02]"));
+    assert!(
+        e.contains("Σ (coverage sigma) is not positive definite"),
+        "{e}"
+    );
+    // 6. missing URDF
+    let e = err(&GOOD.replace(
+        "type = \"point_mass\"\ndims = 2\naccel_limit = 4.0",
+        "type = \"urdf\"\nfile = \"no_such.urdf\"",
+    ));
+    assert!(e.contains("no_such.urdf: cannot read"), "{e}");
+    // 7. unknown section
+    let e = err(&format!("{GOOD}\n[explre]\nseed = 1\n"));
+    assert!(
+        e.contains("unknown section `[explre]` (did you mean `[explore]`?)"),
+        "{e}"
+    );
+    // 8. unknown domain component
+    let e = err(&GOOD.replace("name = \"x\"", "name = \"xx\""));
+    assert!(
+        e.contains("[coverage] domain: search domain: `xx` is not a state or control")
+            && e.contains("did you mean `x`?"),
+        "{e}"
+    );
+    // 9. missing [world]
+    let e = err(&GOOD.replace(
+        "[world]\ntype = \"point_mass\"\ndims = 2\naccel_limit = 4.0",
+        "",
+    ));
+    assert!(e.contains("missing [world]"), "{e}");
+    // 10. a setting out of range
+    let e = err(&format!("{GOOD}\n[explore]\nomega = 2.0\n"));
+    assert!(
+        e.contains("[explore] setting `omega` = 2: expected a value in (0, 1)"),
+        "{e}"
+    );
+    // 11. misspelt explore setting
+    let e = err(&format!("{GOOD}\n[explore]\nkl_wieght = 2.0\n"));
+    assert!(
+        e.contains("unknown field `kl_wieght`") && e.contains("did you mean `kl_weight`?"),
+        "{e}"
+    );
+    // 12. learner input that does not exist
+    let e = err(&format!("{GOOD}\n[learner]\ntype = \"sparse_gp\"\ninputs = [\"z\"]\nlengthscales = [0.2]\nsignal_variance = 1.0\nnoise_variance = 1e-3\nbudget = 10\n"));
+    assert!(
+        e.contains("[learner] inputs: `z` is not a state or control of the world"),
+        "{e}"
+    );
+    // 13. a learner without a measurement
+    let e = err(&format!("{GOOD}\n[learner]\ntype = \"sparse_gp\"\ninputs = [\"x\"]\nlengthscales = [0.2]\nsignal_variance = 1.0\nnoise_variance = 1e-3\nbudget = 10\n"));
+    assert!(e.contains("[learner] and [measurement] go together"), "{e}");
+    // 14. the paper's zero cart weight: the LQR error reaches the user with its location
+    let e = err(&GOOD.replace(
+        "q = [10.0, 10.0, 10.0, 10.0]",
+        "q = [0.0, 10.0, 10.0, 10.0]",
+    ));
+    assert!(
+        e.contains("[policy] lqr: no stabilising LQR solution"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cli_run_validate_and_list() {
+    let bin = env!("CARGO_BIN_EXE_kle3");
+    let out = Command::new(bin)
+        .args(["validate"])
+        .arg(root().join("examples/point_coverage.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("valid"));
+    let out = Command::new(bin).arg("list").output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    for t in [
+        "point_mass",
+        "urdf",
+        "lqr",
+        "linear_independence",
+        "sparse_gp",
+        "shape_height",
+        "noise",
+    ] {
+        assert!(text.contains(t), "list lacks {t}");
+    }
+    let dir = std::env::temp_dir().join(format!("kle3-cli-run-{}", std::process::id()));
+    let out = Command::new(bin)
+        .args(["run"])
+        .arg(root().join("examples/point_coverage.toml"))
+        .args(["--trials", "2", "--seed", "1", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["trials"].as_array().unwrap().len(), 2);
+    std::fs::remove_dir_all(&dir).ok();
+    let out = Command::new(bin)
+        .args(["run", "no/such.toml"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such.toml:1:1: cannot read"));
+    let _ = Path::new(".");
+}
