@@ -140,3 +140,11 @@ fn inverted_bounds_are_refused() {
     let e = Bounds::new(Vector::from_vec(vec![1.0]), Vector::from_vec(vec![-1.0])).unwrap_err();
     assert_eq!(e.to_string(), "bounds[0] is inverted: lower 1 > upper -1");
 }
+
+#[test]
+fn a_tiny_positive_weight_on_a_free_mode_is_accepted() {
+    // Regression: the detectability pre-check once refused q = 1e-6 on a free integrator.
+    let (a, b, _, r) = di();
+    let sol = solve_care(&a, &b, &diag(&[1e-6, 1.0]), &r).unwrap();
+    assert!(sol.closed_loop < 0.0 && sol.residual < 1e-10);
+}

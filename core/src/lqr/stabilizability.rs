@@ -100,8 +100,10 @@ pub(crate) fn unobservable_among(
     let scale = a.amax().max(q.amax()).max(1.0);
     for l in eigenvalues {
         if region.margin(*l).abs() <= 1e-7 * scale {
+            // Tight: this check runs before solving and must not refuse a tiny but positive
+            // weight (1e-6 on a free cart position is a legitimate design); rounding-level only.
             let sigma = pbh_sigma(a, q, *l, false);
-            if sigma <= PBH_RTOL * scale * 1e3 {
+            if sigma <= 1e-12 * scale {
                 return Some((*l, sigma));
             }
         }
