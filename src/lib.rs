@@ -13,6 +13,7 @@ pub mod demo;
 pub mod experiment;
 pub mod explore_demo;
 pub mod inspect;
+pub mod plots;
 
 pub use kle3_core;
 pub use kle3_robots;

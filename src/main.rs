@@ -67,6 +67,17 @@ enum Command {
     },
     /// Every type of every role, with its parameters.
     List,
+    /// Time the control cycle an experiment file describes: median and p90 in µs.
+    Bench {
+        /// The experiment (TOML).
+        config: PathBuf,
+        /// Planning cycles to time.
+        #[arg(long, default_value_t = 2000)]
+        cycles: usize,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
     /// ABA accelerations and Jacobians at a state (zeros by default).
     Inspect {
@@ -101,7 +112,15 @@ fn main() -> ExitCode {
         } => {
             let result = kle3::experiment::Experiment::load(&config).map_err(|e| e.to_string()).and_then(|exp| {
                 let out = out.unwrap_or_else(|| exp.default_out());
-                let report = exp.run(trials, seed).map_err(|e| e.to_string())?;
+                // Ctrl-C stops the trials at the next step; what ran is written as usual.
+                let _ = ctrlc::set_handler(|| kle3::experiment::INTERRUPT.store(true, std::sync::atomic::Ordering::Relaxed));
+                let n = trials.unwrap_or(exp.run.trials).max(1);
+                let bar = indicatif::ProgressBar::new((2 * n * exp.steps()) as u64);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps ({eta} left)").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                let report = exp.run_with(trials, seed, &|| bar.inc(1)).map_err(|e| e.to_string())?;
+                bar.finish_and_clear();
                 exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
                 let (a, b) = &report.trials[0];
                 Ok(format!(
@@ -117,6 +136,37 @@ fn main() -> ExitCode {
             match result {
                 Ok(text) => {
                     println!("{text}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Bench {
+            config,
+            cycles,
+            json,
+        } => {
+            let r = kle3::experiment::Experiment::load(&config)
+                .map_err(|e| e.to_string())
+                .and_then(|exp| exp.bench_cycles(cycles.max(1)).map_err(|e| e.to_string()));
+            match r {
+                Ok(t) => {
+                    let (med, p90) = (t[t.len() / 2], t[(t.len() * 9 / 10).min(t.len() - 1)]);
+                    if json {
+                        println!(
+                            "{}",
+                            serde_json::json!({"config": config.display().to_string(), "cycles": t.len(), "median_us": med, "p90_us": p90})
+                        );
+                    } else {
+                        println!(
+                            "{}: {} planning cycles, median {med:.1} µs, p90 {p90:.1} µs",
+                            config.display(),
+                            t.len()
+                        );
+                    }
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

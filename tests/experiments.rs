@@ -282,3 +282,64 @@ fn cli_run_validate_and_list() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no/such.toml:1:1: cannot read"));
     let _ = Path::new(".");
 }
+
+#[test]
+fn bench_reports_median_and_p90() {
+    let out = Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .args(["bench"])
+        .arg(root().join("examples/point_coverage.toml"))
+        .args(["--cycles", "50", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["cycles"], 50);
+    assert!(
+        v["median_us"].as_f64().unwrap() > 0.0
+            && v["p90_us"].as_f64().unwrap() >= v["median_us"].as_f64().unwrap()
+    );
+}
+
+#[test]
+fn ctrl_c_leaves_flushed_valid_outputs() {
+    let dir = std::env::temp_dir().join(format!("kle3-int-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("long.toml");
+    let text = std::fs::read_to_string(root().join("examples/point_coverage.toml"))
+        .unwrap()
+        .replace("duration = 40.0", "duration = 100000.0");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .arg("run")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let code = child.wait().unwrap();
+    assert!(
+        code.success(),
+        "the run ends normally after Ctrl-C: {code:?}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["trials"][0]["kl_e3"]["interrupted"], true);
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let width = csv.lines().next().unwrap().split(',').count();
+    assert!(
+        csv.lines().count() > 10 && csv.lines().all(|l| l.split(',').count() == width),
+        "complete rows only"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

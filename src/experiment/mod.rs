@@ -8,5 +8,6 @@ mod spec;
 pub use registry::{BASELINES, LEARNERS, MEASUREMENTS, MEASURES, PLANTS, POLICIES, TASKS};
 pub use runner::{
     CoverageSpec, DomainEntry, Experiment, Report, RunError, RunResult, RunSpec, StepRecord,
+    INTERRUPT,
 };
 pub use spec::{with_hint, ConfigError, ExperimentFile, SECTIONS};

@@ -20,6 +20,10 @@ use serde_json::json;
 use super::registry::{self, lookup, SparseGpSpec};
 use super::spec::{ConfigError, ExperimentFile};
 
+/// Set (e.g. by a Ctrl-C handler) to stop running trials at the next step; what ran is kept and
+/// written, and the summary says `"interrupted": true`.
+pub static INTERRUPT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// One entry of the search domain.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -550,7 +554,12 @@ impl Experiment {
     }
 
     /// Runs one trial's explore (`explore = true`) or baseline run.
-    fn run_one(&self, trial: usize, explore: bool) -> Result<RunResult, RunError> {
+    fn run_one(
+        &self,
+        trial: usize,
+        explore: bool,
+        on_step: &(dyn Fn() + Sync),
+    ) -> Result<RunResult, RunError> {
         let mut tr = self.build_trial(trial)?;
         let seed = self.run.seed.wrapping_add(trial as u64);
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
@@ -574,7 +583,13 @@ impl Experiment {
         let mut max_bound = 0.0f64;
         let mut z = Vector::zeros(comps.len());
         let mut mu = Vector::zeros(nu);
+        let mut interrupted = false;
         for i in 0..steps {
+            if INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
+                interrupted = true;
+                break;
+            }
+            on_step();
             let t = i as f64 * dt;
             let (mode, mig, tau, lambda, beta, bound) = if explore {
                 let learner_ref: &dyn Learner = match &tr.learner {
@@ -760,6 +775,7 @@ impl Experiment {
             "dataset_size": tr.learner.as_ref().map_or(0, |g| g.len()),
             "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_delta()).map(|v| v.1),
             "wall_seconds": wall,
+            "interrupted": interrupted,
         });
         Ok(RunResult {
             records,
@@ -770,6 +786,21 @@ impl Experiment {
 
     /// Runs every trial (in parallel) and its baseline; `trials`/`seed` override `[run]`.
     pub fn run(&self, trials: Option<usize>, seed: Option<u64>) -> Result<Report, RunError> {
+        self.run_with(trials, seed, &|| {})
+    }
+
+    /// Steps per trial run (explore or baseline).
+    pub fn steps(&self) -> usize {
+        (self.run.duration / self.explore.dt).round() as usize
+    }
+
+    /// [`Self::run`] calling `on_step` once per simulated step of every run (for progress).
+    pub fn run_with(
+        &self,
+        trials: Option<usize>,
+        seed: Option<u64>,
+        on_step: &(dyn Fn() + Sync),
+    ) -> Result<Report, RunError> {
         let mut me = self.clone();
         if let Some(t) = trials {
             me.run.trials = t.max(1);
@@ -797,8 +828,9 @@ impl Experiment {
                             .map(|k| {
                                 (
                                     k,
-                                    me.run_one(k, true)
-                                        .and_then(|a| me.run_one(k, false).map(|b| (a, b))),
+                                    me.run_one(k, true, on_step).and_then(|a| {
+                                        me.run_one(k, false, on_step).map(|b| (a, b))
+                                    }),
                                 )
                             })
                             .collect::<Vec<_>>()
@@ -819,6 +851,37 @@ impl Experiment {
             trials,
             wall_seconds: started.elapsed().as_secs_f64(),
         })
+    }
+
+    /// Times `n` full planning cycles of trial 0's controller at the initial state (each call
+    /// plans: no window is pending), with the experiment's importance measure; returns the
+    /// per-cycle times [µs], sorted.
+    pub fn bench_cycles(&self, n: usize) -> Result<Vec<f64>, RunError> {
+        let mut tr = self.build_trial(0)?;
+        let x = tr.x0.clone();
+        let learner: &dyn Learner = match &tr.learner {
+            Some(g) => g,
+            None => &NoLearner,
+        };
+        let measure = &tr.measure;
+        let mut imp = |s: &[Vector], out: &mut [f64]| measure.evaluate(learner, s, out);
+        let mut times = Vec::with_capacity(n);
+        for i in 0..n + 20 {
+            let t = 1e6 * (i + 1) as f64;
+            let start = Instant::now();
+            tr.controller
+                .plan(t, &x, &mut imp)
+                .map_err(|e| RunError::Control {
+                    trial: 0,
+                    t,
+                    message: e.to_string(),
+                })?;
+            if i >= 20 {
+                times.push(start.elapsed().as_secs_f64() * 1e6);
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        Ok(times)
     }
 
     /// The file.
@@ -897,6 +960,21 @@ impl Experiment {
             w.flush().map_err(io(&path))?;
         }
         std::fs::write(out.join("dataset.csv"), &a.dataset_csv).map_err(io(out))?;
+        let c0 = &self.coverage.domain[0];
+        let comp = dims_s
+            .iter()
+            .position(|n| *n == c0.name)
+            .unwrap_or(usize::MAX);
+        crate::plots::write_plots(
+            out,
+            &a.records,
+            &dims_s,
+            (comp, c0.lower, c0.upper, &c0.name),
+        )
+        .map_err(|message| RunError::Io {
+            path: out.display().to_string(),
+            message,
+        })?;
         let summary = json!({
             "experiment": self.file.path.display().to_string(),
             "kle3_version": kle3_core::VERSION,

@@ -1,0 +1,194 @@
+//! SVG plots of a run (plotters, SVG backend): states and V(t) with the exploration windows
+//! shaded, MIG and λ over time, the data set's smallest importance over time, and the coverage of
+//! the search domain's first component.
+
+use std::path::Path;
+
+use kle3_core::explore::Mode;
+use plotters::prelude::*;
+
+use crate::experiment::StepRecord;
+
+type PlotResult = Result<(), String>;
+
+fn err<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Shades the exploring stretches of `recs` on a chart with the given y range.
+fn windows(recs: &[StepRecord]) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for r in recs {
+        match (r.mode == Mode::Exploring, start) {
+            (true, None) => start = Some(r.t),
+            (false, Some(s)) => {
+                out.push((s, r.t));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let (Some(s), Some(last)) = (start, recs.last()) {
+        out.push((s, last.t));
+    }
+    out
+}
+
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-12 {
+        (lo - 0.5, hi + 0.5)
+    } else {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+}
+
+/// One time-series chart: each (label, values) a line; exploration windows shaded.
+fn series(
+    path: &Path,
+    title: &str,
+    recs: &[StepRecord],
+    lines: &[(String, Vec<f64>)],
+) -> PlotResult {
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let t_end = recs.last().map_or(1.0, |r| r.t.max(1e-9));
+    let (lo, hi) = range(lines.iter().flat_map(|(_, v)| v.iter().copied()));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, lo..hi)
+        .map_err(err)?;
+    chart.configure_mesh().x_desc("t [s]").draw().map_err(err)?;
+    for (a, b) in windows(recs) {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(a, lo), (b, hi)],
+                RGBColor(255, 200, 120).mix(0.35).filled(),
+            )))
+            .map_err(err)?;
+    }
+    for (k, (label, vals)) in lines.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                recs.iter()
+                    .zip(vals)
+                    .filter(|(_, v)| v.is_finite())
+                    .map(|(r, v)| (r.t, *v)),
+                color.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// Writes states.svg, lyapunov.svg, mig_lambda.svg, importance.svg and coverage.svg into `out`.
+pub fn write_plots(
+    out: &Path,
+    recs: &[StepRecord],
+    state_names: &[String],
+    domain: (usize, f64, f64, &str),
+) -> PlotResult {
+    if recs.is_empty() {
+        return Ok(());
+    }
+    let nx = recs[0].x.len().min(state_names.len()).min(8);
+    let states: Vec<(String, Vec<f64>)> = (0..nx)
+        .map(|i| {
+            (
+                state_names[i].clone(),
+                recs.iter().map(|r| r.x[i]).collect(),
+            )
+        })
+        .collect();
+    series(
+        &out.join("states.svg"),
+        "states (exploration windows shaded)",
+        recs,
+        &states,
+    )?;
+    series(
+        &out.join("lyapunov.svg"),
+        "V(x(t)) (exploration windows shaded)",
+        recs,
+        &[("V".into(), recs.iter().map(|r| r.v).collect())],
+    )?;
+    series(
+        &out.join("mig_lambda.svg"),
+        "mode insertion gradient MIG(τ) and window length λ",
+        recs,
+        &[
+            ("MIG(τ)".into(), recs.iter().map(|r| r.mig).collect()),
+            ("λ [s]".into(), recs.iter().map(|r| r.lambda).collect()),
+        ],
+    )?;
+    series(
+        &out.join("importance.svg"),
+        "smallest importance δ in the data set",
+        recs,
+        &[("min δ".into(), recs.iter().map(|r| r.min_delta).collect())],
+    )?;
+    // Coverage: histogram of the visited values of the domain's first component.
+    let (comp, lo, hi, name) = domain;
+    let bins = 40usize;
+    let mut h = vec![0u32; bins];
+    for r in recs {
+        let v = if comp < r.x.len() {
+            r.x[comp]
+        } else {
+            continue;
+        };
+        let k = (((v - lo) / (hi - lo)) * bins as f64).floor();
+        if k >= 0.0 && (k as usize) < bins {
+            h[k as usize] += 1;
+        }
+    }
+    let path = out.join("coverage.svg");
+    let root = SVGBackend::new(&path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let top = (*h.iter().max().unwrap_or(&1)).max(1);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("coverage of the search domain: visits of {name}"),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(lo..hi, 0u32..top + top / 10 + 1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(name)
+        .y_desc("steps")
+        .draw()
+        .map_err(err)?;
+    let w = (hi - lo) / bins as f64;
+    chart
+        .draw_series(h.iter().enumerate().map(|(k, c)| {
+            let x0 = lo + k as f64 * w;
+            Rectangle::new([(x0, 0), (x0 + w, *c)], BLUE.mix(0.6).filled())
+        }))
+        .map_err(err)?;
+    root.present().map_err(err)
+}
