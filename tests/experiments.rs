@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
 use kle3::experiment::{Experiment, ExperimentFile};
 
 fn root() -> PathBuf {
@@ -12,6 +14,7 @@ fn root() -> PathBuf {
 
 #[test]
 fn every_shipped_config_validates_and_runs_with_every_output() {
+    common::build_plugins();
     let mut n = 0;
     for entry in std::fs::read_dir(root().join("examples")).unwrap() {
         let path = entry.unwrap().path();
@@ -67,7 +70,7 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
         assert!(s["trials"][0]["baseline"]["steps"].as_u64().unwrap() > 0);
         std::fs::remove_dir_all(&out).ok();
     }
-    assert!(n >= 2, "shipped configs: {n}");
+    assert!(n >= 4, "shipped configs: {n}");
 }
 
 #[test]

@@ -30,6 +30,7 @@ pub mod linear;
 pub mod lqr;
 pub mod measures;
 pub mod plant;
+pub mod plugin;
 pub mod policy;
 
 pub use cost::{QuadraticCost, TaskCost};

@@ -99,6 +99,7 @@ enum Baseline {
 #[derive(Debug, Clone)]
 pub struct Experiment {
     file: ExperimentFile,
+    plugins: Vec<kle3_core::plugin::LoadedPlugin>,
     /// `[run]`.
     pub run: RunSpec,
     explore: Kle3Settings,
@@ -250,8 +251,10 @@ impl Experiment {
             ));
         }
         let coverage: CoverageSpec = file.section("coverage")?;
+        let plugins = super::plugins::load_listed(&file)?;
         let mut me = Self {
             file,
+            plugins,
             run,
             explore,
             coverage,
@@ -418,8 +421,33 @@ impl Experiment {
                 "[world] type \"linearized\" is only valid for [model]".into(),
             ));
         }
-        let b = lookup(&self.file, "world", &kind, registry::PLANTS)?;
+        if let Some(p) = super::plugins::plant(&self.plugins, &self.file, "world", &kind, &t)? {
+            return Ok(p);
+        }
+        let b = lookup(&self.file, "world", &kind, registry::PLANTS)
+            .map_err(|e| self.with_plugin_names(e, "world", &kind))?;
         b(&self.file, "world", &t, None)
+    }
+
+    fn with_plugin_names(&self, e: ConfigError, section: &str, kind: &str) -> ConfigError {
+        let extra: Vec<&str> = self
+            .plugins
+            .iter()
+            .flat_map(|p| p.plants.iter().map(|t| t.name.as_str()))
+            .collect();
+        if extra.is_empty() {
+            return e;
+        }
+        let names = registry::PLANTS
+            .iter()
+            .map(|e| e.0)
+            .chain(extra.iter().copied());
+        registry::unknown(&self.file, section, kind, names)
+    }
+
+    /// The loaded plugins.
+    pub fn plugins(&self) -> &[kle3_core::plugin::LoadedPlugin] {
+        &self.plugins
     }
 
     fn build_trial(&self, trial: usize) -> Result<Trial, ConfigError> {
@@ -456,7 +484,10 @@ impl Experiment {
         };
         let measure = match f.role("measure")? {
             None => Box::new(kle3_core::UniformImportance) as Box<dyn ImportanceMeasure>,
-            Some((k, t)) => lookup(f, "measure", &k, registry::MEASURES)?(f, &t)?,
+            Some((k, t)) => match super::plugins::measure(&self.plugins, f, &k, &t)? {
+                Some(m) => m,
+                None => lookup(f, "measure", &k, registry::MEASURES)?(f, &t)?,
+            },
         };
         let c = &self.coverage;
         let names: Vec<(&str, f64, f64)> = c

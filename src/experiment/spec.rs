@@ -161,6 +161,11 @@ impl ExperimentFile {
         self.root.get(section).and_then(Value::as_table)
     }
 
+    /// A top-level value (e.g. `plugins`).
+    pub fn value(&self, key: &str) -> Option<&Value> {
+        self.root.get(key)
+    }
+
     /// Whether a section is present.
     pub fn has(&self, section: &str) -> bool {
         self.root.contains_key(section)

@@ -1,0 +1,753 @@
+//! Plugins: dynamically loaded libraries (cdylib) that add plants and importance measures.
+//!
+//! Rust trait objects are not a stable ABI, so everything that crosses the library boundary is
+//! `#[repr(C)]` data and `extern "C"` functions: a header (ABI version, kle3-core version, rustc
+//! version, plugin name) and tables of entries, each a name, a parameter description, a factory
+//! taking JSON parameters and returning an opaque object, and a vtable over that object. The
+//! [`export_plugin!`] macro generates all of it from ordinary Rust types implementing
+//! [`Plant`] or [`PluginMeasure`] plus [`FromParams`]; every call is wrapped in `catch_unwind`, so a
+//! panic in a plugin becomes an error (a factory) or NaN (a dynamics call), never an unwind
+//! across the boundary. Loaded libraries are reference-counted by the objects made from them and
+//! are never unloaded while one lives. All `unsafe` of kle3 lives in this file.
+
+use std::ffi::{c_char, c_void, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::linalg::{Matrix, Vector};
+use crate::plant::{Bounds, Dims, Plant};
+
+/// The plugin ABI version; a library built for another one is refused.
+pub const ABI_VERSION: u32 = 1;
+
+/// kle3-core's version, NUL-terminated (what a plugin records it was built against).
+pub const CORE_VERSION_C: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
+/// The rustc that built kle3-core, NUL-terminated.
+pub const RUSTC_VERSION_C: &str = concat!(env!("KLE3_RUSTC_VERSION"), "\0");
+
+/// Builds a plugin type from its JSON parameters (the TOML table of its role, minus `type`).
+pub trait FromParams: Sized {
+    /// Parameters → object, or a message saying which parameter is wrong and what was expected.
+    fn from_params(params: &serde_json::Value) -> Result<Self, String>;
+}
+
+/// An importance measure living in a plugin. It sees samples and observations (not the host's
+/// learner): p̃(sⱼ) ≥ 0 for samples of dimension d.
+pub trait PluginMeasure: Send {
+    /// Writes p̃(sⱼ) for each sample into `out`.
+    fn evaluate(&self, samples: &[Vector], out: &mut [f64]);
+    /// Sees a measurement y at learner input z.
+    fn observe(&mut self, _z: &Vector, _y: &Vector) {}
+}
+
+/// Result codes of the C functions.
+pub const OK: i32 = 0;
+/// An error (message in the buffer).
+pub const ERROR: i32 = 1;
+/// The plugin panicked.
+pub const PANIC: i32 = 2;
+
+/// Factory: JSON parameters (bytes, len) → object; on error, a message into (buf, cap, *len).
+pub type Factory =
+    extern "C" fn(*const u8, usize, *mut *mut c_void, *mut u8, usize, *mut usize) -> i32;
+
+/// The plant vtable.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct PlantVTable {
+    /// (obj, *nx, *nu)
+    pub dims: extern "C" fn(*const c_void, *mut usize, *mut usize),
+    /// (obj, index, is_control, buf, cap) → bytes written of the name.
+    pub name: extern "C" fn(*const c_void, usize, bool, *mut u8, usize) -> usize,
+    /// (obj, lower*, upper*) of length nu.
+    pub bounds: extern "C" fn(*const c_void, *mut f64, *mut f64),
+    /// (obj, x*, u*, xdot*) → code.
+    pub dynamics: extern "C" fn(*const c_void, *const f64, *const f64, *mut f64) -> i32,
+    /// (obj, x*, u*, fx* (column-major nx×nx), fu* (nx×nu)) → code.
+    pub jacobians: extern "C" fn(*const c_void, *const f64, *const f64, *mut f64, *mut f64) -> i32,
+    /// Frees the object.
+    pub free: extern "C" fn(*mut c_void),
+}
+
+/// The measure vtable.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct MeasureVTable {
+    /// (obj, samples* (n × d, sample-major), n, d, out*) → code.
+    pub evaluate: extern "C" fn(*const c_void, *const f64, usize, usize, *mut f64) -> i32,
+    /// (obj, z*, nz, y*, ny) → code.
+    pub observe: extern "C" fn(*mut c_void, *const f64, usize, *const f64, usize) -> i32,
+    /// Frees the object.
+    pub free: extern "C" fn(*mut c_void),
+}
+
+/// One plant type of a plugin.
+#[repr(C)]
+pub struct PlantEntry {
+    /// Type name (NUL-terminated).
+    pub name: *const c_char,
+    /// Parameter description (NUL-terminated).
+    pub params: *const c_char,
+    /// Factory.
+    pub factory: Factory,
+    /// Vtable.
+    pub vtable: PlantVTable,
+}
+
+/// One measure type of a plugin.
+#[repr(C)]
+pub struct MeasureEntry {
+    /// Type name (NUL-terminated).
+    pub name: *const c_char,
+    /// Parameter description (NUL-terminated).
+    pub params: *const c_char,
+    /// Factory.
+    pub factory: Factory,
+    /// Vtable.
+    pub vtable: MeasureVTable,
+}
+
+/// What `kle3_plugin_header()` returns.
+#[repr(C)]
+pub struct PluginHeader {
+    /// [`ABI_VERSION`] the plugin was built with.
+    pub abi_version: u32,
+    /// kle3-core version the plugin was built with (NUL-terminated).
+    pub core_version: *const c_char,
+    /// rustc version (NUL-terminated, informational).
+    pub rustc_version: *const c_char,
+    /// Plugin name (NUL-terminated).
+    pub name: *const c_char,
+    /// Plant entries.
+    pub plants: *const PlantEntry,
+    /// Number of plant entries.
+    pub n_plants: usize,
+    /// Measure entries.
+    pub measures: *const MeasureEntry,
+    /// Number of measure entries.
+    pub n_measures: usize,
+}
+
+// SAFETY: entries and headers only hold pointers to 'static NUL-terminated strings and 'static
+// arrays inside the plugin's image, and function pointers; sharing them between threads is sound.
+unsafe impl Sync for PlantEntry {}
+// SAFETY: as above.
+unsafe impl Sync for MeasureEntry {}
+// SAFETY: as above.
+unsafe impl Sync for PluginHeader {}
+
+// ---------- plugin side (instantiated in plugin crates by `export_plugin!`) ----------
+
+/// Plugin-side wrappers; generic so that the macro only names them. They are `extern "C"` entry
+/// points whose contract is the plugin ABI (valid pointers and lengths from the host loader, the
+/// only caller), hence not `unsafe fn` themselves.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
+pub mod export {
+    use super::*;
+
+    fn write_msg(msg: &str, buf: *mut u8, cap: usize, len: *mut usize) {
+        let n = msg.len().min(cap);
+        // SAFETY: the host passes a buffer of `cap` writable bytes and a valid `len` pointer.
+        unsafe {
+            std::ptr::copy_nonoverlapping(msg.as_ptr(), buf, n);
+            *len = n;
+        }
+    }
+
+    fn params(ptr: *const u8, len: usize) -> Result<serde_json::Value, String> {
+        // SAFETY: the host passes `len` readable bytes of UTF-8 JSON.
+        let bytes = unsafe { std::slice::from_raw_parts(ptr, len) };
+        serde_json::from_slice(bytes).map_err(|e| format!("parameters are not valid JSON: {e}"))
+    }
+
+    /// Factory for any `T: FromParams`.
+    pub extern "C" fn factory<T: FromParams + 'static>(
+        p: *const u8,
+        n: usize,
+        out: *mut *mut c_void,
+        buf: *mut u8,
+        cap: usize,
+        len: *mut usize,
+    ) -> i32 {
+        match catch_unwind(AssertUnwindSafe(|| {
+            params(p, n).and_then(|v| T::from_params(&v))
+        })) {
+            Ok(Ok(obj)) => {
+                // SAFETY: `out` is a valid pointer to the host's slot.
+                unsafe { *out = Box::into_raw(Box::new(obj)) as *mut c_void };
+                OK
+            }
+            Ok(Err(msg)) => {
+                write_msg(&msg, buf, cap, len);
+                ERROR
+            }
+            Err(_) => {
+                write_msg("the plugin's factory panicked", buf, cap, len);
+                PANIC
+            }
+        }
+    }
+
+    fn obj<'a, T>(p: *const c_void) -> &'a T {
+        // SAFETY: `p` came from `factory::<T>` and lives until `free::<T>`.
+        unsafe { &*(p as *const T) }
+    }
+
+    /// Frees a `T`.
+    pub extern "C" fn free<T>(p: *mut c_void) {
+        // SAFETY: `p` came from `Box::into_raw` in `factory::<T>` and is freed once.
+        let _ = catch_unwind(AssertUnwindSafe(|| unsafe {
+            drop(Box::from_raw(p as *mut T))
+        }));
+    }
+
+    /// Plant dims.
+    pub extern "C" fn dims<P: Plant>(p: *const c_void, nx: *mut usize, nu: *mut usize) {
+        let d = obj::<P>(p).dims();
+        // SAFETY: valid out-pointers from the host.
+        unsafe {
+            *nx = d.nx;
+            *nu = d.nu;
+        }
+    }
+
+    /// Plant component names.
+    pub extern "C" fn name<P: Plant>(
+        p: *const c_void,
+        i: usize,
+        control: bool,
+        buf: *mut u8,
+        cap: usize,
+    ) -> usize {
+        let d = obj::<P>(p).dims();
+        let s = if control {
+            d.control_names.get(i)
+        } else {
+            d.state_names.get(i)
+        };
+        let s = s.map_or("", String::as_str);
+        let n = s.len().min(cap);
+        // SAFETY: the host passes `cap` writable bytes.
+        unsafe { std::ptr::copy_nonoverlapping(s.as_ptr(), buf, n) };
+        n
+    }
+
+    /// Plant bounds.
+    pub extern "C" fn bounds<P: Plant>(p: *const c_void, lo: *mut f64, hi: *mut f64) {
+        let b = obj::<P>(p).control_bounds();
+        // SAFETY: the host passes nu writable doubles each.
+        unsafe {
+            std::ptr::copy_nonoverlapping(b.lower.as_ptr(), lo, b.len());
+            std::ptr::copy_nonoverlapping(b.upper.as_ptr(), hi, b.len());
+        }
+    }
+
+    fn vecs(p: &dyn Plant, x: *const f64, u: *const f64) -> (Vector, Vector) {
+        let d = p.dims();
+        // SAFETY: the host passes nx and nu readable doubles.
+        unsafe {
+            (
+                Vector::from_column_slice(std::slice::from_raw_parts(x, d.nx)),
+                Vector::from_column_slice(std::slice::from_raw_parts(u, d.nu)),
+            )
+        }
+    }
+
+    /// Plant dynamics.
+    pub extern "C" fn dynamics<P: Plant>(
+        p: *const c_void,
+        x: *const f64,
+        u: *const f64,
+        out: *mut f64,
+    ) -> i32 {
+        let plant = obj::<P>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let (x, u) = vecs(plant, x, u);
+            let mut f = Vector::zeros(x.len());
+            plant.dynamics(&x, &u, &mut f);
+            f
+        })) {
+            Ok(f) => {
+                // SAFETY: the host passes nx writable doubles.
+                unsafe { std::ptr::copy_nonoverlapping(f.as_ptr(), out, f.len()) };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// Plant Jacobians.
+    pub extern "C" fn jacobians<P: Plant>(
+        p: *const c_void,
+        x: *const f64,
+        u: *const f64,
+        fx: *mut f64,
+        fu: *mut f64,
+    ) -> i32 {
+        let plant = obj::<P>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let (x, u) = vecs(plant, x, u);
+            let (mut a, mut b) = (
+                Matrix::zeros(x.len(), x.len()),
+                Matrix::zeros(x.len(), u.len()),
+            );
+            plant.jacobians(&x, &u, &mut a, &mut b);
+            (a, b)
+        })) {
+            Ok((a, b)) => {
+                // SAFETY: the host passes nx·nx and nx·nu writable doubles (column-major).
+                unsafe {
+                    std::ptr::copy_nonoverlapping(a.as_ptr(), fx, a.len());
+                    std::ptr::copy_nonoverlapping(b.as_ptr(), fu, b.len());
+                }
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// Measure evaluate.
+    pub extern "C" fn evaluate<M: PluginMeasure>(
+        p: *const c_void,
+        s: *const f64,
+        n: usize,
+        d: usize,
+        out: *mut f64,
+    ) -> i32 {
+        let m = obj::<M>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            // SAFETY: the host passes n·d readable doubles.
+            let flat = unsafe { std::slice::from_raw_parts(s, n * d) };
+            let samples: Vec<Vector> = flat
+                .chunks(d.max(1))
+                .take(n)
+                .map(Vector::from_column_slice)
+                .collect();
+            let mut o = vec![0.0; n];
+            m.evaluate(&samples, &mut o);
+            o
+        })) {
+            Ok(o) => {
+                // SAFETY: the host passes n writable doubles.
+                unsafe { std::ptr::copy_nonoverlapping(o.as_ptr(), out, n) };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// Measure observe.
+    pub extern "C" fn observe<M: PluginMeasure>(
+        p: *mut c_void,
+        z: *const f64,
+        nz: usize,
+        y: *const f64,
+        ny: usize,
+    ) -> i32 {
+        // SAFETY: `p` came from `factory::<M>`; the host serialises calls on one object.
+        let m = unsafe { &mut *(p as *mut M) };
+        match catch_unwind(AssertUnwindSafe(|| {
+            // SAFETY: the host passes nz and ny readable doubles.
+            let (z, y) = unsafe {
+                (
+                    std::slice::from_raw_parts(z, nz),
+                    std::slice::from_raw_parts(y, ny),
+                )
+            };
+            m.observe(&Vector::from_column_slice(z), &Vector::from_column_slice(y));
+        })) {
+            Ok(()) => OK,
+            Err(_) => PANIC,
+        }
+    }
+}
+
+/// Exports a plugin: `export_plugin!(name = "my_plugin", plants = [("type_name", "params", Type), …],
+/// measures = [("type_name", "params", Type), …]);` — one line per type.
+#[macro_export]
+macro_rules! export_plugin {
+    (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?] $(,)?) => {
+        static KLE3_PLANTS: &[$crate::plugin::PlantEntry] = &[$($crate::plugin::PlantEntry {
+            name: concat!($pn, "\0").as_ptr() as *const ::std::ffi::c_char,
+            params: concat!($pp, "\0").as_ptr() as *const ::std::ffi::c_char,
+            factory: $crate::plugin::export::factory::<$pt>,
+            vtable: $crate::plugin::PlantVTable {
+                dims: $crate::plugin::export::dims::<$pt>,
+                name: $crate::plugin::export::name::<$pt>,
+                bounds: $crate::plugin::export::bounds::<$pt>,
+                dynamics: $crate::plugin::export::dynamics::<$pt>,
+                jacobians: $crate::plugin::export::jacobians::<$pt>,
+                free: $crate::plugin::export::free::<$pt>,
+            },
+        }),*];
+        static KLE3_MEASURES: &[$crate::plugin::MeasureEntry] = &[$($crate::plugin::MeasureEntry {
+            name: concat!($mn, "\0").as_ptr() as *const ::std::ffi::c_char,
+            params: concat!($mp, "\0").as_ptr() as *const ::std::ffi::c_char,
+            factory: $crate::plugin::export::factory::<$mt>,
+            vtable: $crate::plugin::MeasureVTable {
+                evaluate: $crate::plugin::export::evaluate::<$mt>,
+                observe: $crate::plugin::export::observe::<$mt>,
+                free: $crate::plugin::export::free::<$mt>,
+            },
+        }),*];
+        /// The plugin header kle3 reads.
+        #[no_mangle]
+        pub extern "C" fn kle3_plugin_header() -> $crate::plugin::PluginHeader {
+            $crate::plugin::PluginHeader {
+                abi_version: $crate::plugin::ABI_VERSION,
+                core_version: $crate::plugin::CORE_VERSION_C.as_ptr() as *const ::std::ffi::c_char,
+                rustc_version: $crate::plugin::RUSTC_VERSION_C.as_ptr() as *const ::std::ffi::c_char,
+                name: concat!($name, "\0").as_ptr() as *const ::std::ffi::c_char,
+                plants: KLE3_PLANTS.as_ptr(),
+                n_plants: KLE3_PLANTS.len(),
+                measures: KLE3_MEASURES.as_ptr(),
+                n_measures: KLE3_MEASURES.len(),
+            }
+        }
+    };
+}
+
+// ---------- host side: the loader ----------
+
+/// Why a plugin was refused or failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PluginError {
+    /// The file does not exist or cannot be loaded as a library.
+    #[error("plugin {path}: cannot load: {message}")]
+    Load { path: String, message: String },
+    /// A library without `kle3_plugin_header`: not a kle3 plugin.
+    #[error("plugin {path}: not a kle3 plugin (no `kle3_plugin_header` symbol): {message}")]
+    Foreign { path: String, message: String },
+    /// Built for another ABI or kle3-core version.
+    #[error("{0}")]
+    Version(Box<VersionMismatch>),
+    /// A type name that a built-in or another plugin already has.
+    #[error("plugin {path}: type `{name}` collides with {other}; rename it")]
+    Collision {
+        path: String,
+        name: String,
+        other: String,
+    },
+    /// The factory refused its parameters or panicked.
+    #[error("plugin `{plugin}` type `{kind}`: {message}")]
+    Factory {
+        plugin: String,
+        kind: String,
+        message: String,
+    },
+}
+
+/// The two sides of a version mismatch.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("plugin {path} (`{name}`): built for plugin ABI {plugin_abi} with kle3-core {plugin_core} (rustc {plugin_rustc}); this kle3 has ABI {host_abi} and kle3-core {host_core} (rustc {host_rustc}): rebuild the plugin against this kle3")]
+pub struct VersionMismatch {
+    /// The library.
+    pub path: String,
+    /// The plugin's name.
+    pub name: String,
+    /// Its ABI version.
+    pub plugin_abi: u32,
+    /// Its kle3-core version.
+    pub plugin_core: String,
+    /// Its rustc.
+    pub plugin_rustc: String,
+    /// This kle3's ABI version.
+    pub host_abi: u32,
+    /// This kle3-core's version.
+    pub host_core: String,
+    /// This kle3's rustc.
+    pub host_rustc: String,
+}
+
+fn cstr(p: *const c_char) -> String {
+    if p.is_null() {
+        return String::new();
+    }
+    // SAFETY: plugin strings are 'static and NUL-terminated (made by `export_plugin!`).
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
+/// A plant type offered by a loaded plugin.
+#[derive(Clone)]
+pub struct PluginPlantType {
+    /// Type name.
+    pub name: String,
+    /// Parameter description.
+    pub params: String,
+    factory: Factory,
+    vtable: PlantVTable,
+    lib: Arc<libloading::Library>,
+    plugin: String,
+}
+
+/// A measure type offered by a loaded plugin.
+#[derive(Clone)]
+pub struct PluginMeasureType {
+    /// Type name.
+    pub name: String,
+    /// Parameter description.
+    pub params: String,
+    factory: Factory,
+    vtable: MeasureVTable,
+    lib: Arc<libloading::Library>,
+    plugin: String,
+}
+
+/// A loaded plugin library.
+#[derive(Clone)]
+pub struct LoadedPlugin {
+    /// The plugin's name.
+    pub name: String,
+    /// Where it was loaded from.
+    pub path: PathBuf,
+    /// Its plant types.
+    pub plants: Vec<PluginPlantType>,
+    /// Its measure types.
+    pub measures: Vec<PluginMeasureType>,
+}
+
+impl std::fmt::Debug for LoadedPlugin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LoadedPlugin")
+            .field("name", &self.name)
+            .field("path", &self.path)
+            .finish()
+    }
+}
+
+/// Loads a plugin library and checks its header. `taken` are the type names already in use
+/// (built-ins and earlier plugins) with who owns them.
+pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, PluginError> {
+    let shown = path.display().to_string();
+    // SAFETY: loading a library runs its initialisers; kle3 plugins are Rust cdylibs without
+    // any, and the user chose to load this file.
+    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| PluginError::Load {
+        path: shown.clone(),
+        message: e.to_string(),
+    })?;
+    let header = {
+        // SAFETY: the symbol, if present, has the signature `export_plugin!` gives it.
+        let f: libloading::Symbol<extern "C" fn() -> PluginHeader> =
+            unsafe { lib.get(b"kle3_plugin_header\0") }.map_err(|e| PluginError::Foreign {
+                path: shown.clone(),
+                message: e.to_string(),
+            })?;
+        f()
+    };
+    let name = cstr(header.name);
+    let (core, rustc) = (cstr(header.core_version), cstr(header.rustc_version));
+    let host_core = CORE_VERSION_C.trim_end_matches('\0').to_string();
+    if header.abi_version != ABI_VERSION || core != host_core {
+        return Err(PluginError::Version(Box::new(VersionMismatch {
+            path: shown,
+            name,
+            plugin_abi: header.abi_version,
+            plugin_core: core,
+            plugin_rustc: rustc,
+            host_abi: ABI_VERSION,
+            host_core,
+            host_rustc: RUSTC_VERSION_C.trim_end_matches('\0').to_string(),
+        })));
+    }
+    let lib = Arc::new(lib);
+    // SAFETY: the header's arrays hold n_plants / n_measures entries in the plugin's image.
+    let plants = unsafe { std::slice::from_raw_parts(header.plants, header.n_plants) };
+    // SAFETY: as above.
+    let measures = unsafe { std::slice::from_raw_parts(header.measures, header.n_measures) };
+    let mut seen: Vec<(String, String)> = taken.to_vec();
+    let mut check = |n: &str| -> Result<(), PluginError> {
+        if let Some((_, other)) = seen.iter().find(|(t, _)| t == n) {
+            return Err(PluginError::Collision {
+                path: shown.clone(),
+                name: n.into(),
+                other: other.clone(),
+            });
+        }
+        seen.push((n.into(), format!("plugin `{name}`")));
+        Ok(())
+    };
+    let mut out = LoadedPlugin {
+        name: name.clone(),
+        path: path.to_path_buf(),
+        plants: Vec::new(),
+        measures: Vec::new(),
+    };
+    for e in plants {
+        let n = cstr(e.name);
+        check(&n)?;
+        out.plants.push(PluginPlantType {
+            name: n,
+            params: cstr(e.params),
+            factory: e.factory,
+            vtable: e.vtable,
+            lib: lib.clone(),
+            plugin: name.clone(),
+        });
+    }
+    for e in measures {
+        let n = cstr(e.name);
+        check(&n)?;
+        out.measures.push(PluginMeasureType {
+            name: n,
+            params: cstr(e.params),
+            factory: e.factory,
+            vtable: e.vtable,
+            lib: lib.clone(),
+            plugin: name.clone(),
+        });
+    }
+    Ok(out)
+}
+
+fn call_factory(
+    factory: Factory,
+    params: &serde_json::Value,
+    plugin: &str,
+    kind: &str,
+) -> Result<*mut c_void, PluginError> {
+    let json = params.to_string();
+    let mut obj: *mut c_void = std::ptr::null_mut();
+    let mut buf = vec![0u8; 4096];
+    let mut len = 0usize;
+    let code = factory(
+        json.as_ptr(),
+        json.len(),
+        &mut obj,
+        buf.as_mut_ptr(),
+        buf.len(),
+        &mut len,
+    );
+    if code == OK && !obj.is_null() {
+        return Ok(obj);
+    }
+    buf.truncate(len);
+    Err(PluginError::Factory {
+        plugin: plugin.into(),
+        kind: kind.into(),
+        message: String::from_utf8_lossy(&buf).into_owned(),
+    })
+}
+
+impl PluginPlantType {
+    /// Builds a plant from JSON parameters.
+    pub fn build(&self, params: &serde_json::Value) -> Result<PluginPlant, PluginError> {
+        let obj = call_factory(self.factory, params, &self.plugin, &self.name)?;
+        let vt = self.vtable;
+        let (mut nx, mut nu) = (0usize, 0usize);
+        (vt.dims)(obj, &mut nx, &mut nu);
+        let mut buf = vec![0u8; 256];
+        let mut names = |control: bool, n: usize| -> Vec<String> {
+            (0..n)
+                .map(|i| {
+                    let k = (vt.name)(obj, i, control, buf.as_mut_ptr(), buf.len());
+                    String::from_utf8_lossy(&buf[..k]).into_owned()
+                })
+                .collect()
+        };
+        let (sn, cn) = (names(false, nx), names(true, nu));
+        let mut dims = Dims::named(sn, cn);
+        dims.nx = nx;
+        dims.nu = nu;
+        let (mut lo, mut hi) = (Vector::zeros(nu), Vector::zeros(nu));
+        (vt.bounds)(obj, lo.as_mut_ptr(), hi.as_mut_ptr());
+        let bounds = Bounds::new(lo, hi).unwrap_or_else(|_| Bounds::unbounded(nu));
+        Ok(PluginPlant {
+            obj,
+            vt,
+            dims,
+            bounds,
+            _lib: self.lib.clone(),
+        })
+    }
+}
+
+impl PluginMeasureType {
+    /// Builds a measure from JSON parameters.
+    pub fn build(&self, params: &serde_json::Value) -> Result<PluginMeasureObject, PluginError> {
+        let obj = call_factory(self.factory, params, &self.plugin, &self.name)?;
+        Ok(PluginMeasureObject {
+            obj,
+            vt: self.vtable,
+            _lib: self.lib.clone(),
+        })
+    }
+}
+
+/// A plant living in a plugin. Keeps its library loaded.
+pub struct PluginPlant {
+    obj: *mut c_void,
+    vt: PlantVTable,
+    dims: Dims,
+    bounds: Bounds,
+    _lib: Arc<libloading::Library>,
+}
+
+// SAFETY: the object is a `P: Plant` (Send + Sync) made by `export::factory::<P>`.
+unsafe impl Send for PluginPlant {}
+// SAFETY: as above; the vtable calls take `&P`.
+unsafe impl Sync for PluginPlant {}
+
+impl Drop for PluginPlant {
+    fn drop(&mut self) {
+        (self.vt.free)(self.obj);
+    }
+}
+
+impl Plant for PluginPlant {
+    fn dims(&self) -> &Dims {
+        &self.dims
+    }
+    fn control_bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+    fn dynamics(&self, x: &Vector, u: &Vector, xdot: &mut Vector) {
+        // A panic inside the plugin leaves NaN, which the controller and the runner report.
+        if (self.vt.dynamics)(self.obj, x.as_ptr(), u.as_ptr(), xdot.as_mut_ptr()) != OK {
+            xdot.fill(f64::NAN);
+        }
+    }
+    fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
+        if (self.vt.jacobians)(
+            self.obj,
+            x.as_ptr(),
+            u.as_ptr(),
+            fx.as_mut_ptr(),
+            fu.as_mut_ptr(),
+        ) != OK
+        {
+            fx.fill(f64::NAN);
+            fu.fill(f64::NAN);
+        }
+    }
+}
+
+/// An importance measure living in a plugin (it ignores the host's learner).
+pub struct PluginMeasureObject {
+    obj: *mut c_void,
+    vt: MeasureVTable,
+    _lib: Arc<libloading::Library>,
+}
+
+// SAFETY: the object is an `M: PluginMeasure` (Send) made by `export::factory::<M>`, used by one
+// thread at a time through `&mut self` or `&self` (ImportanceMeasure is Send, not Sync).
+unsafe impl Send for PluginMeasureObject {}
+
+impl Drop for PluginMeasureObject {
+    fn drop(&mut self) {
+        (self.vt.free)(self.obj);
+    }
+}
+
+impl crate::importance::ImportanceMeasure for PluginMeasureObject {
+    fn evaluate(&self, _learner: &dyn crate::learner::Learner, s: &[Vector], out: &mut [f64]) {
+        let d = s.first().map_or(0, |v| v.len());
+        let flat: Vec<f64> = s.iter().flat_map(|v| v.iter().copied()).collect();
+        if (self.vt.evaluate)(self.obj, flat.as_ptr(), s.len(), d, out.as_mut_ptr()) != OK {
+            out.fill(f64::NAN);
+        }
+    }
+    fn observe(&mut self, z: &Vector, y: &Vector) {
+        let _ = (self.vt.observe)(self.obj, z.as_ptr(), z.len(), y.as_ptr(), y.len());
+    }
+}

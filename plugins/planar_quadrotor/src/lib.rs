@@ -1,0 +1,114 @@
+//! A kle3 robot plugin: the planar quadrotor (a new plant written in plain Rust).
+//!
+//! State (x, z, θ, ẋ, ż, θ̇) [m, m, rad, m/s, m/s, rad/s], controls (f₁, f₂) [N] the two rotor
+//! thrusts at ±arm from the centre: ẍ = −(f₁+f₂) sinθ/m, z̈ = (f₁+f₂) cosθ/m − g,
+//! θ̈ = arm (f₁ − f₂)/I. Hover: f₁ = f₂ = m g/2.
+
+use kle3_core::plugin::FromParams;
+use kle3_core::{Bounds, Dims, Matrix, Plant, Vector};
+use serde::Deserialize;
+
+/// Parameters (JSON from the experiment's TOML table).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Mass [kg]. Default 0.5.
+    pub mass: f64,
+    /// Rotational inertia [kg·m²]. Default 0.005.
+    pub inertia: f64,
+    /// Arm length [m]. Default 0.15.
+    pub arm: f64,
+    /// Gravity [m/s²]. Default 9.81.
+    pub gravity: f64,
+    /// Largest thrust per rotor [N]. Default 5.
+    pub max_thrust: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            mass: 0.5,
+            inertia: 0.005,
+            arm: 0.15,
+            gravity: 9.81,
+            max_thrust: 5.0,
+        }
+    }
+}
+
+/// The plant.
+#[derive(Debug, Clone)]
+pub struct PlanarQuadrotor {
+    p: Params,
+    dims: Dims,
+    bounds: Bounds,
+}
+
+impl FromParams for PlanarQuadrotor {
+    fn from_params(v: &serde_json::Value) -> Result<Self, String> {
+        let p: Params = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        for (n, x) in [
+            ("mass", p.mass),
+            ("inertia", p.inertia),
+            ("arm", p.arm),
+            ("max_thrust", p.max_thrust),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(format!("{n} = {x}: expected a finite value > 0"));
+            }
+        }
+        let dims = Dims::named(
+            ["x", "z", "theta", "x_dot", "z_dot", "theta_dot"],
+            ["f1", "f2"],
+        )
+        .second_order(3);
+        let bounds = Bounds::new(Vector::zeros(2), Vector::from_element(2, p.max_thrust))
+            .map_err(|e| e.to_string())?;
+        Ok(Self { p, dims, bounds })
+    }
+}
+
+impl Plant for PlanarQuadrotor {
+    fn dims(&self) -> &Dims {
+        &self.dims
+    }
+    fn control_bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+    fn dynamics(&self, x: &Vector, u: &Vector, xdot: &mut Vector) {
+        let (m, th) = (self.p.mass, x[2]);
+        let f = u[0] + u[1];
+        xdot[0] = x[3];
+        xdot[1] = x[4];
+        xdot[2] = x[5];
+        xdot[3] = -f * th.sin() / m;
+        xdot[4] = f * th.cos() / m - self.p.gravity;
+        xdot[5] = self.p.arm * (u[0] - u[1]) / self.p.inertia;
+    }
+    fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
+        let (m, th, f) = (self.p.mass, x[2], u[0] + u[1]);
+        fx.fill(0.0);
+        for i in 0..3 {
+            fx[(i, 3 + i)] = 1.0;
+        }
+        fx[(3, 2)] = -f * th.cos() / m;
+        fx[(4, 2)] = -f * th.sin() / m;
+        fu.fill(0.0);
+        for k in 0..2 {
+            fu[(3, k)] = -th.sin() / m;
+            fu[(4, k)] = th.cos() / m;
+        }
+        fu[(5, 0)] = self.p.arm / self.p.inertia;
+        fu[(5, 1)] = -self.p.arm / self.p.inertia;
+    }
+}
+
+kle3_core::export_plugin!(
+    name = "planar_quadrotor",
+    plants = [(
+        "planar_quadrotor",
+        "mass, inertia, arm, gravity, max_thrust",
+        PlanarQuadrotor
+    )],
+    measures = [],
+);

@@ -1,0 +1,162 @@
+//! Plugins in experiment files: `plugins = ["name_or_path", …]` at the top level. A name is
+//! looked for as a platform library (`lib<name>.so`, `<name>.dll`, `lib<name>.dylib`) beside the
+//! `kle3` executable, in its parent folder and in the folders of `KLE3_PLUGIN_PATH`; anything
+//! with a path separator or extension is a path relative to the config file.
+
+use std::path::{Path, PathBuf};
+
+use kle3_core::plugin::{self, LoadedPlugin};
+use kle3_core::ImportanceMeasure;
+use toml::Table;
+
+use super::registry::{self, BuiltPlant};
+use super::spec::{ConfigError, ExperimentFile};
+
+/// Where a plugin name or path points, if it exists.
+pub fn find_plugin(spec: &str, base: &Path) -> Option<PathBuf> {
+    let p = Path::new(spec);
+    if spec.contains('/') || spec.contains('\\') || p.extension().is_some() {
+        let full = if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            base.join(p)
+        };
+        return full.exists().then_some(full);
+    }
+    let file = format!(
+        "{}{spec}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    if let Ok(exe) = std::env::current_exe() {
+        if let Some(d) = exe.parent() {
+            dirs.push(d.to_path_buf());
+            if let Some(pp) = d.parent() {
+                dirs.push(pp.to_path_buf());
+            }
+        }
+    }
+    if let Some(paths) = std::env::var_os("KLE3_PLUGIN_PATH") {
+        dirs.extend(std::env::split_paths(&paths));
+    }
+    dirs.into_iter().map(|d| d.join(&file)).find(|p| p.exists())
+}
+
+/// Loads one plugin, refusing names that built-ins (or `loaded`) already have.
+pub fn load_plugin(
+    path: &Path,
+    loaded: &[LoadedPlugin],
+) -> Result<LoadedPlugin, plugin::PluginError> {
+    let mut taken: Vec<(String, String)> = Vec::new();
+    for (n, _, _) in registry::PLANTS {
+        taken.push((n.to_string(), "a built-in plant".into()));
+    }
+    for (n, _, _) in registry::MEASURES {
+        taken.push((n.to_string(), "a built-in measure".into()));
+    }
+    for p in loaded {
+        for t in &p.plants {
+            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
+        }
+        for t in &p.measures {
+            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
+        }
+    }
+    plugin::load(path, &taken)
+}
+
+/// Loads the file's `plugins = [...]`.
+pub fn load_listed(file: &ExperimentFile) -> Result<Vec<LoadedPlugin>, ConfigError> {
+    let Some(v) = file.value("plugins") else {
+        return Ok(Vec::new());
+    };
+    let list: Vec<String> = v.clone().try_into().map_err(|e: toml::de::Error| {
+        file.error(
+            "plugins",
+            format!(
+                "plugins: {}; expected a list of names or paths",
+                e.message()
+            ),
+        )
+    })?;
+    let base = file.path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let mut out: Vec<LoadedPlugin> = Vec::new();
+    for spec in list {
+        let path = find_plugin(&spec, &base).ok_or_else(|| {
+            file.error("plugins", format!("plugins: `{spec}` not found (a path relative to the config, or a library name looked for beside the kle3 executable and in KLE3_PLUGIN_PATH)"))
+        })?;
+        let p = load_plugin(&path, &out).map_err(|e| file.error("plugins", e.to_string()))?;
+        out.push(p);
+    }
+    Ok(out)
+}
+
+fn json(file: &ExperimentFile, section: &str, t: &Table) -> Result<serde_json::Value, ConfigError> {
+    serde_json::to_value(t).map_err(|e| file.error(section, format!("[{section}]: {e}")))
+}
+
+/// A plugin plant of type `kind`, if a plugin has it.
+pub fn plant(
+    plugins: &[LoadedPlugin],
+    file: &ExperimentFile,
+    section: &str,
+    kind: &str,
+    t: &Table,
+) -> Result<Option<BuiltPlant>, ConfigError> {
+    let Some(ty) = plugins
+        .iter()
+        .flat_map(|p| p.plants.iter())
+        .find(|ty| ty.name == kind)
+    else {
+        return Ok(None);
+    };
+    let mut t = t.clone();
+    let x0: Option<Vec<f64>> = match t.remove("initial_state") {
+        None => None,
+        Some(v) => Some(v.try_into().map_err(|e: toml::de::Error| {
+            file.error(
+                section,
+                format!("[{section}] initial_state: {}", e.message()),
+            )
+        })?),
+    };
+    let p = ty
+        .build(&json(file, section, &t)?)
+        .map_err(|e| file.error(section, format!("[{section}] {e}")))?;
+    let n = kle3_core::Plant::dims(&p).nx;
+    let x0 = match x0 {
+        Some(v) if v.len() == n => kle3_core::Vector::from_vec(v),
+        Some(v) => {
+            return Err(file.error(
+                section,
+                format!(
+                    "[{section}] initial_state: {} numbers given, expected {n}",
+                    v.len()
+                ),
+            ))
+        }
+        None => kle3_core::Vector::zeros(n),
+    };
+    Ok(Some((Box::new(p), x0)))
+}
+
+/// A plugin measure of type `kind`, if a plugin has it.
+pub fn measure(
+    plugins: &[LoadedPlugin],
+    file: &ExperimentFile,
+    kind: &str,
+    t: &Table,
+) -> Result<Option<Box<dyn ImportanceMeasure>>, ConfigError> {
+    let Some(ty) = plugins
+        .iter()
+        .flat_map(|p| p.measures.iter())
+        .find(|ty| ty.name == kind)
+    else {
+        return Ok(None);
+    };
+    let m = ty
+        .build(&json(file, "measure", t)?)
+        .map_err(|e| file.error("measure", format!("[measure] {e}")))?;
+    Ok(Some(Box::new(m)))
+}

@@ -1,0 +1,152 @@
+//! Plugins: built by the test itself, loaded, and used for a robot and for the Fisher measure;
+//! a library for another ABI is refused naming both versions; a panicking factory is an error and
+//! the host goes on; a foreign library and a name collision are refused.
+
+mod common;
+
+use common::{build_plugins, plugin_path, profile_dir};
+use kle3::experiment::{load_plugin, Experiment, ExperimentFile};
+use kle3_core::plugin::PluginError;
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn a_plugin_robot_runs_an_experiment() {
+    build_plugins();
+    let exp = Experiment::load(&root().join("examples/planar_quadrotor_plugin.toml"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(exp.plugins()[0].name, "planar_quadrotor");
+    let report = exp.run(Some(1), Some(2)).unwrap();
+    let (e, b) = &report.trials[0];
+    assert!(e.summary["windows"].as_u64().unwrap() > 10);
+    assert!(
+        e.summary["max_v"].as_f64().unwrap() < 1.0,
+        "stays near hover: {}",
+        e.summary
+    );
+    assert!(e.summary["coverage"].as_f64().unwrap() > b.summary["coverage"].as_f64().unwrap());
+    let last = e.records.last().unwrap();
+    assert!((last.x[1] - 1.0).abs() < 0.2, "height {}", last.x[1]);
+}
+
+#[test]
+fn the_fisher_information_plugin_drives_the_shape_experiment() {
+    build_plugins();
+    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum_fisher.toml"))
+        .unwrap()
+        .replace("duration = 20.0", "duration = 2.0");
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&text, &root().join("examples/cdp_fisher_short.toml")).unwrap(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(exp.plugins()[0].measures[0].name, "fisher_information");
+    let report = exp.run(Some(1), Some(0)).unwrap();
+    let (e, _) = &report.trials[0];
+    assert!(e.summary["windows"].as_u64().unwrap() > 0);
+    assert!(e.records.iter().all(|r| r.x[1].abs() < 0.5), "upright");
+}
+
+#[test]
+fn another_abi_version_is_refused_naming_both_versions() {
+    build_plugins();
+    let e = load_plugin(&plugin_path("kle3_plugin_abi_mismatch"), &[]).expect_err("refused");
+    let msg = e.to_string();
+    assert!(
+        matches!(&e, PluginError::Version(v) if v.plugin_abi == 999 && v.host_abi == 1),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("built for plugin ABI 999")
+            && msg.contains("this kle3 has ABI 1")
+            && msg.contains(kle3_core::VERSION),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_panicking_factory_is_an_error_and_the_host_goes_on() {
+    build_plugins();
+    let p = load_plugin(&plugin_path("kle3_plugin_test_fixtures"), &[]).unwrap();
+    let e = p.plants[0]
+        .build(&serde_json::json!({}))
+        .err()
+        .expect("the factory panics");
+    assert_eq!(
+        e.to_string(),
+        "plugin `test_fixtures` type `panicking_plant`: the plugin's factory panicked"
+    );
+    // The host goes on: another plugin loads and works.
+    let q = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[p]).unwrap();
+    let plant = q.plants[0]
+        .build(&serde_json::json!({"mass": 0.5}))
+        .unwrap();
+    let mut f = kle3_core::Vector::zeros(6);
+    kle3_core::Plant::dynamics(
+        &plant,
+        &kle3_core::Vector::zeros(6),
+        &kle3_core::Vector::from_vec(vec![2.4525, 2.4525]),
+        &mut f,
+    );
+    assert!(f.amax() < 1e-12, "hover: {f}");
+    let e = q.plants[0]
+        .build(&serde_json::json!({"mass": -1.0}))
+        .err()
+        .unwrap();
+    assert!(
+        e.to_string()
+            .contains("mass = -1: expected a finite value > 0"),
+        "{e}"
+    );
+    let e = q.plants[0]
+        .build(&serde_json::json!({"mas": 1.0}))
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("unknown field `mas`"), "{e}");
+}
+
+#[test]
+fn foreign_libraries_and_name_collisions_are_refused() {
+    build_plugins();
+    // A library that is not a kle3 plugin (the plugin crates' rlib-less cdylib of another kind:
+    // use the C library).
+    let libm = [
+        "/lib/x86_64-linux-gnu/libm.so.6",
+        "/usr/lib/x86_64-linux-gnu/libm.so.6",
+        "/lib64/libm.so.6",
+    ]
+    .iter()
+    .map(PathBuf::from)
+    .find(|p| p.exists());
+    if let Some(libm) = libm {
+        let e = load_plugin(&libm, &[]).expect_err("refused").to_string();
+        assert!(
+            e.contains("not a kle3 plugin (no `kle3_plugin_header` symbol)"),
+            "{e}"
+        );
+    }
+    let e = load_plugin(&profile_dir().join("no_such_plugin.so"), &[])
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("cannot load"), "{e}");
+    let first = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[]).unwrap();
+    let e = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[first])
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("type `planar_quadrotor` collides with plugin `planar_quadrotor`"),
+        "{e}"
+    );
+    // A missing plugin named in a config: located error.
+    let bad = "plugins = [\"kle3_plugin_nope\"]\n[world]\ntype = \"point_mass\"\naccel_limit = 1.0\n[coverage]\ndomain = [{ name = \"x\", lower = -1.0, upper = 1.0 }]\n";
+    let e = ExperimentFile::parse(bad, &root().join("examples/x.toml"))
+        .and_then(Experiment::from_file)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("plugins: `kle3_plugin_nope` not found"), "{e}");
+}
