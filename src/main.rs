@@ -65,8 +65,12 @@ enum Command {
         /// The experiment (TOML).
         config: PathBuf,
     },
-    /// Every type of every role, with its parameters.
-    List,
+    /// Every type of every role, with its parameters (built-in, and from the plugins given).
+    List {
+        /// Plugin libraries (names or paths) whose types to list too.
+        #[arg(long = "plugin")]
+        plugins: Vec<String>,
+    },
     /// Time the control cycle an experiment file describes: median and p90 in µs.
     Bench {
         /// The experiment (TOML).
@@ -185,8 +189,33 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
-        Command::List => {
+        Command::List { plugins } => {
             use kle3::experiment as x;
+            let mut loaded: Vec<kle3::kle3_core::plugin::LoadedPlugin> = Vec::new();
+            for spec in &plugins {
+                let Some(path) = x::find_plugin(spec, std::path::Path::new(".")) else {
+                    eprintln!("error: plugin `{spec}` not found (a path, or a library name beside the kle3 executable or in KLE3_PLUGIN_PATH)");
+                    return ExitCode::FAILURE;
+                };
+                match x::load_plugin(&path, &loaded) {
+                    Ok(p) => loaded.push(p),
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            }
+            let row = |p: &kle3::kle3_core::plugin::LoadedPlugin, name: &str, params: &str| {
+                (name.to_string(), format!("{params} (plugin `{}`)", p.name))
+            };
+            let plugin_plants: Vec<(String, String)> = loaded
+                .iter()
+                .flat_map(|p| p.plants.iter().map(move |t| row(p, &t.name, &t.params)))
+                .collect();
+            let plugin_measures: Vec<(String, String)> = loaded
+                .iter()
+                .flat_map(|p| p.measures.iter().map(move |t| row(p, &t.name, &t.params)))
+                .collect();
             let mut s = String::new();
             let mut section = |role: &str, rows: Vec<(&str, &str)>| {
                 s.push_str(&format!("[{role}]\n"));
@@ -196,11 +225,26 @@ fn main() -> ExitCode {
             };
             section(
                 "world] / [model",
-                x::PLANTS.iter().map(|e| (e.0, e.1)).collect(),
+                x::PLANTS
+                    .iter()
+                    .map(|e| (e.0, e.1))
+                    .chain(plugin_plants.iter().map(|(a, b)| (a.as_str(), b.as_str())))
+                    .collect(),
             );
             section("policy", x::POLICIES.iter().map(|e| (e.0, e.1)).collect());
             section("task", x::TASKS.iter().map(|e| (e.0, e.1)).collect());
-            section("measure", x::MEASURES.iter().map(|e| (e.0, e.1)).collect());
+            section(
+                "measure",
+                x::MEASURES
+                    .iter()
+                    .map(|e| (e.0, e.1))
+                    .chain(
+                        plugin_measures
+                            .iter()
+                            .map(|(a, b)| (a.as_str(), b.as_str())),
+                    )
+                    .collect(),
+            );
             section("learner", x::LEARNERS.to_vec());
             section("measurement", x::MEASUREMENTS.to_vec());
             section("baseline", x::BASELINES.to_vec());

@@ -150,3 +150,29 @@ fn foreign_libraries_and_name_collisions_are_refused() {
         .to_string();
     assert!(e.contains("plugins: `kle3_plugin_nope` not found"), "{e}");
 }
+
+#[test]
+fn list_shows_plugin_types() {
+    build_plugins();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .args(["list", "--plugin"])
+        .arg(plugin_path("kle3_plugin_planar_quadrotor"))
+        .args(["--plugin"])
+        .arg(plugin_path("kle3_plugin_fisher_information"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("planar_quadrotor") && text.contains("(plugin `planar_quadrotor`)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("fisher_information") && text.contains("(plugin `fisher_information`)"),
+        "{text}"
+    );
+}
