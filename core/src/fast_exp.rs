@@ -46,13 +46,22 @@ pub fn exp(x: f64) -> f64 {
 }
 
 /// Σᵢ e^{xᵢ − shift} over a slice, writing each term into `out` (same length).
-/// Four independent accumulators keep the sum pipelined and let the terms vectorise.
-#[inline]
+/// Compiled for several instruction sets (AVX-512, AVX2 + FMA, baseline) and dispatched at run
+/// time, so the loop uses the widest vectors the CPU has.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
 pub fn exp_sum_into(xs: &[f64], shift: f64, out: &mut [f64]) -> f64 {
     for (o, &x) in out.iter_mut().zip(xs) {
         *o = exp(x - shift);
     }
     sum(out)
+}
+
+/// `out[i] = scale · e^{out[i]}` in place (dispatched like [`exp_sum_into`]).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
+pub fn scaled_exp_in_place(out: &mut [f64], scale: f64) {
+    for o in out.iter_mut() {
+        *o = scale * exp(*o);
+    }
 }
 
 /// Σᵢ e^{xᵢ − shift} over a slice (see [`exp_sum_into`]), through a stack buffer.

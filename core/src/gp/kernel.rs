@@ -158,9 +158,9 @@ impl Kernel for Rbf {
             let b2 = bt.column(j).norm_squared();
             let col = &mut out.as_mut_slice()[j * m..(j + 1) * m];
             for (o, a2i) in col.iter_mut().zip(&a2) {
-                let r2 = (a2i + b2 - 2.0 * *o).max(0.0);
-                *o = self.signal_variance * crate::fast_exp::exp(-0.5 * r2);
+                *o = -0.5 * (a2i + b2 - 2.0 * *o).max(0.0);
             }
+            crate::fast_exp::scaled_exp_in_place(col, self.signal_variance);
         }
     }
     fn param_names(&self) -> Vec<String> {
