@@ -159,7 +159,7 @@ fn malformed_configs_name_file_line_field_and_expectation() {
     assert!(e.contains("bad.toml:1:"), "{e}");
     // 2. misspelt key in a role
     let e = err(&GOOD.replace("accel_limit", "accel_limt"));
-    located(&e, 2);
+    located(&e, 5);
     assert!(
         e.contains("[world] type \"point_mass\": unknown field `accel_limt`")
             && e.contains("did you mean `accel_limit`?"),
@@ -173,7 +173,7 @@ fn malformed_configs_name_file_line_field_and_expectation() {
     );
     // 4. wrong vector length
     let e = err(&GOOD.replace("q = [10.0, 10.0, 10.0, 10.0]", "q = [10.0, 10.0]"));
-    located(&e, 7);
+    located(&e, 9);
     assert!(e.contains("[policy] q: 2 numbers given, expected 4"), "{e}");
     // 5. non-SPD matrix
     let e = err(&GOOD.replace("sigma = [0.02]", "sigma = [-0.02]"));

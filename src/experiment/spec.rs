@@ -57,6 +57,23 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// The field a message is about: "unknown field `x`", "missing field `x`", "setting `x`", or
+/// "[section] x: …" / "[section] type \"t\": …x…".
+fn field_of(message: &str) -> Option<String> {
+    for pat in ["unknown field `", "missing field `", "setting `"] {
+        if let Some(i) = message.find(pat) {
+            let rest = &message[i + pat.len()..];
+            return rest.find('`').map(|j| rest[..j].to_string());
+        }
+    }
+    let rest = message.strip_prefix('[')?.split_once("] ")?.1;
+    let word: String = rest
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect();
+    (!word.is_empty() && word != "type").then_some(word)
+}
+
 /// Adds " (did you mean `x`?)" to serde's "unknown field `a`, expected one of `b`, `c`" and
 /// "unknown variant" messages.
 pub fn with_hint(message: &str) -> String {
@@ -142,11 +159,15 @@ impl ExperimentFile {
 
     /// An error located at section `section`.
     pub fn error(&self, section: &str, message: String) -> ConfigError {
-        let offset = self
+        let start = self
             .spans
             .iter()
             .find(|(k, _)| k == section)
             .map_or(0, |(_, s)| s.start);
+        // Point at the field's own line when the message names one and the section has it.
+        let offset = field_of(&message)
+            .and_then(|f| self.find_key(start, &f))
+            .unwrap_or(start);
         let (line, column) = line_col(&self.text, offset);
         ConfigError {
             file: self.path.display().to_string(),
@@ -154,6 +175,24 @@ impl ExperimentFile {
             column,
             message,
         }
+    }
+
+    /// Byte offset of `key = …` inside the section starting at `start` (before the next header).
+    fn find_key(&self, start: usize, key: &str) -> Option<usize> {
+        let mut offset = start;
+        for (i, line) in self.text[start..].split_inclusive('\n').enumerate() {
+            let trimmed = line.trim_start();
+            if i > 0 && trimmed.starts_with('[') && !trimmed.starts_with("[[") {
+                return None; // next section
+            }
+            if let Some(rest) = trimmed.strip_prefix(key) {
+                if rest.trim_start().starts_with('=') {
+                    return Some(offset + (line.len() - trimmed.len()));
+                }
+            }
+            offset += line.len();
+        }
+        None
     }
 
     /// The section's table, if present.
