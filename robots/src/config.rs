@@ -29,6 +29,9 @@ pub struct RobotConfig {
     /// Gravity in the base frame [m/s²]; default (0, 0, −9.81).
     #[serde(default)]
     pub gravity: Option<[f64; 3]>,
+    /// The URDF's root link floats (six virtual joints root_x … root_roll come first).
+    #[serde(default)]
+    pub floating_base: bool,
     /// Actuated joints, in the order of the control vector u.
     #[serde(default)]
     pub actuators: Vec<ActuatorConfig>,

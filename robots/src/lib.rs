@@ -31,7 +31,9 @@ pub use model::{Body, JointKind, JointLimits, Model, ModelBuilder};
 pub use quadrotor::{minimal_error, Quadrotor, QuadrotorError, QuadrotorLqr, ThrusterConfig};
 pub use rigid_body_plant::{RigidBodyPlant, RobotError};
 pub use rnea::rnea;
-pub use urdf::{load_rigid_body, load_urdf, parse_urdf, RigidBodyUrdf, UrdfError};
+pub use urdf::{
+    load_rigid_body, load_urdf, parse_urdf, parse_urdf_floating, RigidBodyUrdf, UrdfError,
+};
 
 /// The folder of the shipped robot files (`robots/urdf/`).
 pub fn urdf_dir() -> std::path::PathBuf {

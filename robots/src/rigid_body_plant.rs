@@ -96,12 +96,21 @@ impl RigidBodyPlant {
     /// Loads a URDF and, optionally, its robot config (actuators, armature, stiffness, contacts).
     /// Without a config, no joint is actuated.
     pub fn from_files(urdf: &Path, config: Option<&Path>) -> Result<Self, RobotError> {
-        let mut model = load_urdf(urdf)?;
         let Some(c) = config else {
-            return Ok(Self::new(model, &[]));
+            return Ok(Self::new(load_urdf(urdf)?, &[]));
         };
         let file = c.display().to_string();
         let cfg = RobotConfig::load(c)?;
+        let mut model = if cfg.floating_base {
+            let shown = urdf.display().to_string();
+            let text = std::fs::read_to_string(urdf).map_err(|e| UrdfError::Io {
+                file: shown.clone(),
+                message: e.to_string(),
+            })?;
+            crate::urdf::parse_urdf_floating(&text, &shown)?
+        } else {
+            load_urdf(urdf)?
+        };
         let actuation = cfg.apply(&mut model, &file)?;
         let (points, params) = cfg.contact_points(&model, &file)?;
         Ok(Self::new(model, &actuation).with_contacts(points, params))

@@ -50,7 +50,7 @@ pub enum UrdfError {
     #[error("{file}: the joints form a cycle through links {links}; expected a tree")]
     Cycle { file: String, links: String },
     /// A joint type kle3 does not support.
-    #[error("{file}: <joint name=\"{joint}\" type=\"{kind}\">: unsupported joint type; expected revolute, continuous, prismatic or fixed")]
+    #[error("{file}: <joint name=\"{joint}\" type=\"{kind}\">: unsupported joint type; expected revolute, continuous, prismatic, fixed or floating")]
     UnsupportedJoint {
         file: String,
         joint: String,
@@ -145,7 +145,16 @@ pub fn load_urdf(path: &Path) -> Result<Model, UrdfError> {
 
 /// Parses URDF text into a [`Model`]; `file` names the source in errors.
 pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
-    let (model, _) = build(text, file)?;
+    let (model, _) = build(text, file, false)?;
+    check_moving(model, file)
+}
+
+/// Parses a URDF whose root link floats: six virtual joints `root_x, root_y, root_z` (prismatic
+/// along the world axes) and `root_yaw, root_pitch, root_roll` (Z–Y–X Euler angles, singular at
+/// pitch = ±π/2) come first. A `type="floating"` joint inside a URDF expands the same way, its
+/// joints named `<joint>_x` … `<joint>_roll`.
+pub fn parse_urdf_floating(text: &str, file: &str) -> Result<Model, UrdfError> {
+    let (model, _) = build(text, file, true)?;
     check_moving(model, file)
 }
 
@@ -167,7 +176,7 @@ pub fn load_rigid_body(path: &Path) -> Result<RigidBodyUrdf, UrdfError> {
         file: file.clone(),
         message: e.to_string(),
     })?;
-    let (model, links) = build(&text, &file)?;
+    let (model, links) = build(&text, &file, false)?;
     if let Some(b) = model.bodies.first() {
         return Err(UrdfError::UnsupportedJoint {
             file,
@@ -192,7 +201,11 @@ pub fn load_rigid_body(path: &Path) -> Result<RigidBodyUrdf, UrdfError> {
 type LinkPlacement = (String, Option<usize>, Matrix3<f64>, Vector3<f64>);
 
 /// The tree checks and the model; also every link's placement in its owner body's frame.
-fn build(text: &str, file: &str) -> Result<(Model, Vec<LinkPlacement>), UrdfError> {
+fn build(
+    text: &str,
+    file: &str,
+    floating_root: bool,
+) -> Result<(Model, Vec<LinkPlacement>), UrdfError> {
     let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Xml {
         file: file.into(),
         message: e.to_string(),
@@ -263,6 +276,8 @@ fn build(text: &str, file: &str) -> Result<(Model, Vec<LinkPlacement>), UrdfErro
         pos: Vector3<f64>,
         /// The moving joint leading to this link, if any.
         joint: Option<(&'a urdf_rs::Joint, JointKind)>,
+        /// A floating joint (named) leading to this link: six virtual 1-dof joints.
+        floating: Option<String>,
     }
     let mut placements = Vec::new();
     let mut stack = vec![Frame {
@@ -271,10 +286,55 @@ fn build(text: &str, file: &str) -> Result<(Model, Vec<LinkPlacement>), UrdfErro
         rot: Matrix3::identity(),
         pos: Vector3::zeros(),
         joint: None,
+        floating: floating_root.then(|| "root".to_string()),
     }];
     while let Some(mut fr) = stack.pop() {
         visited += 1;
         let link = links[fr.link];
+        if let Some(name) = fr.floating.take() {
+            // Floating: translations along the parent's x, y, z, then Z–Y–X Euler rotations
+            // (yaw, pitch, roll) — minimal coordinates, singular at pitch = ±π/2.
+            let axes: [(&str, JointKind); 6] = [
+                ("x", JointKind::Prismatic(Vector3::x())),
+                ("y", JointKind::Prismatic(Vector3::y())),
+                ("z", JointKind::Prismatic(Vector3::z())),
+                ("yaw", JointKind::Revolute(Vector3::z())),
+                ("pitch", JointKind::Revolute(Vector3::y())),
+                ("roll", JointKind::Revolute(Vector3::x())),
+            ];
+            for (k, (suffix, kind)) in axes.into_iter().enumerate() {
+                let placement = if k == 0 {
+                    Xform::from_placement(&fr.rot, &fr.pos)
+                } else {
+                    Xform::identity()
+                };
+                model.bodies.push(Body {
+                    joint_name: format!("{name}_{suffix}"),
+                    link_name: if k == 5 {
+                        fr.link.to_string()
+                    } else {
+                        format!("{name}_{suffix}_link")
+                    },
+                    parent: fr.owner,
+                    kind,
+                    x_tree: placement,
+                    inertia: Inertia::zero(),
+                    limits: JointLimits {
+                        lower: f64::NEG_INFINITY,
+                        upper: f64::INFINITY,
+                        effort: f64::INFINITY,
+                        velocity: f64::INFINITY,
+                    },
+                    damping: 0.0,
+                    friction: 0.0,
+                    armature: 0.0,
+                    stiffness: 0.0,
+                });
+                fr.owner = Some(model.bodies.len() - 1);
+            }
+            fr.rot = Matrix3::identity();
+            fr.pos = Vector3::zeros();
+        }
         if let Some((j, kind)) = fr.joint {
             let unlimited = j.joint_type == JointType::Continuous;
             let lim = &j.limit;
@@ -326,8 +386,13 @@ fn build(text: &str, file: &str) -> Result<(Model, Vec<LinkPlacement>), UrdfErro
             let rot = fr.rot * r_j;
             let pos = fr.pos + fr.rot * vec3(&j.origin.xyz);
             let axis = vec3(&j.axis.xyz);
+            let mut floating = None;
             let kind = match j.joint_type {
                 JointType::Fixed => None,
+                JointType::Floating => {
+                    floating = Some(j.name.clone());
+                    None
+                }
                 JointType::Revolute | JointType::Continuous | JointType::Prismatic => {
                     if axis.norm() < 1e-12 {
                         return Err(UrdfError::ZeroAxis {
@@ -358,6 +423,7 @@ fn build(text: &str, file: &str) -> Result<(Model, Vec<LinkPlacement>), UrdfErro
                 rot,
                 pos,
                 joint: kind.map(|k| (*j, k)),
+                floating,
             });
         }
         // Reverse so that the first child in the file is visited first (preorder).

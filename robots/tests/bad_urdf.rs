@@ -131,7 +131,7 @@ fn unknown_and_unsupported_joint_types_are_refused() {
         link("arm"),
         joint("j", "planar", "base", "arm")
     )));
-    assert_eq!(e, "bad.urdf: <joint name=\"j\" type=\"planar\">: unsupported joint type; expected revolute, continuous, prismatic or fixed");
+    assert_eq!(e, "bad.urdf: <joint name=\"j\" type=\"planar\">: unsupported joint type; expected revolute, continuous, prismatic, fixed or floating");
 }
 
 #[test]

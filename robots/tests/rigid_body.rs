@@ -412,3 +412,85 @@ fn frame_jacobian_matches_differentiated_forward_kinematics() {
         }
     }
 }
+
+#[test]
+fn a_floating_root_falls_freely_and_conserves_angular_momentum() {
+    let text = std::fs::read_to_string(urdf_dir().join("quadrotor.urdf")).unwrap();
+    let model = kle3_robots::parse_urdf_floating(&text, "quadrotor.urdf").unwrap();
+    assert_eq!(
+        model.joint_names(),
+        vec![
+            "root_x",
+            "root_y",
+            "root_z",
+            "root_yaw",
+            "root_pitch",
+            "root_roll"
+        ]
+    );
+    assert!((model.moving_mass() - 0.6).abs() < 1e-12);
+    let mut d = Data::<f64>::new(&model);
+    // At rest in any attitude: free fall, no rotation.
+    aba(
+        &model,
+        &mut d,
+        &[0.3, -0.2, 1.0, 0.4, -0.3, 0.2],
+        &[0.0; 6],
+        &[0.0; 6],
+        None,
+    );
+    let expect = [0.0, 0.0, -9.81, 0.0, 0.0, 0.0];
+    for (i, e) in expect.iter().enumerate() {
+        assert!((d.out[i] - e).abs() < 1e-12, "q̈ = {}", d.out);
+    }
+    // Tumbling: the world-frame angular momentum R J ω about the centre of mass is constant.
+    let plant = RigidBodyPlant::new(model.clone(), &[]);
+    let j = Matrix3::from_diagonal(&Vector3::new(0.04, 0.0375, 0.0675));
+    let momentum = |x: &Vector| {
+        let q: Vec<f64> = x.iter().take(6).copied().collect();
+        let fk = kle3_robots::kinematics::forward_kinematics(&model, &q);
+        let twist = kle3_robots::kinematics::frame_jacobian(&model, &q, 5) * x.rows(6, 6);
+        let w = Vector3::new(twist[0], twist[1], twist[2]);
+        fk[5].0 * (j * w)
+    };
+    let mut x = Vector::from_vec(vec![
+        0.0, 0.0, 1.0, 0.1, 0.2, -0.1, 0.0, 0.0, 0.0, 1.0, -0.5, 2.0,
+    ]);
+    let l0 = momentum(&x);
+    let (u, mut next) = (Vector::zeros(0), Vector::zeros(12));
+    let mut ws = kle3_core::IntegratorWorkspace::new(12);
+    for _ in 0..1000 {
+        Integrator::Rk4.step(&plant, &x, &u, 0.001, &mut ws, &mut next);
+        std::mem::swap(&mut x, &mut next);
+    }
+    assert!(
+        x[4].abs() < 1.4,
+        "stays away from the Euler singularity: pitch {}",
+        x[4]
+    );
+    let l1 = momentum(&x);
+    assert!(
+        (l1 - l0).norm() < 1e-6 * l0.norm(),
+        "angular momentum {l0} → {l1}"
+    );
+    assert!(
+        (x[2] - (1.0 - 0.5 * 9.81)).abs() < 1e-9,
+        "free fall of the centre of mass: z = {}",
+        x[2]
+    );
+}
+
+#[test]
+fn floating_base_from_a_robot_config() {
+    let dir = std::env::temp_dir().join(format!("kle3-float-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("robot.toml"), "floating_base = true\n").unwrap();
+    let plant = RigidBodyPlant::from_files(
+        &urdf_dir().join("quadrotor.urdf"),
+        Some(&dir.join("robot.toml")),
+    )
+    .unwrap();
+    assert_eq!(plant.model().nq(), 6);
+    assert_eq!(plant.dims().state_names[3], "root_yaw");
+    std::fs::remove_dir_all(&dir).ok();
+}
