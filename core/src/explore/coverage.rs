@@ -358,21 +358,31 @@ impl Coverage {
         let kp = self.cached_points;
         assert_eq!(v.len(), kp, "gradient needs the points of the last kl call");
         let n = self.samples.len();
-        // c_jk = (p_j − q_j) E_kj / acc_j, laid out N×H.
+        // c_kj = (p_j − q_j) E_kj / acc_j; Gᵀ[:, k] = Σ_j c_kj s̃_j and csum_k = Σ_j c_kj, one
+        // contiguous pass over each sample's column of E.
         let rows = self.big_e.nrows();
+        let d = self.d;
+        self.g_t.fill(0.0);
+        self.scratch[..n].fill(0.0);
+        let csum = &mut self.c_t.as_mut_slice()[..kp];
+        csum.fill(0.0);
+        let g = self.g_t.as_mut_slice();
+        let s_w = self.s_w.as_slice();
         for j in 0..n {
             let w = (self.p[j] - self.q[j]) / self.acc[j];
-            let big = &self.big_e.as_slice()[j * rows..j * rows + kp];
-            for (k, b) in big.iter().enumerate() {
-                self.c_t[(j, k)] = w * b;
+            let col = &self.big_e.as_slice()[j * rows..j * rows + kp];
+            let sj = &s_w[j * d..(j + 1) * d];
+            for (k, e) in col.iter().enumerate() {
+                let c = w * e;
+                csum[k] += c;
+                let gk = &mut g[k * d..(k + 1) * d];
+                for (gi, si) in gk.iter_mut().zip(sj) {
+                    *gi += c * si;
+                }
             }
         }
-        // Gᵀ = S̃ c (d×H): column k is Σ_j c_jk s̃_j.
-        self.g_t
-            .columns_mut(0, kp)
-            .gemm(1.0, &self.s_w, &self.c_t.columns(0, kp), 0.0);
         for (k, g) in grad.iter_mut().enumerate().take(kp) {
-            let csum: f64 = self.c_t.column(k).iter().sum();
+            let csum = self.c_t.as_slice()[k];
             // G̃ = Σ_j c_jk (s̃_j − ṽ_k); ∂D/∂v_k = −L⁻ᵀ G̃.
             for i in 0..self.d {
                 self.tmp[i] = self.g_t[(i, k)] - csum * self.v_w[(k, i)];
