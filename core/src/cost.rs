@@ -18,9 +18,9 @@ pub trait TaskCost: Send + Sync {
 /// ℓ = ½(x − x̄)ᵀQ(x − x̄) + ½(u − ū)ᵀR(u − ū),  m = ½(x − x̄)ᵀQ_f(x − x̄).
 #[derive(Debug, Clone)]
 pub struct QuadraticCost {
-    q: Matrix,
-    r: Matrix,
-    qf: Matrix,
+    q: Weight,
+    r: Weight,
+    qf: Weight,
     x_ref: Vector,
     u_ref: Vector,
 }
@@ -42,9 +42,9 @@ impl QuadraticCost {
         check_psd("R", &r)?;
         check_psd("Qf", &qf)?;
         Ok(Self {
-            q,
-            r,
-            qf,
+            q: Weight::new(q),
+            r: Weight::new(r),
+            qf: Weight::new(qf),
             x_ref,
             u_ref,
         })
@@ -54,6 +54,46 @@ impl QuadraticCost {
     pub fn check(&self, x: &Vector, u: &Vector) -> Result<(), crate::plant::DimensionError> {
         check_len("x", x, self.x_ref.len())?;
         check_len("u", u, self.u_ref.len())
+    }
+}
+
+/// A weight matrix with a fast path for the (common) diagonal case.
+#[derive(Debug, Clone)]
+struct Weight {
+    full: Matrix,
+    diag: Option<Vec<f64>>,
+}
+
+impl Weight {
+    fn new(m: Matrix) -> Self {
+        let n = m.nrows();
+        let is_diag = (0..n).all(|i| (0..n).all(|j| i == j || m[(i, j)] == 0.0));
+        let diag = is_diag.then(|| (0..n).map(|i| m[(i, i)]).collect());
+        Self { full: m, diag }
+    }
+    /// ½ (v − c)ᵀ W (v − c).
+    fn half_quadratic(&self, v: &Vector, c: &Vector) -> f64 {
+        match &self.diag {
+            Some(d) => {
+                0.5 * d
+                    .iter()
+                    .zip(v.iter().zip(c.iter()))
+                    .map(|(w, (a, b))| w * (a - b) * (a - b))
+                    .sum::<f64>()
+            }
+            None => half_quadratic(&self.full, v, c),
+        }
+    }
+    /// W (v − c) into `out`.
+    fn gradient(&self, v: &Vector, c: &Vector, out: &mut Vector) {
+        match &self.diag {
+            Some(d) => {
+                for (o, (w, (a, b))) in out.iter_mut().zip(d.iter().zip(v.iter().zip(c.iter()))) {
+                    *o = w * (a - b);
+                }
+            }
+            None => quadratic_gradient(&self.full, v, c, out),
+        }
     }
 }
 
@@ -83,16 +123,16 @@ fn quadratic_gradient(w: &Matrix, v: &Vector, c: &Vector, out: &mut Vector) {
 
 impl TaskCost for QuadraticCost {
     fn running(&self, x: &Vector, u: &Vector) -> f64 {
-        half_quadratic(&self.q, x, &self.x_ref) + half_quadratic(&self.r, u, &self.u_ref)
+        self.q.half_quadratic(x, &self.x_ref) + self.r.half_quadratic(u, &self.u_ref)
     }
     fn running_gradient(&self, x: &Vector, u: &Vector, lx: &mut Vector, lu: &mut Vector) {
-        quadratic_gradient(&self.q, x, &self.x_ref, lx);
-        quadratic_gradient(&self.r, u, &self.u_ref, lu);
+        self.q.gradient(x, &self.x_ref, lx);
+        self.r.gradient(u, &self.u_ref, lu);
     }
     fn terminal(&self, x: &Vector) -> f64 {
-        half_quadratic(&self.qf, x, &self.x_ref)
+        self.qf.half_quadratic(x, &self.x_ref)
     }
     fn terminal_gradient(&self, x: &Vector, mx: &mut Vector) {
-        quadratic_gradient(&self.qf, x, &self.x_ref, mx);
+        self.qf.gradient(x, &self.x_ref, mx);
     }
 }

@@ -552,9 +552,13 @@ impl Kle3Controller {
             // MIG = ρᵀ(f(x, μ⋆) − f(x, μ)) = ρᵀ h δ for a control-affine model.
             self.mig[k] = g.dot(&self.delta_k[k]);
             if k < k_range {
-                let score = self.mig[k]
-                    + self.settings.tau_penalty
-                        * (k as f64 * dt).powf(self.settings.tau_penalty_power);
+                let score = if self.settings.tau_penalty == 0.0 {
+                    self.mig[k]
+                } else {
+                    self.mig[k]
+                        + self.settings.tau_penalty
+                            * (k as f64 * dt).powf(self.settings.tau_penalty_power)
+                };
                 if score < best.0 {
                     best = (score, k);
                 }

@@ -154,8 +154,17 @@ impl EquilibriumPolicy for LqrPolicy {
         self.solution.k.nrows()
     }
     fn control(&self, x: &Vector, u: &mut Vector) {
-        u.copy_from(&self.offset);
-        u.gemv(-1.0, &self.solution.k, x, 1.0);
+        // u = clamp(offset − K x), K column-major: accumulate column by column.
+        let k = &self.solution.k;
+        let m = k.nrows();
+        let ks = k.as_slice();
+        let us = u.as_mut_slice();
+        us.copy_from_slice(self.offset.as_slice());
+        for (j, xj) in x.iter().enumerate() {
+            for (ui, kij) in us.iter_mut().zip(&ks[j * m..(j + 1) * m]) {
+                *ui -= kij * xj;
+            }
+        }
         self.bounds.clamp(u);
     }
     fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
