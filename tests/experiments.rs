@@ -346,3 +346,36 @@ fn ctrl_c_leaves_flushed_valid_outputs() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn shape_estimation_beats_lqr_alone_while_staying_upright() {
+    // The paper's first experiment, shortened to 12 s: the GP's shape RMSE and the covered
+    // fraction of the rail are better with KL-E3 than with LQR alone, and the links stay upright.
+    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
+        .unwrap()
+        .replace("duration = 20.0", "duration = 12.0");
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&text, &root().join("examples/cdp_short.toml")).unwrap(),
+    )
+    .unwrap();
+    let report = exp.run(Some(2), Some(0)).unwrap();
+    for (k, (e, b)) in report.trials.iter().enumerate() {
+        let (ce, cb) = (
+            e.summary["coverage"].as_f64().unwrap(),
+            b.summary["coverage"].as_f64().unwrap(),
+        );
+        let (re, rb) = (
+            e.summary["rmse"].as_f64().unwrap(),
+            b.summary["rmse"].as_f64().unwrap(),
+        );
+        eprintln!("trial {k}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
+        assert!(ce > cb + 0.05, "coverage {ce} vs LQR alone {cb}");
+        assert!(re < rb, "RMSE {re} vs LQR alone {rb}");
+        let max_angle = e
+            .records
+            .iter()
+            .map(|r| r.x[1].abs().max(r.x[2].abs()))
+            .fold(0.0, f64::max);
+        assert!(max_angle < 0.1, "upright: max |θ| = {max_angle}");
+    }
+}
