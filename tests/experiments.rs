@@ -68,6 +68,16 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
         assert_eq!(s["trials"].as_array().unwrap().len(), 1);
         assert_eq!(s["trials"][0]["kl_e3"]["mode"], "kl_e3");
         assert!(s["trials"][0]["baseline"]["steps"].as_u64().unwrap() > 0);
+        assert!(s["trials"][0]["kl_e3"]["bound_held_on_world"].is_boolean());
+        assert!(s["trials"][0]["kl_e3"]["worst_rise_over_bound_on_world"].is_number());
+        if std::fs::read_to_string(&path)
+            .unwrap()
+            .contains("shape_height")
+        {
+            let svg = std::fs::read_to_string(out.join("shape.svg"))
+                .expect("shape.svg for a shape measurement");
+            assert!(svg.contains("GP mean") && svg.contains("true shape"));
+        }
         std::fs::remove_dir_all(&out).ok();
     }
     assert!(n >= 4, "shipped configs: {n}");

@@ -199,6 +199,9 @@ pub struct StepRecord {
     pub min_delta: f64,
 }
 
+/// (s, true height, GP mean, GP std) over the domain, and the stored points (s, y).
+pub type ShapeCurve = (Vec<[f64; 4]>, Vec<(f64, f64)>);
+
 /// One run (explore or baseline) of one trial.
 #[derive(Debug, Clone)]
 pub struct RunResult {
@@ -208,6 +211,9 @@ pub struct RunResult {
     pub dataset_csv: String,
     /// Summary numbers.
     pub summary: serde_json::Value,
+    /// For a shape measurement: (s, true height, GP mean, GP std) over the domain, and the
+    /// stored points (s, y).
+    pub shape: Option<ShapeCurve>,
 }
 
 /// All trials: (explore, baseline) per trial.
@@ -615,6 +621,9 @@ impl Experiment {
         let mut z = Vector::zeros(comps.len());
         let mut mu = Vector::zeros(nu);
         let mut interrupted = false;
+        let (mut prev_mode, mut v_mu, mut window_bound, mut worst_ratio, mut violations) =
+            (Mode::Equilibrium, 0.0, 0.0, 0.0f64, 0usize);
+        let mut x_mu = Vector::zeros(nx);
         for i in 0..steps {
             if INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
                 interrupted = true;
@@ -691,6 +700,25 @@ impl Experiment {
                 (Mode::Equilibrium, 0.0, f64::NAN, 0.0, 0.0, 0.0)
             };
             tr.world.step(&x, &u, dt, &mut next);
+            // The certified bound, checked on the world: inside a window, V(x) − V_μ(x) ≤ βλ with
+            // V_μ accumulating the rise V would have had under μ from the actual state.
+            if explore && mode == Mode::Exploring {
+                if prev_mode != Mode::Exploring || (lambda > 0.0 && (tau - t).abs() < 0.5 * dt) {
+                    v_mu = lyap_v(tr.policy.as_ref(), &x);
+                    window_bound = bound;
+                }
+                tr.policy.control(&x, &mut mu);
+                tr.world.step(&x, &mu, dt, &mut x_mu);
+                v_mu += lyap_v(tr.policy.as_ref(), &x_mu) - lyap_v(tr.policy.as_ref(), &x);
+                let excess = lyap_v(tr.policy.as_ref(), &next) - v_mu;
+                if excess.is_finite() && window_bound > 0.0 {
+                    worst_ratio = worst_ratio.max(excess / window_bound);
+                }
+                if excess > window_bound * (1.0 + 1e-9) + 1e-12 {
+                    violations += 1;
+                }
+            }
+            prev_mode = mode;
             if !next.iter().all(|v| v.is_finite()) {
                 return Err(RunError::Control {
                     trial,
@@ -807,11 +835,47 @@ impl Experiment {
             "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_delta()).map(|v| v.1),
             "wall_seconds": wall,
             "interrupted": interrupted,
+            "bound_held_on_world": violations == 0,
+            "bound_violations_on_world": violations,
+            "worst_rise_over_bound_on_world": worst_ratio,
         });
+        let shape = match (&self.measurement, &tr.learner) {
+            (
+                Some(Measurement::ShapeHeight {
+                    component,
+                    amplitude,
+                    wavelength,
+                    ..
+                }),
+                Some(g),
+            ) if comps == [Component::State(*component)] => {
+                let curve = grid
+                    .iter()
+                    .map(|s| {
+                        let p = g.predict(&Vector::from_element(1, *s));
+                        [
+                            *s,
+                            amplitude * (2.0 * std::f64::consts::PI * s / wavelength).sin(),
+                            p.mean[0],
+                            p.variance[0].sqrt(),
+                        ]
+                    })
+                    .collect();
+                let pts = g
+                    .inputs()
+                    .iter()
+                    .zip(g.targets())
+                    .map(|(z, y)| (z[0], y[0]))
+                    .collect();
+                Some((curve, pts))
+            }
+            _ => None,
+        };
         Ok(RunResult {
             records,
             dataset_csv: String::from_utf8(dataset_csv).unwrap_or_default(),
             summary,
+            shape,
         })
     }
 
@@ -1006,6 +1070,14 @@ impl Experiment {
             path: out.display().to_string(),
             message,
         })?;
+        if let Some((curve, pts)) = &a.shape {
+            crate::plots::shape_plot(&out.join("shape.svg"), curve, pts, &c0.name).map_err(
+                |message| RunError::Io {
+                    path: out.display().to_string(),
+                    message,
+                },
+            )?;
+        }
         let summary = json!({
             "experiment": self.file.path.display().to_string(),
             "kle3_version": kle3_core::VERSION,
