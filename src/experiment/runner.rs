@@ -621,6 +621,7 @@ impl Experiment {
         let mut z = Vector::zeros(comps.len());
         let mut mu = Vector::zeros(nu);
         let mut interrupted = false;
+        let mut diverged: Option<f64> = None;
         let (mut prev_mode, mut v_mu, mut window_bound, mut worst_ratio, mut violations) =
             (Mode::Equilibrium, 0.0, 0.0, 0.0f64, 0usize);
         let mut x_mu = Vector::zeros(nx);
@@ -720,11 +721,9 @@ impl Experiment {
             }
             prev_mode = mode;
             if !next.iter().all(|v| v.is_finite()) {
-                return Err(RunError::Control {
-                    trial,
-                    t,
-                    message: "the world's state became non-finite".into(),
-                });
+                // The world blew up (e.g. a robot that fell): keep what ran, say so.
+                diverged = Some(t);
+                break;
             }
             if let Some(g) = tr.learner.as_mut() {
                 let mut y = self.truth(&x, &next, dt);
@@ -835,6 +834,7 @@ impl Experiment {
             "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_delta()).map(|v| v.1),
             "wall_seconds": wall,
             "interrupted": interrupted,
+            "diverged_at": diverged,
             "bound_held_on_world": violations == 0,
             "bound_violations_on_world": violations,
             "worst_rise_over_bound_on_world": worst_ratio,
