@@ -216,6 +216,10 @@ fn main() -> ExitCode {
                 .iter()
                 .flat_map(|p| p.measures.iter().map(move |t| row(p, &t.name, &t.params)))
                 .collect();
+            let plugin_policies: Vec<(String, String)> = loaded
+                .iter()
+                .flat_map(|p| p.policies.iter().map(move |t| row(p, &t.name, &t.params)))
+                .collect();
             let mut s = String::new();
             let mut section = |role: &str, rows: Vec<(&str, &str)>| {
                 s.push_str(&format!("[{role}]\n"));
@@ -231,7 +235,18 @@ fn main() -> ExitCode {
                     .chain(plugin_plants.iter().map(|(a, b)| (a.as_str(), b.as_str())))
                     .collect(),
             );
-            section("policy", x::POLICIES.iter().map(|e| (e.0, e.1)).collect());
+            section(
+                "policy",
+                x::POLICIES
+                    .iter()
+                    .map(|e| (e.0, e.1))
+                    .chain(
+                        plugin_policies
+                            .iter()
+                            .map(|(a, b)| (a.as_str(), b.as_str())),
+                    )
+                    .collect(),
+            );
             section("task", x::TASKS.iter().map(|e| (e.0, e.1)).collect());
             section(
                 "measure",

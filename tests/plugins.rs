@@ -55,12 +55,15 @@ fn another_abi_version_is_refused_naming_both_versions() {
     let e = load_plugin(&plugin_path("kle3_plugin_abi_mismatch"), &[]).expect_err("refused");
     let msg = e.to_string();
     assert!(
-        matches!(&e, PluginError::Version(v) if v.plugin_abi == 999 && v.host_abi == 1),
+        matches!(&e, PluginError::Version(v) if v.plugin_abi == 999 && v.host_abi == kle3_core::plugin::ABI_VERSION),
         "{msg}"
     );
     assert!(
         msg.contains("built for plugin ABI 999")
-            && msg.contains("this kle3 has ABI 1")
+            && msg.contains(&format!(
+                "this kle3 has ABI {}",
+                kle3_core::plugin::ABI_VERSION
+            ))
             && msg.contains(kle3_core::VERSION),
         "{msg}"
     );
@@ -174,5 +177,76 @@ fn list_shows_plugin_types() {
     assert!(
         text.contains("fisher_information") && text.contains("(plugin `fisher_information`)"),
         "{text}"
+    );
+    assert!(
+        text.contains("linear_feedback"),
+        "plugin policies listed: {text}"
+    );
+}
+
+#[test]
+fn a_plugin_policy_matches_the_same_lqr_designed_on_the_host() {
+    build_plugins();
+    let p = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[]).unwrap();
+    let plant = p.plants[0].build(&serde_json::json!({})).unwrap();
+    let x0 = kle3_core::Vector::from_vec(vec![0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+    let u0 = kle3_core::Vector::from_vec(vec![2.4525, 2.4525]);
+    let lqr = kle3_core::LqrPolicy::about(
+        &plant,
+        &x0,
+        &u0,
+        &kle3_core::linalg::diag(&[10.0, 10.0, 10.0, 1.0, 1.0, 1.0]),
+        &kle3_core::linalg::diag(&[0.1, 0.1]),
+    )
+    .unwrap();
+    let rows = |m: &kle3_core::Matrix| -> Vec<Vec<f64>> {
+        (0..m.nrows())
+            .map(|i| m.row(i).iter().copied().collect())
+            .collect()
+    };
+    let params = serde_json::json!({"k": rows(lqr.gain()), "p": rows(lqr.p()), "x0": x0.as_slice(), "u0": u0.as_slice(), "lower": [0.0, 0.0], "upper": [5.0, 5.0]});
+    let pol = p
+        .policies
+        .iter()
+        .find(|t| t.name == "linear_feedback")
+        .unwrap()
+        .build(&params)
+        .unwrap();
+    use kle3_core::EquilibriumPolicy;
+    for x in [
+        kle3_core::Vector::from_vec(vec![0.1, 0.9, 0.05, -0.1, 0.2, 0.0]),
+        kle3_core::Vector::from_vec(vec![2.0, -1.0, 0.5, 1.0, 0.0, 0.3]),
+    ] {
+        let (mut a, mut b) = (kle3_core::Vector::zeros(2), kle3_core::Vector::zeros(2));
+        pol.control(&x, &mut a);
+        lqr.control(&x, &mut b);
+        assert!((&a - &b).amax() < 1e-12, "{a} vs {b}");
+        let (mut ja, mut jb) = (
+            kle3_core::Matrix::zeros(2, 6),
+            kle3_core::Matrix::zeros(2, 6),
+        );
+        pol.jacobian(&x, &mut ja);
+        lqr.jacobian(&x, &mut jb);
+        assert!((&ja - &jb).amax() < 1e-12);
+        let mut fd = kle3_core::Matrix::zeros(2, 6);
+        kle3_core::central_difference(|xx, out| pol.control(xx, out), &x, &mut fd);
+        assert!(
+            (&ja - &fd).amax() < 1e-6,
+            "∂μ/∂x through the plugin boundary"
+        );
+        let (va, vb) = (
+            pol.lyapunov().unwrap().value(&x),
+            lqr.lyapunov().unwrap().value(&x),
+        );
+        assert!((va - vb).abs() < 1e-10 * vb.abs().max(1.0));
+        let (mut ga, mut gb) = (kle3_core::Vector::zeros(6), kle3_core::Vector::zeros(6));
+        pol.lyapunov().unwrap().gradient(&x, &mut ga);
+        lqr.lyapunov().unwrap().gradient(&x, &mut gb);
+        assert!((&ga - &gb).amax() < 1e-10 * gb.amax().max(1.0));
+    }
+    let e = p.policies[0].build(&serde_json::json!({"k": [[1.0]], "x0": [0.0, 0.0], "u0": [0.0], "lower": [0.0], "upper": [1.0]})).err().unwrap();
+    assert!(
+        e.to_string().contains("k: expected 1 rows of 2 numbers"),
+        "{e}"
     );
 }

@@ -17,9 +17,10 @@ use std::sync::Arc;
 
 use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Dims, Plant};
+use crate::policy::{EquilibriumPolicy, Lyapunov};
 
 /// The plugin ABI version; a library built for another one is refused.
-pub const ABI_VERSION: u32 = 1;
+pub const ABI_VERSION: u32 = 2;
 
 /// kle3-core's version, NUL-terminated (what a plugin records it was built against).
 pub const CORE_VERSION_C: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
@@ -82,6 +83,39 @@ pub struct MeasureVTable {
     pub free: extern "C" fn(*mut c_void),
 }
 
+/// The equilibrium-policy vtable.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct PolicyVTable {
+    /// (obj, *nx, *nu)
+    pub dims: extern "C" fn(*const c_void, *mut usize, *mut usize),
+    /// (obj, x*, u*) → code.
+    pub control: extern "C" fn(*const c_void, *const f64, *mut f64) -> i32,
+    /// (obj, x*, mu_x* (nu×nx, column-major)) → code.
+    pub jacobian: extern "C" fn(*const c_void, *const f64, *mut f64) -> i32,
+    /// (obj) → whether the policy has a Lyapunov function.
+    pub has_lyapunov: extern "C" fn(*const c_void) -> bool,
+    /// (obj, x*, *V) → code.
+    pub lyapunov_value: extern "C" fn(*const c_void, *const f64, *mut f64) -> i32,
+    /// (obj, x*, grad*) → code.
+    pub lyapunov_gradient: extern "C" fn(*const c_void, *const f64, *mut f64) -> i32,
+    /// Frees the object.
+    pub free: extern "C" fn(*mut c_void),
+}
+
+/// One policy type of a plugin.
+#[repr(C)]
+pub struct PolicyEntry {
+    /// Type name (NUL-terminated).
+    pub name: *const c_char,
+    /// Parameter description (NUL-terminated).
+    pub params: *const c_char,
+    /// Factory.
+    pub factory: Factory,
+    /// Vtable.
+    pub vtable: PolicyVTable,
+}
+
 /// One plant type of a plugin.
 #[repr(C)]
 pub struct PlantEntry {
@@ -127,6 +161,10 @@ pub struct PluginHeader {
     pub measures: *const MeasureEntry,
     /// Number of measure entries.
     pub n_measures: usize,
+    /// Policy entries.
+    pub policies: *const PolicyEntry,
+    /// Number of policy entries.
+    pub n_policies: usize,
 }
 
 // SAFETY: entries and headers only hold pointers to 'static NUL-terminated strings and 'static
@@ -136,6 +174,8 @@ unsafe impl Sync for PlantEntry {}
 unsafe impl Sync for MeasureEntry {}
 // SAFETY: as above.
 unsafe impl Sync for PluginHeader {}
+// SAFETY: as above.
+unsafe impl Sync for PolicyEntry {}
 
 // ---------- plugin side (instantiated in plugin crates by `export_plugin!`) ----------
 
@@ -307,6 +347,116 @@ pub mod export {
         }
     }
 
+    /// Policy dims.
+    pub extern "C" fn policy_dims<P: EquilibriumPolicy>(
+        p: *const c_void,
+        nx: *mut usize,
+        nu: *mut usize,
+    ) {
+        let pol = obj::<P>(p);
+        // SAFETY: valid out-pointers from the host.
+        unsafe {
+            *nx = pol.nx();
+            *nu = pol.nu();
+        }
+    }
+
+    fn state<P: EquilibriumPolicy>(pol: &P, x: *const f64) -> Vector {
+        // SAFETY: the host passes nx readable doubles.
+        Vector::from_column_slice(unsafe { std::slice::from_raw_parts(x, pol.nx()) })
+    }
+
+    /// Policy control.
+    pub extern "C" fn policy_control<P: EquilibriumPolicy>(
+        p: *const c_void,
+        x: *const f64,
+        u: *mut f64,
+    ) -> i32 {
+        let pol = obj::<P>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let mut out = Vector::zeros(pol.nu());
+            pol.control(&state(pol, x), &mut out);
+            out
+        })) {
+            Ok(o) => {
+                // SAFETY: the host passes nu writable doubles.
+                unsafe { std::ptr::copy_nonoverlapping(o.as_ptr(), u, o.len()) };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// Policy Jacobian.
+    pub extern "C" fn policy_jacobian<P: EquilibriumPolicy>(
+        p: *const c_void,
+        x: *const f64,
+        j: *mut f64,
+    ) -> i32 {
+        let pol = obj::<P>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let mut m = Matrix::zeros(pol.nu(), pol.nx());
+            pol.jacobian(&state(pol, x), &mut m);
+            m
+        })) {
+            Ok(m) => {
+                // SAFETY: the host passes nu·nx writable doubles.
+                unsafe { std::ptr::copy_nonoverlapping(m.as_ptr(), j, m.len()) };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// Whether the policy has a Lyapunov function.
+    pub extern "C" fn policy_has_lyapunov<P: EquilibriumPolicy>(p: *const c_void) -> bool {
+        catch_unwind(AssertUnwindSafe(|| obj::<P>(p).lyapunov().is_some())).unwrap_or(false)
+    }
+
+    /// V(x).
+    pub extern "C" fn policy_lyapunov_value<P: EquilibriumPolicy>(
+        p: *const c_void,
+        x: *const f64,
+        v: *mut f64,
+    ) -> i32 {
+        let pol = obj::<P>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            pol.lyapunov().map(|l| l.value(&state(pol, x)))
+        })) {
+            Ok(Some(val)) => {
+                // SAFETY: valid out-pointer from the host.
+                unsafe { *v = val };
+                OK
+            }
+            Ok(None) => ERROR,
+            Err(_) => PANIC,
+        }
+    }
+
+    /// ∂V/∂x.
+    pub extern "C" fn policy_lyapunov_gradient<P: EquilibriumPolicy>(
+        p: *const c_void,
+        x: *const f64,
+        g: *mut f64,
+    ) -> i32 {
+        let pol = obj::<P>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            pol.lyapunov().map(|l| {
+                let mut out = Vector::zeros(pol.nx());
+                l.gradient(&state(pol, x), &mut out);
+                out
+            })
+        })) {
+            Ok(Some(o)) => {
+                // SAFETY: the host passes nx writable doubles.
+                unsafe { std::ptr::copy_nonoverlapping(o.as_ptr(), g, o.len()) };
+                OK
+            }
+            Ok(None) => ERROR,
+            Err(_) => PANIC,
+        }
+    }
+
     /// Measure evaluate.
     pub extern "C" fn evaluate<M: PluginMeasure>(
         p: *const c_void,
@@ -368,6 +518,9 @@ pub mod export {
 #[macro_export]
 macro_rules! export_plugin {
     (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?] $(,)?) => {
+        $crate::export_plugin!(name = $name, plants = [$(($pn, $pp, $pt)),*], measures = [$(($mn, $mp, $mt)),*], policies = []);
+    };
+    (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?], policies = [$(($qn:literal, $qp:literal, $qt:ty)),* $(,)?] $(,)?) => {
         static KLE3_PLANTS: &[$crate::plugin::PlantEntry] = &[$($crate::plugin::PlantEntry {
             name: concat!($pn, "\0").as_ptr() as *const ::std::ffi::c_char,
             params: concat!($pp, "\0").as_ptr() as *const ::std::ffi::c_char,
@@ -391,6 +544,20 @@ macro_rules! export_plugin {
                 free: $crate::plugin::export::free::<$mt>,
             },
         }),*];
+        static KLE3_POLICIES: &[$crate::plugin::PolicyEntry] = &[$($crate::plugin::PolicyEntry {
+            name: concat!($qn, "\0").as_ptr() as *const ::std::ffi::c_char,
+            params: concat!($qp, "\0").as_ptr() as *const ::std::ffi::c_char,
+            factory: $crate::plugin::export::factory::<$qt>,
+            vtable: $crate::plugin::PolicyVTable {
+                dims: $crate::plugin::export::policy_dims::<$qt>,
+                control: $crate::plugin::export::policy_control::<$qt>,
+                jacobian: $crate::plugin::export::policy_jacobian::<$qt>,
+                has_lyapunov: $crate::plugin::export::policy_has_lyapunov::<$qt>,
+                lyapunov_value: $crate::plugin::export::policy_lyapunov_value::<$qt>,
+                lyapunov_gradient: $crate::plugin::export::policy_lyapunov_gradient::<$qt>,
+                free: $crate::plugin::export::free::<$qt>,
+            },
+        }),*];
         /// The plugin header kle3 reads.
         #[no_mangle]
         pub extern "C" fn kle3_plugin_header() -> $crate::plugin::PluginHeader {
@@ -403,6 +570,8 @@ macro_rules! export_plugin {
                 n_plants: KLE3_PLANTS.len(),
                 measures: KLE3_MEASURES.as_ptr(),
                 n_measures: KLE3_MEASURES.len(),
+                policies: KLE3_POLICIES.as_ptr(),
+                n_policies: KLE3_POLICIES.len(),
             }
         }
     };
@@ -494,6 +663,19 @@ pub struct PluginMeasureType {
     plugin: String,
 }
 
+/// A policy type offered by a loaded plugin.
+#[derive(Clone)]
+pub struct PluginPolicyType {
+    /// Type name.
+    pub name: String,
+    /// Parameter description.
+    pub params: String,
+    factory: Factory,
+    vtable: PolicyVTable,
+    lib: Arc<libloading::Library>,
+    plugin: String,
+}
+
 /// A loaded plugin library.
 #[derive(Clone)]
 pub struct LoadedPlugin {
@@ -505,6 +687,8 @@ pub struct LoadedPlugin {
     pub plants: Vec<PluginPlantType>,
     /// Its measure types.
     pub measures: Vec<PluginMeasureType>,
+    /// Its policy types.
+    pub policies: Vec<PluginPolicyType>,
 }
 
 impl std::fmt::Debug for LoadedPlugin {
@@ -572,6 +756,7 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         path: path.to_path_buf(),
         plants: Vec::new(),
         measures: Vec::new(),
+        policies: Vec::new(),
     };
     for e in plants {
         let n = cstr(e.name);
@@ -589,6 +774,24 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         let n = cstr(e.name);
         check(&n)?;
         out.measures.push(PluginMeasureType {
+            name: n,
+            params: cstr(e.params),
+            factory: e.factory,
+            vtable: e.vtable,
+            lib: lib.clone(),
+            plugin: name.clone(),
+        });
+    }
+    let policies = if header.n_policies == 0 {
+        &[][..]
+    } else {
+        // SAFETY: the header's array holds n_policies entries in the plugin's image.
+        unsafe { std::slice::from_raw_parts(header.policies, header.n_policies) }
+    };
+    for e in policies {
+        let n = cstr(e.name);
+        check(&n)?;
+        out.policies.push(PluginPolicyType {
             name: n,
             params: cstr(e.params),
             factory: e.factory,
@@ -749,5 +952,82 @@ impl crate::importance::ImportanceMeasure for PluginMeasureObject {
     }
     fn observe(&mut self, z: &Vector, y: &Vector) {
         let _ = (self.vt.observe)(self.obj, z.as_ptr(), z.len(), y.as_ptr(), y.len());
+    }
+}
+
+impl PluginPolicyType {
+    /// Builds a policy from JSON parameters.
+    pub fn build(&self, params: &serde_json::Value) -> Result<PluginPolicyObject, PluginError> {
+        let obj = call_factory(self.factory, params, &self.plugin, &self.name)?;
+        let vt = self.vtable;
+        let (mut nx, mut nu) = (0usize, 0usize);
+        (vt.dims)(obj, &mut nx, &mut nu);
+        let has_lyapunov = (vt.has_lyapunov)(obj);
+        Ok(PluginPolicyObject {
+            obj,
+            vt,
+            nx,
+            nu,
+            has_lyapunov,
+            _lib: self.lib.clone(),
+        })
+    }
+}
+
+/// An equilibrium policy living in a plugin. Keeps its library loaded.
+pub struct PluginPolicyObject {
+    obj: *mut c_void,
+    vt: PolicyVTable,
+    nx: usize,
+    nu: usize,
+    has_lyapunov: bool,
+    _lib: Arc<libloading::Library>,
+}
+
+// SAFETY: the object is a `P: EquilibriumPolicy` (Send + Sync) made by `export::factory::<P>`.
+unsafe impl Send for PluginPolicyObject {}
+// SAFETY: as above; the vtable calls take `&P`.
+unsafe impl Sync for PluginPolicyObject {}
+
+impl Drop for PluginPolicyObject {
+    fn drop(&mut self) {
+        (self.vt.free)(self.obj);
+    }
+}
+
+impl EquilibriumPolicy for PluginPolicyObject {
+    fn nx(&self) -> usize {
+        self.nx
+    }
+    fn nu(&self) -> usize {
+        self.nu
+    }
+    fn control(&self, x: &Vector, u: &mut Vector) {
+        if (self.vt.control)(self.obj, x.as_ptr(), u.as_mut_ptr()) != OK {
+            u.fill(f64::NAN);
+        }
+    }
+    fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
+        if (self.vt.jacobian)(self.obj, x.as_ptr(), mu_x.as_mut_ptr()) != OK {
+            mu_x.fill(f64::NAN);
+        }
+    }
+    fn lyapunov(&self) -> Option<&dyn Lyapunov> {
+        self.has_lyapunov.then_some(self as &dyn Lyapunov)
+    }
+}
+
+impl Lyapunov for PluginPolicyObject {
+    fn value(&self, x: &Vector) -> f64 {
+        let mut v = f64::NAN;
+        if (self.vt.lyapunov_value)(self.obj, x.as_ptr(), &mut v) != OK {
+            return f64::NAN;
+        }
+        v
+    }
+    fn gradient(&self, x: &Vector, grad: &mut Vector) {
+        if (self.vt.lyapunov_gradient)(self.obj, x.as_ptr(), grad.as_mut_ptr()) != OK {
+            grad.fill(f64::NAN);
+        }
     }
 }

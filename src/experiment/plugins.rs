@@ -55,11 +55,17 @@ pub fn load_plugin(
     for (n, _, _) in registry::MEASURES {
         taken.push((n.to_string(), "a built-in measure".into()));
     }
+    for (n, _, _) in registry::POLICIES {
+        taken.push((n.to_string(), "a built-in policy".into()));
+    }
     for p in loaded {
         for t in &p.plants {
             taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
         }
         for t in &p.measures {
+            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
+        }
+        for t in &p.policies {
             taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
         }
     }
@@ -159,4 +165,24 @@ pub fn measure(
         .build(&json(file, "measure", t)?)
         .map_err(|e| file.error("measure", format!("[measure] {e}")))?;
     Ok(Some(Box::new(m)))
+}
+
+/// A plugin policy of type `kind`, if a plugin has it.
+pub fn policy(
+    plugins: &[LoadedPlugin],
+    file: &ExperimentFile,
+    kind: &str,
+    t: &Table,
+) -> Result<Option<Box<dyn kle3_core::EquilibriumPolicy>>, ConfigError> {
+    let Some(ty) = plugins
+        .iter()
+        .flat_map(|p| p.policies.iter())
+        .find(|ty| ty.name == kind)
+    else {
+        return Ok(None);
+    };
+    let p = ty
+        .build(&json(file, "policy", t)?)
+        .map_err(|e| file.error("policy", format!("[policy] {e}")))?;
+    Ok(Some(Box::new(p)))
 }

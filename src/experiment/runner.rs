@@ -481,9 +481,16 @@ impl Experiment {
         let (pk, pt) = f
             .role("policy")?
             .ok_or_else(|| f.error("policy", "missing [policy] (the equilibrium policy)".into()))?;
-        let pb = lookup(f, "policy", &pk, registry::POLICIES)?;
-        let policy = pb(f, &pt, model.as_ref())?;
-        let policy2 = pb(f, &pt, model.as_ref())?;
+        let (policy, policy2) = match super::plugins::policy(&self.plugins, f, &pk, &pt)? {
+            Some(p) => (
+                p,
+                super::plugins::policy(&self.plugins, f, &pk, &pt)?.expect("same type"),
+            ),
+            None => {
+                let pb = lookup(f, "policy", &pk, registry::POLICIES)?;
+                (pb(f, &pt, model.as_ref())?, pb(f, &pt, model.as_ref())?)
+            }
+        };
         let task = match f.role("task")? {
             None => registry::TASKS[0].2(f, &toml::Table::new(), model.as_ref())?,
             Some((k, t)) => lookup(f, "task", &k, registry::TASKS)?(f, &t, model.as_ref())?,

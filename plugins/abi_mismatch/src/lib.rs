@@ -15,5 +15,7 @@ pub extern "C" fn kle3_plugin_header() -> PluginHeader {
         n_plants: 0,
         measures: std::ptr::null(),
         n_measures: 0,
+        policies: std::ptr::null(),
+        n_policies: 0,
     }
 }

@@ -103,6 +103,96 @@ impl Plant for PlanarQuadrotor {
     }
 }
 
+/// A policy plugin: saturated linear feedback u = clamp(u₀ − K (x − x₀)) with an optional
+/// quadratic Lyapunov function V = (x − x₀)ᵀP(x − x₀) (e.g. K and P from an LQR design).
+#[derive(Debug, Clone)]
+pub struct LinearFeedback {
+    k: Matrix,
+    x0: Vector,
+    u0: Vector,
+    bounds: Bounds,
+    p: Option<Matrix>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinearFeedbackParams {
+    k: Vec<Vec<f64>>,
+    x0: Vec<f64>,
+    u0: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    #[serde(default)]
+    p: Option<Vec<Vec<f64>>>,
+}
+
+fn matrix(rows: &[Vec<f64>], what: &str, r: usize, c: usize) -> Result<Matrix, String> {
+    if rows.len() != r || rows.iter().any(|row| row.len() != c) {
+        return Err(format!("{what}: expected {r} rows of {c} numbers"));
+    }
+    Ok(Matrix::from_fn(r, c, |i, j| rows[i][j]))
+}
+
+impl FromParams for LinearFeedback {
+    fn from_params(v: &serde_json::Value) -> Result<Self, String> {
+        let p: LinearFeedbackParams =
+            serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        let (nx, nu) = (p.x0.len(), p.u0.len());
+        let k = matrix(&p.k, "k", nu, nx)?;
+        let pm = p.p.as_ref().map(|m| matrix(m, "p", nx, nx)).transpose()?;
+        if p.lower.len() != nu || p.upper.len() != nu {
+            return Err(format!("lower/upper: expected {nu} numbers each"));
+        }
+        let bounds = Bounds::new(Vector::from_vec(p.lower), Vector::from_vec(p.upper))
+            .map_err(|e| e.to_string())?;
+        Ok(Self {
+            k,
+            x0: Vector::from_vec(p.x0),
+            u0: Vector::from_vec(p.u0),
+            bounds,
+            p: pm,
+        })
+    }
+}
+
+impl kle3_core::EquilibriumPolicy for LinearFeedback {
+    fn nx(&self) -> usize {
+        self.x0.len()
+    }
+    fn nu(&self) -> usize {
+        self.u0.len()
+    }
+    fn control(&self, x: &Vector, u: &mut Vector) {
+        u.copy_from(&(&self.u0 - &self.k * (x - &self.x0)));
+        self.bounds.clamp(u);
+    }
+    fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
+        let raw = &self.u0 - &self.k * (x - &self.x0);
+        for i in 0..self.u0.len() {
+            let sat = raw[i] < self.bounds.lower[i] || raw[i] > self.bounds.upper[i];
+            for j in 0..self.x0.len() {
+                mu_x[(i, j)] = if sat { 0.0 } else { -self.k[(i, j)] };
+            }
+        }
+    }
+    fn lyapunov(&self) -> Option<&dyn kle3_core::Lyapunov> {
+        self.p.as_ref().map(|_| self as &dyn kle3_core::Lyapunov)
+    }
+}
+
+impl kle3_core::Lyapunov for LinearFeedback {
+    fn value(&self, x: &Vector) -> f64 {
+        let e = x - &self.x0;
+        self.p.as_ref().map_or(f64::NAN, |p| e.dot(&(p * &e)))
+    }
+    fn gradient(&self, x: &Vector, grad: &mut Vector) {
+        let e = x - &self.x0;
+        if let Some(p) = &self.p {
+            grad.copy_from(&(p * e * 2.0));
+        }
+    }
+}
+
 kle3_core::export_plugin!(
     name = "planar_quadrotor",
     plants = [(
@@ -111,4 +201,9 @@ kle3_core::export_plugin!(
         PlanarQuadrotor
     )],
     measures = [],
+    policies = [(
+        "linear_feedback",
+        "k (nu×nx), x0, u0, lower, upper, p (nx×nx, optional: V = eᵀPe)",
+        LinearFeedback
+    )],
 );
