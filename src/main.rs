@@ -220,6 +220,10 @@ fn main() -> ExitCode {
                 .iter()
                 .flat_map(|p| p.policies.iter().map(move |t| row(p, &t.name, &t.params)))
                 .collect();
+            let plugin_tasks: Vec<(String, String)> = loaded
+                .iter()
+                .flat_map(|p| p.tasks.iter().map(move |t| row(p, &t.name, &t.params)))
+                .collect();
             let mut s = String::new();
             let mut section = |role: &str, rows: Vec<(&str, &str)>| {
                 s.push_str(&format!("[{role}]\n"));
@@ -247,7 +251,14 @@ fn main() -> ExitCode {
                     )
                     .collect(),
             );
-            section("task", x::TASKS.iter().map(|e| (e.0, e.1)).collect());
+            section(
+                "task",
+                x::TASKS
+                    .iter()
+                    .map(|e| (e.0, e.1))
+                    .chain(plugin_tasks.iter().map(|(a, b)| (a.as_str(), b.as_str())))
+                    .collect(),
+            );
             section(
                 "measure",
                 x::MEASURES

@@ -182,6 +182,83 @@ fn list_shows_plugin_types() {
         text.contains("linear_feedback"),
         "plugin policies listed: {text}"
     );
+    assert!(
+        text.contains("altitude_hold"),
+        "plugin tasks listed: {text}"
+    );
+}
+
+#[test]
+fn a_plugin_task_cost_matches_the_host_quadratic_cost_and_drives_a_run() {
+    build_plugins();
+    let p = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[]).unwrap();
+    let ty = p.tasks.iter().find(|t| t.name == "altitude_hold").unwrap();
+    let c = ty
+        .build(&serde_json::json!({"z_ref": 1.0, "w": 3.0, "wf": 7.0}))
+        .unwrap();
+    let host = kle3_core::QuadraticCost::new(
+        kle3_core::linalg::diag(&[0.0, 3.0, 0.0, 0.0, 0.0, 0.0]),
+        kle3_core::Matrix::zeros(2, 2),
+        kle3_core::linalg::diag(&[0.0, 7.0, 0.0, 0.0, 0.0, 0.0]),
+        kle3_core::Vector::from_vec(vec![0.0, 1.0, 0.0, 0.0, 0.0, 0.0]),
+        kle3_core::Vector::zeros(2),
+    )
+    .unwrap();
+    use kle3_core::TaskCost;
+    let x = kle3_core::Vector::from_vec(vec![0.3, 1.4, -0.2, 0.1, 0.5, 0.0]);
+    let u = kle3_core::Vector::from_vec(vec![2.0, 3.0]);
+    assert!((c.running(&x, &u) - host.running(&x, &u)).abs() < 1e-12);
+    assert!((c.terminal(&x) - host.terminal(&x)).abs() < 1e-12);
+    let (mut lx, mut lu) = (kle3_core::Vector::zeros(6), kle3_core::Vector::zeros(2));
+    c.running_gradient(&x, &u, &mut lx, &mut lu);
+    let mut fd = kle3_core::Matrix::zeros(1, 6);
+    kle3_core::central_difference(|xx, out| out[0] = c.running(xx, &u), &x, &mut fd);
+    assert!(
+        (fd.row(0).transpose() - &lx).amax() < 1e-6,
+        "∂ℓ/∂x through the plugin boundary"
+    );
+    assert!(lu.amax() == 0.0);
+    let mut mx = kle3_core::Vector::zeros(6);
+    c.terminal_gradient(&x, &mut mx);
+    kle3_core::central_difference(|xx, out| out[0] = c.terminal(xx), &x, &mut fd);
+    assert!(
+        (fd.row(0).transpose() - &mx).amax() < 1e-6,
+        "∂m/∂x through the plugin boundary"
+    );
+    let e = ty
+        .build(&serde_json::json!({"z_ref": 1.0, "w": -1.0}))
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("expected finite numbers ≥ 0"), "{e}");
+
+    // The same task named in an experiment file is built from the plugin and used by the run.
+    let text = std::fs::read_to_string(root().join("examples/planar_quadrotor_plugin.toml"))
+        .unwrap()
+        .replace("duration = 10.0", "duration = 1.0")
+        .replace(
+            "[coverage]",
+            "[task]\ntype = \"altitude_hold\"\nz_ref = 1.0\nw = 5.0\n\n[coverage]",
+        );
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&text, &root().join("examples/pq_task.toml")).unwrap(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let report = exp.run(Some(1), Some(0)).unwrap();
+    assert!(report.trials[0].0.summary["windows"].as_u64().unwrap() > 0);
+    let bad = text.replace("w = 5.0", "w = -5.0");
+    let msg = match Experiment::from_file(
+        ExperimentFile::parse(&bad, &root().join("examples/pq_task.toml")).unwrap(),
+    ) {
+        Err(e) => e.to_string(),
+        Ok(exp) => match exp.run(Some(1), Some(0)) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("a negative task weight was accepted"),
+        },
+    };
+    assert!(
+        msg.contains("[task]") && msg.contains("pq_task.toml"),
+        "{msg}"
+    );
 }
 
 #[test]

@@ -15,12 +15,13 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use crate::cost::TaskCost;
 use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Dims, Plant};
 use crate::policy::{EquilibriumPolicy, Lyapunov};
 
 /// The plugin ABI version; a library built for another one is refused.
-pub const ABI_VERSION: u32 = 2;
+pub const ABI_VERSION: u32 = 3;
 
 /// kle3-core's version, NUL-terminated (what a plugin records it was built against).
 pub const CORE_VERSION_C: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
@@ -103,6 +104,44 @@ pub struct PolicyVTable {
     pub free: extern "C" fn(*mut c_void),
 }
 
+/// The task-cost vtable (sizes passed with every call).
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct TaskVTable {
+    /// (obj, x*, nx, u*, nu, *ℓ) → code.
+    pub running:
+        extern "C" fn(*const c_void, *const f64, usize, *const f64, usize, *mut f64) -> i32,
+    /// (obj, x*, nx, u*, nu, ℓx*, ℓu*) → code.
+    pub running_gradient: extern "C" fn(
+        *const c_void,
+        *const f64,
+        usize,
+        *const f64,
+        usize,
+        *mut f64,
+        *mut f64,
+    ) -> i32,
+    /// (obj, x*, nx, *m) → code.
+    pub terminal: extern "C" fn(*const c_void, *const f64, usize, *mut f64) -> i32,
+    /// (obj, x*, nx, mx*) → code.
+    pub terminal_gradient: extern "C" fn(*const c_void, *const f64, usize, *mut f64) -> i32,
+    /// Frees the object.
+    pub free: extern "C" fn(*mut c_void),
+}
+
+/// One task-cost type of a plugin.
+#[repr(C)]
+pub struct TaskEntry {
+    /// Type name (NUL-terminated).
+    pub name: *const c_char,
+    /// Parameter description (NUL-terminated).
+    pub params: *const c_char,
+    /// Factory.
+    pub factory: Factory,
+    /// Vtable.
+    pub vtable: TaskVTable,
+}
+
 /// One policy type of a plugin.
 #[repr(C)]
 pub struct PolicyEntry {
@@ -165,6 +204,10 @@ pub struct PluginHeader {
     pub policies: *const PolicyEntry,
     /// Number of policy entries.
     pub n_policies: usize,
+    /// Task-cost entries.
+    pub tasks: *const TaskEntry,
+    /// Number of task-cost entries.
+    pub n_tasks: usize,
 }
 
 // SAFETY: entries and headers only hold pointers to 'static NUL-terminated strings and 'static
@@ -176,6 +219,8 @@ unsafe impl Sync for MeasureEntry {}
 unsafe impl Sync for PluginHeader {}
 // SAFETY: as above.
 unsafe impl Sync for PolicyEntry {}
+// SAFETY: as above.
+unsafe impl Sync for TaskEntry {}
 
 // ---------- plugin side (instantiated in plugin crates by `export_plugin!`) ----------
 
@@ -457,6 +502,109 @@ pub mod export {
         }
     }
 
+    fn xu(x: *const f64, nx: usize, u: *const f64, nu: usize) -> (Vector, Vector) {
+        // SAFETY: the host passes nx and nu readable doubles.
+        unsafe {
+            (
+                Vector::from_column_slice(std::slice::from_raw_parts(x, nx)),
+                Vector::from_column_slice(std::slice::from_raw_parts(u, nu)),
+            )
+        }
+    }
+
+    fn put(v: &Vector, out: *mut f64) {
+        // SAFETY: the host passes v.len() writable doubles.
+        unsafe { std::ptr::copy_nonoverlapping(v.as_ptr(), out, v.len()) };
+    }
+
+    /// ℓ(x, u).
+    pub extern "C" fn task_running<T: TaskCost>(
+        p: *const c_void,
+        x: *const f64,
+        nx: usize,
+        u: *const f64,
+        nu: usize,
+        out: *mut f64,
+    ) -> i32 {
+        let t = obj::<T>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let (x, u) = xu(x, nx, u, nu);
+            t.running(&x, &u)
+        })) {
+            Ok(v) => {
+                // SAFETY: valid out-pointer from the host.
+                unsafe { *out = v };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// ℓ_x, ℓ_u.
+    pub extern "C" fn task_running_gradient<T: TaskCost>(
+        p: *const c_void,
+        x: *const f64,
+        nx: usize,
+        u: *const f64,
+        nu: usize,
+        lx: *mut f64,
+        lu: *mut f64,
+    ) -> i32 {
+        let t = obj::<T>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let (x, u) = xu(x, nx, u, nu);
+            let (mut gx, mut gu) = (Vector::zeros(nx), Vector::zeros(nu));
+            t.running_gradient(&x, &u, &mut gx, &mut gu);
+            (gx, gu)
+        })) {
+            Ok((gx, gu)) => {
+                put(&gx, lx);
+                put(&gu, lu);
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// m(x).
+    pub extern "C" fn task_terminal<T: TaskCost>(
+        p: *const c_void,
+        x: *const f64,
+        nx: usize,
+        out: *mut f64,
+    ) -> i32 {
+        let t = obj::<T>(p);
+        match catch_unwind(AssertUnwindSafe(|| t.terminal(&xu(x, nx, x, 0).0))) {
+            Ok(v) => {
+                // SAFETY: valid out-pointer from the host.
+                unsafe { *out = v };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// m_x.
+    pub extern "C" fn task_terminal_gradient<T: TaskCost>(
+        p: *const c_void,
+        x: *const f64,
+        nx: usize,
+        mx: *mut f64,
+    ) -> i32 {
+        let t = obj::<T>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let mut g = Vector::zeros(nx);
+            t.terminal_gradient(&xu(x, nx, x, 0).0, &mut g);
+            g
+        })) {
+            Ok(g) => {
+                put(&g, mx);
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
     /// Measure evaluate.
     pub extern "C" fn evaluate<M: PluginMeasure>(
         p: *const c_void,
@@ -518,9 +666,24 @@ pub mod export {
 #[macro_export]
 macro_rules! export_plugin {
     (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?] $(,)?) => {
-        $crate::export_plugin!(name = $name, plants = [$(($pn, $pp, $pt)),*], measures = [$(($mn, $mp, $mt)),*], policies = []);
+        $crate::export_plugin!(name = $name, plants = [$(($pn, $pp, $pt)),*], measures = [$(($mn, $mp, $mt)),*], policies = [], tasks = []);
     };
     (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?], policies = [$(($qn:literal, $qp:literal, $qt:ty)),* $(,)?] $(,)?) => {
+        $crate::export_plugin!(name = $name, plants = [$(($pn, $pp, $pt)),*], measures = [$(($mn, $mp, $mt)),*], policies = [$(($qn, $qp, $qt)),*], tasks = []);
+    };
+    (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?], policies = [$(($qn:literal, $qp:literal, $qt:ty)),* $(,)?], tasks = [$(($tn:literal, $tp:literal, $tt:ty)),* $(,)?] $(,)?) => {
+        static KLE3_TASKS: &[$crate::plugin::TaskEntry] = &[$($crate::plugin::TaskEntry {
+            name: concat!($tn, "\0").as_ptr() as *const ::std::ffi::c_char,
+            params: concat!($tp, "\0").as_ptr() as *const ::std::ffi::c_char,
+            factory: $crate::plugin::export::factory::<$tt>,
+            vtable: $crate::plugin::TaskVTable {
+                running: $crate::plugin::export::task_running::<$tt>,
+                running_gradient: $crate::plugin::export::task_running_gradient::<$tt>,
+                terminal: $crate::plugin::export::task_terminal::<$tt>,
+                terminal_gradient: $crate::plugin::export::task_terminal_gradient::<$tt>,
+                free: $crate::plugin::export::free::<$tt>,
+            },
+        }),*];
         static KLE3_PLANTS: &[$crate::plugin::PlantEntry] = &[$($crate::plugin::PlantEntry {
             name: concat!($pn, "\0").as_ptr() as *const ::std::ffi::c_char,
             params: concat!($pp, "\0").as_ptr() as *const ::std::ffi::c_char,
@@ -572,6 +735,8 @@ macro_rules! export_plugin {
                 n_measures: KLE3_MEASURES.len(),
                 policies: KLE3_POLICIES.as_ptr(),
                 n_policies: KLE3_POLICIES.len(),
+                tasks: KLE3_TASKS.as_ptr(),
+                n_tasks: KLE3_TASKS.len(),
             }
         }
     };
@@ -676,6 +841,19 @@ pub struct PluginPolicyType {
     plugin: String,
 }
 
+/// A task-cost type offered by a loaded plugin.
+#[derive(Clone)]
+pub struct PluginTaskType {
+    /// Type name.
+    pub name: String,
+    /// Parameter description.
+    pub params: String,
+    factory: Factory,
+    vtable: TaskVTable,
+    lib: Arc<libloading::Library>,
+    plugin: String,
+}
+
 /// A loaded plugin library.
 #[derive(Clone)]
 pub struct LoadedPlugin {
@@ -689,6 +867,8 @@ pub struct LoadedPlugin {
     pub measures: Vec<PluginMeasureType>,
     /// Its policy types.
     pub policies: Vec<PluginPolicyType>,
+    /// Its task-cost types.
+    pub tasks: Vec<PluginTaskType>,
 }
 
 impl std::fmt::Debug for LoadedPlugin {
@@ -757,6 +937,7 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         plants: Vec::new(),
         measures: Vec::new(),
         policies: Vec::new(),
+        tasks: Vec::new(),
     };
     for e in plants {
         let n = cstr(e.name);
@@ -792,6 +973,24 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         let n = cstr(e.name);
         check(&n)?;
         out.policies.push(PluginPolicyType {
+            name: n,
+            params: cstr(e.params),
+            factory: e.factory,
+            vtable: e.vtable,
+            lib: lib.clone(),
+            plugin: name.clone(),
+        });
+    }
+    let tasks = if header.n_tasks == 0 {
+        &[][..]
+    } else {
+        // SAFETY: the header's array holds n_tasks entries in the plugin's image.
+        unsafe { std::slice::from_raw_parts(header.tasks, header.n_tasks) }
+    };
+    for e in tasks {
+        let n = cstr(e.name);
+        check(&n)?;
+        out.tasks.push(PluginTaskType {
             name: n,
             params: cstr(e.params),
             factory: e.factory,
@@ -1028,6 +1227,73 @@ impl Lyapunov for PluginPolicyObject {
     fn gradient(&self, x: &Vector, grad: &mut Vector) {
         if (self.vt.lyapunov_gradient)(self.obj, x.as_ptr(), grad.as_mut_ptr()) != OK {
             grad.fill(f64::NAN);
+        }
+    }
+}
+
+impl PluginTaskType {
+    /// Builds a task cost from JSON parameters.
+    pub fn build(&self, params: &serde_json::Value) -> Result<PluginTaskObject, PluginError> {
+        let obj = call_factory(self.factory, params, &self.plugin, &self.name)?;
+        Ok(PluginTaskObject {
+            obj,
+            vt: self.vtable,
+            _lib: self.lib.clone(),
+        })
+    }
+}
+
+/// A task cost living in a plugin. Keeps its library loaded; NaN when the plugin fails.
+pub struct PluginTaskObject {
+    obj: *mut c_void,
+    vt: TaskVTable,
+    _lib: Arc<libloading::Library>,
+}
+
+// SAFETY: the object is a `T: TaskCost` (Send + Sync) made by `export::factory::<T>`.
+unsafe impl Send for PluginTaskObject {}
+// SAFETY: as above; the vtable calls take `&T`.
+unsafe impl Sync for PluginTaskObject {}
+
+impl Drop for PluginTaskObject {
+    fn drop(&mut self) {
+        (self.vt.free)(self.obj);
+    }
+}
+
+impl TaskCost for PluginTaskObject {
+    fn running(&self, x: &Vector, u: &Vector) -> f64 {
+        let mut v = f64::NAN;
+        if (self.vt.running)(self.obj, x.as_ptr(), x.len(), u.as_ptr(), u.len(), &mut v) != OK {
+            return f64::NAN;
+        }
+        v
+    }
+    fn running_gradient(&self, x: &Vector, u: &Vector, lx: &mut Vector, lu: &mut Vector) {
+        if (self.vt.running_gradient)(
+            self.obj,
+            x.as_ptr(),
+            x.len(),
+            u.as_ptr(),
+            u.len(),
+            lx.as_mut_ptr(),
+            lu.as_mut_ptr(),
+        ) != OK
+        {
+            lx.fill(f64::NAN);
+            lu.fill(f64::NAN);
+        }
+    }
+    fn terminal(&self, x: &Vector) -> f64 {
+        let mut v = f64::NAN;
+        if (self.vt.terminal)(self.obj, x.as_ptr(), x.len(), &mut v) != OK {
+            return f64::NAN;
+        }
+        v
+    }
+    fn terminal_gradient(&self, x: &Vector, mx: &mut Vector) {
+        if (self.vt.terminal_gradient)(self.obj, x.as_ptr(), x.len(), mx.as_mut_ptr()) != OK {
+            mx.fill(f64::NAN);
         }
     }
 }

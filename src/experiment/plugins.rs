@@ -58,6 +58,9 @@ pub fn load_plugin(
     for (n, _, _) in registry::POLICIES {
         taken.push((n.to_string(), "a built-in policy".into()));
     }
+    for (n, _, _) in registry::TASKS {
+        taken.push((n.to_string(), "a built-in task".into()));
+    }
     for p in loaded {
         for t in &p.plants {
             taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
@@ -66,6 +69,9 @@ pub fn load_plugin(
             taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
         }
         for t in &p.policies {
+            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
+        }
+        for t in &p.tasks {
             taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
         }
     }
@@ -185,4 +191,24 @@ pub fn policy(
         .build(&json(file, "policy", t)?)
         .map_err(|e| file.error("policy", format!("[policy] {e}")))?;
     Ok(Some(Box::new(p)))
+}
+
+/// Builds a plugin task cost named `kind`, or `None` when no loaded plugin has one.
+pub fn task(
+    plugins: &[LoadedPlugin],
+    file: &ExperimentFile,
+    kind: &str,
+    t: &Table,
+) -> Result<Option<Box<dyn kle3_core::TaskCost>>, ConfigError> {
+    let Some(ty) = plugins
+        .iter()
+        .flat_map(|p| p.tasks.iter())
+        .find(|ty| ty.name == kind)
+    else {
+        return Ok(None);
+    };
+    let c = ty
+        .build(&json(file, "task", t)?)
+        .map_err(|e| file.error("task", format!("[task] {e}")))?;
+    Ok(Some(Box::new(c)))
 }

@@ -493,7 +493,10 @@ impl Experiment {
         };
         let task = match f.role("task")? {
             None => registry::TASKS[0].2(f, &toml::Table::new(), model.as_ref())?,
-            Some((k, t)) => lookup(f, "task", &k, registry::TASKS)?(f, &t, model.as_ref())?,
+            Some((k, t)) => match super::plugins::task(&self.plugins, f, &k, &t)? {
+                Some(c) => c,
+                None => lookup(f, "task", &k, registry::TASKS)?(f, &t, model.as_ref())?,
+            },
         };
         let measure = match f.role("measure")? {
             None => Box::new(kle3_core::UniformImportance) as Box<dyn ImportanceMeasure>,

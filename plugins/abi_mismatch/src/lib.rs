@@ -17,5 +17,7 @@ pub extern "C" fn kle3_plugin_header() -> PluginHeader {
         n_measures: 0,
         policies: std::ptr::null(),
         n_policies: 0,
+        tasks: std::ptr::null(),
+        n_tasks: 0,
     }
 }

@@ -193,6 +193,56 @@ impl kle3_core::Lyapunov for LinearFeedback {
     }
 }
 
+/// A task-cost plugin: hold an altitude while exploring. ℓ(x, u) = ½ w (z − z_ref)²,
+/// m(x) = ½ w_f (z − z_ref)², z = x[1] [m]; w [1/(m²·s)], w_f [1/m²].
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AltitudeHold {
+    /// Reference height z_ref [m].
+    pub z_ref: f64,
+    /// Running weight w ≥ 0.
+    pub w: f64,
+    /// Terminal weight w_f ≥ 0. Default 0.
+    #[serde(default)]
+    pub wf: f64,
+}
+
+impl FromParams for AltitudeHold {
+    fn from_params(v: &serde_json::Value) -> Result<Self, String> {
+        let t: Self = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        if !(t.w >= 0.0
+            && t.wf >= 0.0
+            && t.z_ref.is_finite()
+            && t.w.is_finite()
+            && t.wf.is_finite())
+        {
+            return Err(format!(
+                "w, wf: expected finite numbers ≥ 0 (got w = {}, wf = {})",
+                t.w, t.wf
+            ));
+        }
+        Ok(t)
+    }
+}
+
+impl kle3_core::TaskCost for AltitudeHold {
+    fn running(&self, x: &Vector, _u: &Vector) -> f64 {
+        0.5 * self.w * (x[1] - self.z_ref).powi(2)
+    }
+    fn running_gradient(&self, x: &Vector, _u: &Vector, lx: &mut Vector, lu: &mut Vector) {
+        lx.fill(0.0);
+        lu.fill(0.0);
+        lx[1] = self.w * (x[1] - self.z_ref);
+    }
+    fn terminal(&self, x: &Vector) -> f64 {
+        0.5 * self.wf * (x[1] - self.z_ref).powi(2)
+    }
+    fn terminal_gradient(&self, x: &Vector, mx: &mut Vector) {
+        mx.fill(0.0);
+        mx[1] = self.wf * (x[1] - self.z_ref);
+    }
+}
+
 kle3_core::export_plugin!(
     name = "planar_quadrotor",
     plants = [(
@@ -205,5 +255,10 @@ kle3_core::export_plugin!(
         "linear_feedback",
         "k (nu×nx), x0, u0, lower, upper, p (nx×nx, optional: V = eᵀPe)",
         LinearFeedback
+    )],
+    tasks = [(
+        "altitude_hold",
+        "z_ref, w, wf (½w(z − z_ref)², terminal ½wf(z − z_ref)²)",
+        AltitudeHold
     )],
 );
