@@ -915,10 +915,6 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         })));
     }
     let lib = Arc::new(lib);
-    // SAFETY: the header's arrays hold n_plants / n_measures entries in the plugin's image.
-    let plants = unsafe { std::slice::from_raw_parts(header.plants, header.n_plants) };
-    // SAFETY: as above.
-    let measures = unsafe { std::slice::from_raw_parts(header.measures, header.n_measures) };
     let mut seen: Vec<(String, String)> = taken.to_vec();
     let mut check = |n: &str| -> Result<(), PluginError> {
         if let Some((_, other)) = seen.iter().find(|(t, _)| t == n) {
@@ -939,67 +935,53 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         policies: Vec::new(),
         tasks: Vec::new(),
     };
-    for e in plants {
-        let n = cstr(e.name);
-        check(&n)?;
-        out.plants.push(PluginPlantType {
-            name: n,
-            params: cstr(e.params),
-            factory: e.factory,
-            vtable: e.vtable,
-            lib: lib.clone(),
-            plugin: name.clone(),
-        });
+    // Every role's entry table becomes its host-side types the same way.
+    macro_rules! collect {
+        ($ptr:expr, $n:expr, $ty:ident, $into:expr) => {
+            // SAFETY: the header's array holds `$n` entries in the plugin's image (the export
+            // macro writes a static slice and its length); null only when `$n` is 0.
+            for e in unsafe { entries($ptr, $n) } {
+                let n = cstr(e.name);
+                check(&n)?;
+                $into.push($ty {
+                    name: n,
+                    params: cstr(e.params),
+                    factory: e.factory,
+                    vtable: e.vtable,
+                    lib: lib.clone(),
+                    plugin: name.clone(),
+                });
+            }
+        };
     }
-    for e in measures {
-        let n = cstr(e.name);
-        check(&n)?;
-        out.measures.push(PluginMeasureType {
-            name: n,
-            params: cstr(e.params),
-            factory: e.factory,
-            vtable: e.vtable,
-            lib: lib.clone(),
-            plugin: name.clone(),
-        });
-    }
-    let policies = if header.n_policies == 0 {
-        &[][..]
-    } else {
-        // SAFETY: the header's array holds n_policies entries in the plugin's image.
-        unsafe { std::slice::from_raw_parts(header.policies, header.n_policies) }
-    };
-    for e in policies {
-        let n = cstr(e.name);
-        check(&n)?;
-        out.policies.push(PluginPolicyType {
-            name: n,
-            params: cstr(e.params),
-            factory: e.factory,
-            vtable: e.vtable,
-            lib: lib.clone(),
-            plugin: name.clone(),
-        });
-    }
-    let tasks = if header.n_tasks == 0 {
-        &[][..]
-    } else {
-        // SAFETY: the header's array holds n_tasks entries in the plugin's image.
-        unsafe { std::slice::from_raw_parts(header.tasks, header.n_tasks) }
-    };
-    for e in tasks {
-        let n = cstr(e.name);
-        check(&n)?;
-        out.tasks.push(PluginTaskType {
-            name: n,
-            params: cstr(e.params),
-            factory: e.factory,
-            vtable: e.vtable,
-            lib: lib.clone(),
-            plugin: name.clone(),
-        });
-    }
+    collect!(header.plants, header.n_plants, PluginPlantType, out.plants);
+    collect!(
+        header.measures,
+        header.n_measures,
+        PluginMeasureType,
+        out.measures
+    );
+    collect!(
+        header.policies,
+        header.n_policies,
+        PluginPolicyType,
+        out.policies
+    );
+    collect!(header.tasks, header.n_tasks, PluginTaskType, out.tasks);
     Ok(out)
+}
+
+/// The entry table `ptr[..n]` (empty when `n` is 0, whatever `ptr` is).
+///
+/// # Safety
+/// When `n > 0`, `ptr` points to `n` valid entries that outlive the returned slice.
+unsafe fn entries<'a, T>(ptr: *const T, n: usize) -> &'a [T] {
+    if n == 0 || ptr.is_null() {
+        &[]
+    } else {
+        // SAFETY: guaranteed by the caller (see above).
+        unsafe { std::slice::from_raw_parts(ptr, n) }
+    }
 }
 
 fn call_factory(
