@@ -205,27 +205,23 @@ fn main() -> ExitCode {
                     }
                 }
             }
-            let row = |p: &kle3::kle3_core::plugin::LoadedPlugin, name: &str, params: &str| {
-                (name.to_string(), format!("{params} (plugin `{}`)", p.name))
-            };
-            let plugin_plants: Vec<(String, String)> = loaded
-                .iter()
-                .flat_map(|p| p.plants.iter().map(move |t| row(p, &t.name, &t.params)))
-                .collect();
-            let plugin_measures: Vec<(String, String)> = loaded
-                .iter()
-                .flat_map(|p| p.measures.iter().map(move |t| row(p, &t.name, &t.params)))
-                .collect();
-            let plugin_policies: Vec<(String, String)> = loaded
-                .iter()
-                .flat_map(|p| p.policies.iter().map(move |t| row(p, &t.name, &t.params)))
-                .collect();
-            let plugin_tasks: Vec<(String, String)> = loaded
-                .iter()
-                .flat_map(|p| p.tasks.iter().map(move |t| row(p, &t.name, &t.params)))
-                .collect();
+            // Built-in rows of a role followed by the loaded plugins' rows for it.
+            let rows =
+                |builtin: Vec<(&'static str, &'static str)>,
+                 of: &dyn Fn(&kle3::kle3_core::plugin::LoadedPlugin) -> Vec<(String, String)>|
+                 -> Vec<(String, String)> {
+                    builtin
+                        .into_iter()
+                        .map(|(n, p)| (n.to_string(), p.to_string()))
+                        .chain(loaded.iter().flat_map(|p| {
+                            of(p)
+                                .into_iter()
+                                .map(|(n, q)| (n, format!("{q} (plugin `{}`)", p.name)))
+                        }))
+                        .collect()
+                };
             let mut s = String::new();
-            let mut section = |role: &str, rows: Vec<(&str, &str)>| {
+            let mut section = |role: &str, rows: Vec<(String, String)>| {
                 s.push_str(&format!("[{role}]\n"));
                 for (n, p) in rows {
                     s.push_str(&format!("  {n:<22} {p}\n"));
@@ -233,47 +229,44 @@ fn main() -> ExitCode {
             };
             section(
                 "world] / [model",
-                x::PLANTS
-                    .iter()
-                    .map(|e| (e.0, e.1))
-                    .chain(plugin_plants.iter().map(|(a, b)| (a.as_str(), b.as_str())))
-                    .collect(),
+                rows(x::PLANTS.iter().map(|e| (e.0, e.1)).collect(), &|p| {
+                    p.plants
+                        .iter()
+                        .map(|t| (t.name.clone(), t.params.clone()))
+                        .collect()
+                }),
             );
             section(
                 "policy",
-                x::POLICIES
-                    .iter()
-                    .map(|e| (e.0, e.1))
-                    .chain(
-                        plugin_policies
-                            .iter()
-                            .map(|(a, b)| (a.as_str(), b.as_str())),
-                    )
-                    .collect(),
+                rows(x::POLICIES.iter().map(|e| (e.0, e.1)).collect(), &|p| {
+                    p.policies
+                        .iter()
+                        .map(|t| (t.name.clone(), t.params.clone()))
+                        .collect()
+                }),
             );
             section(
                 "task",
-                x::TASKS
-                    .iter()
-                    .map(|e| (e.0, e.1))
-                    .chain(plugin_tasks.iter().map(|(a, b)| (a.as_str(), b.as_str())))
-                    .collect(),
+                rows(x::TASKS.iter().map(|e| (e.0, e.1)).collect(), &|p| {
+                    p.tasks
+                        .iter()
+                        .map(|t| (t.name.clone(), t.params.clone()))
+                        .collect()
+                }),
             );
             section(
                 "measure",
-                x::MEASURES
-                    .iter()
-                    .map(|e| (e.0, e.1))
-                    .chain(
-                        plugin_measures
-                            .iter()
-                            .map(|(a, b)| (a.as_str(), b.as_str())),
-                    )
-                    .collect(),
+                rows(x::MEASURES.iter().map(|e| (e.0, e.1)).collect(), &|p| {
+                    p.measures
+                        .iter()
+                        .map(|t| (t.name.clone(), t.params.clone()))
+                        .collect()
+                }),
             );
-            section("learner", x::LEARNERS.to_vec());
-            section("measurement", x::MEASUREMENTS.to_vec());
-            section("baseline", x::BASELINES.to_vec());
+            let none = |_: &kle3::kle3_core::plugin::LoadedPlugin| Vec::new();
+            section("learner", rows(x::LEARNERS.to_vec(), &none));
+            section("measurement", rows(x::MEASUREMENTS.to_vec(), &none));
+            section("baseline", rows(x::BASELINES.to_vec(), &none));
             print!("{s}");
             println!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials");
             ExitCode::SUCCESS

@@ -514,35 +514,9 @@ impl Experiment {
         let domain = SearchDomain::new(model.dims(), &names)
             .map_err(|e| f.error("coverage", format!("[coverage] domain: {e}")))?;
         let d = domain.dim();
-        let sigma = match c.sigma.len() {
-            0 => vec![0.1; d],
-            1 => vec![c.sigma[0]; d],
-            _ => c.sigma.clone(),
-        };
-        if sigma.len() != d {
-            return Err(f.error(
-                "coverage",
-                format!(
-                    "[coverage] sigma: {} numbers given, expected {d} (one per domain component)",
-                    sigma.len()
-                ),
-            ));
-        }
+        let sigma = broadcast(f, "sigma", &c.sigma, d, 0.1, "one per domain component")?;
         let nu = model.dims().nu;
-        let r = match c.r.len() {
-            0 => vec![1.0; nu],
-            1 => vec![c.r[0]; nu],
-            _ => c.r.clone(),
-        };
-        if r.len() != nu {
-            return Err(f.error(
-                "coverage",
-                format!(
-                    "[coverage] r: {} numbers given, expected {nu} (one per control)",
-                    r.len()
-                ),
-            ));
-        }
+        let r = broadcast(f, "r", &c.r, nu, 1.0, "one per control")?;
         let settings = Kle3Settings {
             seed: self
                 .explore
@@ -1100,5 +1074,26 @@ impl Experiment {
         )
         .map_err(io(out))?;
         Ok(())
+    }
+}
+
+/// A `[coverage]` vector given as nothing (→ `default` everywhere), one number (→ repeated) or
+/// exactly `n` numbers.
+fn broadcast(
+    f: &ExperimentFile,
+    field: &str,
+    v: &[f64],
+    n: usize,
+    default: f64,
+    per: &str,
+) -> Result<Vec<f64>, ConfigError> {
+    match v.len() {
+        0 => Ok(vec![default; n]),
+        1 => Ok(vec![v[0]; n]),
+        k if k == n => Ok(v.to_vec()),
+        k => Err(f.error(
+            "coverage",
+            format!("[coverage] {field}: {k} numbers given, expected {n} ({per})"),
+        )),
     }
 }
