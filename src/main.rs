@@ -45,8 +45,8 @@ enum Command {
         #[arg(long, default_value = "runs/explore")]
         out: PathBuf,
     },
-    /// Run an experiment file: KL-E3 and its baseline on the same seeds; writes config.toml,
-    /// trajectory.csv, baseline.csv, dataset.csv and summary.json.
+    /// Run an experiment file: KL-E3 and its baselines on the same seeds; writes config.toml,
+    /// trajectory.csv, baseline_<label>.csv, dataset.csv, summary.json and SVG plots.
     Run {
         /// The experiment (TOML).
         config: PathBuf,
@@ -119,21 +119,19 @@ fn main() -> ExitCode {
                 // Ctrl-C stops the trials at the next step; what ran is written as usual.
                 let _ = ctrlc::set_handler(|| kle3::experiment::INTERRUPT.store(true, std::sync::atomic::Ordering::Relaxed));
                 let n = trials.unwrap_or(exp.run.trials).max(1);
-                let bar = indicatif::ProgressBar::new((2 * n * exp.steps()) as u64);
+                let bar = indicatif::ProgressBar::new((exp.runs_per_trial() * n * exp.steps()) as u64);
                 bar.set_style(
                     indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps ({eta} left)").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
                 );
                 let report = exp.run_with(trials, seed, &|| bar.inc(1)).map_err(|e| e.to_string())?;
                 bar.finish_and_clear();
                 exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
-                let (a, b) = &report.trials[0];
                 Ok(format!(
-                    "{}: {} trial(s) in {:.2} s wall\n  trial 0 KL-E3:    {}\n  trial 0 baseline: {}\n  written: {}",
+                    "{}: {} trial(s) in {:.2} s wall (means over trials; effort = mean |u|)\n{}  written: {} (summary.json has every number)",
                     config.display(),
                     report.trials.len(),
                     report.wall_seconds,
-                    a.summary,
-                    b.summary,
+                    report.table(),
                     out.display()
                 ))
             });
@@ -263,8 +261,16 @@ fn main() -> ExitCode {
                         .collect()
                 }),
             );
+            section(
+                "learner",
+                rows(x::LEARNERS.iter().map(|e| (e.0, e.1)).collect(), &|p| {
+                    p.learners
+                        .iter()
+                        .map(|t| (t.name.clone(), t.params.clone()))
+                        .collect()
+                }),
+            );
             let none = |_: &kle3::kle3_core::plugin::LoadedPlugin| Vec::new();
-            section("learner", rows(x::LEARNERS.to_vec(), &none));
             section("measurement", rows(x::MEASUREMENTS.to_vec(), &none));
             section("baseline", rows(x::BASELINES.to_vec(), &none));
             print!("{s}");

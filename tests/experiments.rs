@@ -22,7 +22,9 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
             continue;
         }
         n += 1;
-        let exp = Experiment::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut exp = Experiment::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        // A shortened version of each (the full runs are what `kle3 run` does).
+        exp.run.duration = exp.run.duration.min(2.0);
         let out = std::env::temp_dir().join(format!(
             "kle3-exp-{}-{}",
             std::process::id(),
@@ -32,13 +34,25 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
             .run(Some(1), Some(1))
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         exp.write_outputs(&report, &out).unwrap();
+        let baseline_files: Vec<String> = report.trials[0]
+            .baselines
+            .iter()
+            .map(|(l, _)| format!("baseline_{l}.csv"))
+            .collect();
+        assert!(
+            !baseline_files.is_empty(),
+            "{}: no baseline",
+            path.display()
+        );
         for f in [
             "config.toml",
             "trajectory.csv",
-            "baseline.csv",
             "dataset.csv",
             "summary.json",
-        ] {
+        ]
+        .into_iter()
+        .chain(baseline_files.iter().map(String::as_str))
+        {
             assert!(out.join(f).exists(), "{}: {f} missing", path.display());
         }
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
@@ -67,7 +81,14 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
                 .unwrap();
         assert_eq!(s["trials"].as_array().unwrap().len(), 1);
         assert_eq!(s["trials"][0]["kl_e3"]["mode"], "kl_e3");
-        assert!(s["trials"][0]["baseline"]["steps"].as_u64().unwrap() > 0);
+        let baselines = s["trials"][0]["baselines"].as_object().unwrap();
+        assert_eq!(baselines.len(), report.trials[0].baselines.len());
+        for (label, b) in baselines {
+            assert_eq!(b["mode"], label.as_str());
+            assert!(b["steps"].as_u64().unwrap() > 0);
+            assert!(s["aggregate"][label]["coverage"]["mean"].is_number());
+        }
+        assert!(s["aggregate"]["kl_e3"]["mean_effort"]["mean"].is_number());
         assert!(s["trials"][0]["kl_e3"]["bound_held_on_world"].is_boolean());
         assert!(s["trials"][0]["kl_e3"]["worst_rise_over_bound_on_world"].is_number());
         if std::fs::read_to_string(&path)
@@ -89,14 +110,14 @@ fn point_coverage_beats_its_baseline_and_trials_are_deterministic() {
     let a = exp.run(Some(2), Some(5)).unwrap();
     let b = exp.run(Some(2), Some(5)).unwrap();
     for k in 0..2 {
-        let (e, base) = &a.trials[k];
+        let (e, base) = (&a.trials[k].kl_e3, &a.trials[k].baselines[0].1);
         assert!(
             e.summary["coverage"].as_f64().unwrap()
                 > base.summary["coverage"].as_f64().unwrap() + 0.3
         );
         assert_eq!(
             e.records.last().unwrap().x,
-            b.trials[k].0.records.last().unwrap().x,
+            b.trials[k].kl_e3.records.last().unwrap().x,
             "same seed, same run"
         );
     }
@@ -104,20 +125,14 @@ fn point_coverage_beats_its_baseline_and_trials_are_deterministic() {
 
 #[test]
 fn state_columns_use_the_urdf_joint_names() {
-    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
-        .unwrap()
-        .replace("type = \"cart_double_pendulum\"\nforce_limit = 100.0\ninitial_state = [0.0, 0.02, -0.01, 0.0, 0.0, 0.0]", "type = \"urdf\"\nfile = \"../robots/urdf/cart_double_pendulum.urdf\"\nconfig = \"../robots/urdf/cart_double_pendulum.toml\"\ninitial_state = [0.0, 0.02, -0.03, 0.0, 0.0, 0.0]")
-        .replace("domain = [{ name = \"x\"", "domain = [{ name = \"cart_slider\"")
-        .replace("inputs = [\"x\"]", "inputs = [\"cart_slider\"]")
-        .replace("component = \"x\"", "component = \"cart_slider\"")
-        .replace("duration = 20.0", "duration = 1.0");
-    let file = ExperimentFile::parse(&text, &root().join("examples/urdf_cdp.toml")).unwrap();
-    let exp = Experiment::from_file(file).unwrap_or_else(|e| panic!("{e}"));
+    // The shipped experiment's world is the URDF robot: q columns are joint names, q̇ `<joint>_dot`.
+    let mut exp = Experiment::load(&root().join("examples/cart_double_pendulum.toml")).unwrap();
+    exp.run.duration = 0.5;
     let report = exp.run(None, None).unwrap();
     let out = std::env::temp_dir().join(format!("kle3-urdf-{}", std::process::id()));
     exp.write_outputs(&report, &out).unwrap();
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
-    assert!(csv.starts_with("t,cart_slider,pole1_hinge,pole2_hinge,cart_slider_dot,pole1_hinge_dot,pole2_hinge_dot,cart_slider,mode"), "{}", csv.lines().next().unwrap());
+    assert!(csv.starts_with("t,cart_slider,pole1_hinge,pole2_hinge,cart_slider_dot,pole1_hinge_dot,pole2_hinge_dot,cart_slider_effort,mode"), "{}", csv.lines().next().unwrap());
     std::fs::remove_dir_all(&out).ok();
 }
 
@@ -358,34 +373,127 @@ fn ctrl_c_leaves_flushed_valid_outputs() {
 }
 
 #[test]
-fn shape_estimation_beats_lqr_alone_while_staying_upright() {
-    // The paper's first experiment, shortened to 12 s: the GP's shape RMSE and the covered
-    // fraction of the rail are better with KL-E3 than with LQR alone, and the links stay upright.
+fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
+    // The paper's first experiment, shortened to 15 s: the GP's shape RMSE and the covered
+    // fraction of the rail are better with KL-E3 than with LQR alone and than with LQR plus
+    // noise of the same mean control effort; the links stay upright; V's rise in each window
+    // stays within the certified βλ. βλ is certified on the planning model (the linearisation at
+    // upright); the world is the nonlinear URDF pendulum, on which the rise may exceed βλ by the
+    // model error: over 10 seeds of the full run by at most 8.3e-4 (V units) while the largest βλ
+    // is ≈ 3 and V reaches 14.6 — asserted here as ≤ 1e-3 of the trial's largest βλ.
     let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
         .unwrap()
-        .replace("duration = 20.0", "duration = 12.0");
+        .replace("duration = 20.0", "duration = 15.0");
     let exp = Experiment::from_file(
         ExperimentFile::parse(&text, &root().join("examples/cdp_short.toml")).unwrap(),
     )
     .unwrap();
     let report = exp.run(Some(2), Some(0)).unwrap();
-    for (k, (e, b)) in report.trials.iter().enumerate() {
-        let (ce, cb) = (
-            e.summary["coverage"].as_f64().unwrap(),
-            b.summary["coverage"].as_f64().unwrap(),
+    for (k, t) in report.trials.iter().enumerate() {
+        let e = &t.kl_e3;
+        let labels: Vec<&str> = t.baselines.iter().map(|(l, _)| l.as_str()).collect();
+        assert_eq!(labels, ["policy_only", "matched_noise"]);
+        for (label, b) in &t.baselines {
+            let (ce, cb) = (
+                e.summary["coverage"].as_f64().unwrap(),
+                b.summary["coverage"].as_f64().unwrap(),
+            );
+            let (re, rb) = (
+                e.summary["rmse"].as_f64().unwrap(),
+                b.summary["rmse"].as_f64().unwrap(),
+            );
+            eprintln!("trial {k} vs {label}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
+            assert!(ce > cb + 0.05, "coverage {ce} vs {label} {cb}");
+            assert!(re < rb, "RMSE {re} vs {label} {rb}");
+        }
+        // The noise baseline spends the same mean |u| as KL-E3 (within the 1 % it iterates to).
+        let m = &t.baselines[1].1.summary["matched"];
+        let (target, got) = (
+            m["target"][0].as_f64().unwrap(),
+            m["achieved"][0].as_f64().unwrap(),
         );
-        let (re, rb) = (
-            e.summary["rmse"].as_f64().unwrap(),
-            b.summary["rmse"].as_f64().unwrap(),
+        assert!(
+            (got - target).abs() <= 0.01 * target,
+            "matched effort {got} vs {target}"
         );
-        eprintln!("trial {k}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
-        assert!(ce > cb + 0.05, "coverage {ce} vs LQR alone {cb}");
-        assert!(re < rb, "RMSE {re} vs LQR alone {rb}");
+        assert!(target > 1.0, "KL-E3 does spend effort: {target}");
+        // Upright at every step: the configured state limits (|θ₁|, |θ₂| ≤ 0.2 rad) held, and
+        // the recorded angles agree.
+        assert_eq!(e.summary["state_limits_held"], true);
         let max_angle = e
             .records
             .iter()
             .map(|r| r.x[1].abs().max(r.x[2].abs()))
             .fold(0.0, f64::max);
         assert!(max_angle < 0.1, "upright: max |θ| = {max_angle}");
+        assert_eq!(e.summary["bound_certified_on"], "[model] linearized");
+        let over = e.summary["worst_rise_minus_bound_on_world"]
+            .as_f64()
+            .unwrap();
+        let max_bound = e.summary["max_bound"].as_f64().unwrap();
+        assert!(e.summary["windows"].as_u64().unwrap() > 50 && max_bound > 0.1);
+        assert!(
+            over <= 1e-3 * max_bound,
+            "V rise − βλ on the world: {over} (largest βλ {max_bound})"
+        );
     }
+}
+
+#[test]
+fn baselines_are_listed_labelled_and_checked() {
+    let two = GOOD.to_string() + "\n[[baseline]]\ntype = \"noise\"\nfraction = 0.1\n\n[[baseline]]\ntype = \"noise\"\nfraction = 0.2\n\n[[baseline]]\ntype = \"matched_noise\"\nmatch = \"perturbation\"\n";
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&two, &root().join("examples/bad.toml")).unwrap(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let report = exp.run(None, None).unwrap();
+    let t = &report.trials[0];
+    let labels: Vec<&str> = t.baselines.iter().map(|(l, _)| l.as_str()).collect();
+    assert_eq!(labels, ["noise", "noise_2", "matched_noise"]);
+    // Uniform ±a noise, a = fraction · half the range (4 m/s²) = 0.4, 0.8: mean |u − μ| ≈ a/2.
+    let p = |i: usize| t.baselines[i].1.mean_perturbation[0];
+    assert!(
+        (p(0) - 0.2).abs() < 0.02 && (p(1) - 0.4).abs() < 0.04,
+        "{} {}",
+        p(0),
+        p(1)
+    );
+    let m = &t.baselines[2].1.summary["matched"];
+    assert_eq!(m["quantity"], "mean |u - mu(x)|");
+    assert_eq!(m["runs"], 1);
+    assert!(
+        (m["achieved"][0].as_f64().unwrap() - m["target"][0].as_f64().unwrap()).abs()
+            < 0.1 * m["target"][0].as_f64().unwrap(),
+        "{m}"
+    );
+    let e =
+        err(&(GOOD.to_string() + "\n[baseline]\ntype = \"matched_noise\"\nmatch = \"efort\"\n"));
+    assert!(
+        e.contains("[baseline] match = \"efort\": expected \"effort\""),
+        "{e}"
+    );
+    let e = err(&(GOOD.to_string() + "\n[baseline]\ntype = \"policy_only\"\nfraction = 0.1\n"));
+    assert!(
+        e.contains("unknown field `fraction`; it takes no parameters"),
+        "{e}"
+    );
+    let e = err(&(GOOD.to_string() + "\n[baseline]\ntype = \"noize\"\n"));
+    assert!(e.contains("did you mean `noise`?"), "{e}");
+    let e = err(&GOOD.replace(
+        "duration = 1.0",
+        "duration = 1.0\nstate_limits = { xx = 0.1 }",
+    ));
+    assert!(
+        e.contains("[run] state_limits: `xx` is not a state or control")
+            && e.contains("did you mean `x`?"),
+        "{e}"
+    );
+    let e = err(&GOOD.replace(
+        "duration = 1.0",
+        "duration = 1.0\nstate_limits = { x = -0.1 }",
+    ));
+    assert!(
+        e.contains("state_limits: x = -0.1: expected a finite bound > 0"),
+        "{e}"
+    );
 }

@@ -20,7 +20,7 @@ fn a_plugin_robot_runs_an_experiment() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(exp.plugins()[0].name, "planar_quadrotor");
     let report = exp.run(Some(1), Some(2)).unwrap();
-    let (e, b) = &report.trials[0];
+    let (e, b) = (&report.trials[0].kl_e3, &report.trials[0].baselines[0].1);
     assert!(e.summary["windows"].as_u64().unwrap() > 10);
     assert!(
         e.summary["max_v"].as_f64().unwrap() < 1.0,
@@ -44,7 +44,7 @@ fn the_fisher_information_plugin_drives_the_shape_experiment() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(exp.plugins()[0].measures[0].name, "fisher_information");
     let report = exp.run(Some(1), Some(0)).unwrap();
-    let (e, _) = &report.trials[0];
+    let e = &report.trials[0].kl_e3;
     assert!(e.summary["windows"].as_u64().unwrap() > 0);
     assert!(e.records.iter().all(|r| r.x[1].abs() < 0.5), "upright");
 }
@@ -77,9 +77,11 @@ fn a_panicking_factory_is_an_error_and_the_host_goes_on() {
         .build(&serde_json::json!({}))
         .err()
         .expect("the factory panics");
-    assert_eq!(
-        e.to_string(),
-        "plugin `test_fixtures` type `panicking_plant`: the plugin's factory panicked"
+    assert!(
+        e.to_string().starts_with(
+            "plugin `test_fixtures` type `panicking_plant`: the plugin's factory panicked: this factory always panics at plugins/test_fixtures/src/lib.rs:"
+        ),
+        "{e}"
     );
     // The host goes on: another plugin loads and works.
     let q = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[p]).unwrap();
@@ -182,6 +184,11 @@ fn list_shows_plugin_types() {
         text.contains("linear_feedback"),
         "plugin policies listed: {text}"
     );
+    let learners = text.split("[learner]").nth(1).unwrap_or("");
+    assert!(
+        learners.contains("fourier_regression") && learners.contains("sparse_gp"),
+        "plugin learners listed under [learner]: {text}"
+    );
     assert!(
         text.contains("altitude_hold"),
         "plugin tasks listed: {text}"
@@ -244,7 +251,7 @@ fn a_plugin_task_cost_matches_the_host_quadratic_cost_and_drives_a_run() {
     )
     .unwrap_or_else(|e| panic!("{e}"));
     let report = exp.run(Some(1), Some(0)).unwrap();
-    assert!(report.trials[0].0.summary["windows"].as_u64().unwrap() > 0);
+    assert!(report.trials[0].kl_e3.summary["windows"].as_u64().unwrap() > 0);
     let bad = text.replace("w = 5.0", "w = -5.0");
     let msg = match Experiment::from_file(
         ExperimentFile::parse(&bad, &root().join("examples/pq_task.toml")).unwrap(),
@@ -326,4 +333,139 @@ fn a_plugin_policy_matches_the_same_lqr_designed_on_the_host() {
         e.to_string().contains("k: expected 1 rows of 2 numbers"),
         "{e}"
     );
+}
+
+#[test]
+fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
+    build_plugins();
+    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum_fisher.toml"))
+        .unwrap()
+        .replace("duration = 20.0", "duration = 12.0");
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&text, &root().join("examples/cdp_fourier_short.toml")).unwrap(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(exp.plugins()[0].learners[0].name, "fourier_regression");
+    let report = exp.run(Some(1), Some(0)).unwrap();
+    let t = &report.trials[0];
+    let (e, lqr) = (&t.kl_e3, &t.baselines[0].1);
+    let (re, rl) = (
+        e.summary["rmse"].as_f64().unwrap(),
+        lqr.summary["rmse"].as_f64().unwrap(),
+    );
+    // 12 s: the data covers the rail after about 10 s (with this seed RMSE 5.3 at 8 s, 0.18 at
+    // 10 s, 0.005 at 12 s); LQR alone sees only the middle and the Fourier fit extrapolates
+    // (RMSE ~2).
+    assert!(
+        re < 0.15 && re < rl,
+        "RMSE {re} (KL-E3) vs {rl} (LQR alone)"
+    );
+    assert_eq!(e.summary["learner_errors"], 0);
+    // The parametric learner keeps every observation: one dataset row per step.
+    let out = std::env::temp_dir().join(format!("kle3-fourier-{}", std::process::id()));
+    exp.write_outputs(&report, &out).unwrap();
+    let csv = std::fs::read_to_string(out.join("dataset.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next().unwrap(), "id,cart_slider,y0,delta,kept,replaced_by");
+    assert_eq!(lines.count(), e.records.len());
+    assert_eq!(
+        e.summary["dataset_size"].as_u64().unwrap() as usize,
+        e.records.len()
+    );
+    let shape = std::fs::read_to_string(out.join("shape.svg")).unwrap();
+    assert!(shape.contains("true shape"));
+    std::fs::remove_dir_all(&out).ok();
+
+    // Its dimensions are checked against [learner] inputs.
+    let bad = text.replace("inputs = [\"cart_slider\"]", "inputs = [\"cart_slider\", \"cart_slider_dot\"]");
+    let msg = Experiment::from_file(
+        ExperimentFile::parse(&bad, &root().join("examples/cdp_fourier_short.toml")).unwrap(),
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        msg.contains("[learner] inputs: learner `fourier_regression` takes 1 input(s)"),
+        "{msg}"
+    );
+    // Its own parameter errors reach the user with the section.
+    let bad = text.replace(
+        "harmonics = 3\nperiod = 2.4                    #",
+        "harmonics = 0\nperiod = 2.4                    #",
+    );
+    let msg = Experiment::from_file(
+        ExperimentFile::parse(&bad, &root().join("examples/cdp_fourier_short.toml")).unwrap(),
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        msg.contains("[learner] plugin `fisher_information` type `fourier_regression`: harmonics = 0: expected 1..=50"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_panicking_plugin_learner_is_counted_and_the_run_goes_on() {
+    build_plugins();
+    let p = load_plugin(&plugin_path("kle3_plugin_test_fixtures"), &[]).unwrap();
+    let mut l = p.learners[0].build(&serde_json::json!({})).unwrap();
+    let v = |x: f64| kle3_core::Vector::from_element(1, x);
+    let e = kle3_core::Learner::observe(&mut l, &v(0.1), &v(0.2)).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("learner (observe) panicked: this learner always panics"),
+        "{e}"
+    );
+    // Wrong lengths are refused on the host side, before the plugin sees them.
+    let e = kle3_core::Learner::observe(&mut l, &kle3_core::Vector::zeros(2), &v(0.2)).unwrap_err();
+    assert!(e.to_string().contains("expected length 1, got 2"), "{e}");
+    assert_eq!(kle3_core::Learner::predict(&l, &v(0.3)).variance[0], 1.0);
+
+    let text = format!(
+        "plugins = [\"{}\"]\n{}",
+        plugin_path("kle3_plugin_test_fixtures").display(),
+        r#"
+[world]
+type = "point_mass"
+dims = 1
+accel_limit = 4.0
+
+[policy]
+type = "lqr"
+q = [10.0, 10.0]
+r = [1.0]
+
+[coverage]
+domain = [{ name = "x", lower = -1.0, upper = 1.0 }]
+
+[learner]
+type = "panicking_learner"
+inputs = ["x"]
+
+[measurement]
+type = "shape_height"
+component = "x"
+amplitude = 0.3
+wavelength = 1.2
+
+[run]
+duration = 0.5
+"#
+    );
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&text, &root().join("examples/panicking.toml")).unwrap(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let report = exp.run(None, None).unwrap();
+    let s = &report.trials[0].kl_e3.summary;
+    assert_eq!(
+        s["learner_errors"].as_u64().unwrap() as usize,
+        report.trials[0].kl_e3.records.len(),
+        "every observation failed and was counted"
+    );
+    assert!(s["learner_first_error"]
+        .as_str()
+        .unwrap()
+        .contains("learner (observe) panicked: this learner always panics"));
 }

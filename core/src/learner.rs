@@ -63,4 +63,65 @@ pub trait Learner: Send {
             *o = self.novelty(z);
         }
     }
+    /// The data the learner keeps now: (inputs zᵢ, targets yᵢ), in its own order. A parametric
+    /// learner may keep every observation. Default: nothing (a learner that stores no points).
+    fn stored(&self) -> (Vec<Vector>, Vec<Vector>) {
+        (Vec::new(), Vec::new())
+    }
+    /// The smallest importance of a stored point with respect to the others (for the sparse GP
+    /// minᵢ δᵢ, in the kernel's units); `None` when the learner has no such notion or is empty.
+    fn min_stored_novelty(&self) -> Option<f64> {
+        None
+    }
+    /// Writes the learner's record of observations as CSV with the header
+    /// `id,<inputs…>,<outputs…>,delta,kept,replaced_by` (`input_names` name the input columns
+    /// when their count matches; outputs are `y0, y1, …`). The default writes the stored points
+    /// (`delta` and `replaced_by` empty, `kept` true); the sparse GP writes every observation.
+    fn write_dataset_csv(
+        &self,
+        w: &mut dyn std::io::Write,
+        input_names: &[String],
+    ) -> std::io::Result<()> {
+        let (zs, ys) = self.stored();
+        writeln!(
+            w,
+            "id,{},{},delta,kept,replaced_by",
+            column_names(input_names, self.input_dim(), "z").join(","),
+            column_names(&[], self.output_dim(), "y").join(",")
+        )?;
+        for (i, (z, y)) in zs.iter().zip(&ys).enumerate() {
+            let z: Vec<String> = z.iter().map(|v| format!("{v:e}")).collect();
+            let y: Vec<String> = y.iter().map(|v| format!("{v:e}")).collect();
+            writeln!(w, "{i},{},{},,true,", z.join(","), y.join(","))?;
+        }
+        Ok(())
+    }
+}
+
+/// `names` when there are `n` of them, else `prefix0, prefix1, …`.
+pub fn column_names(names: &[String], n: usize, prefix: &str) -> Vec<String> {
+    if names.len() == n {
+        names.to_vec()
+    } else {
+        (0..n).map(|i| format!("{prefix}{i}")).collect()
+    }
+}
+
+/// Checks an observation: z of length `nz`, y of length `ny`, every entry finite.
+pub fn check_observation(z: &Vector, y: &Vector, nz: usize, ny: usize) -> Result<(), LearnerError> {
+    for (what, v, n) in [("input z", z, nz), ("output y", y, ny)] {
+        if v.len() != n {
+            return Err(LearnerError::Dimension {
+                what,
+                expected: n,
+                got: v.len(),
+            });
+        }
+    }
+    for (what, v) in [("input z", z), ("output y", y)] {
+        if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(LearnerError::NonFinite { what, index, value });
+        }
+    }
+    Ok(())
 }

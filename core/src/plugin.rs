@@ -1,11 +1,13 @@
-//! Plugins: dynamically loaded libraries (cdylib) that add plants and importance measures.
+//! Plugins: dynamically loaded libraries (cdylib) that add plants, importance measures,
+//! equilibrium policies, task costs and learners.
 //!
 //! Rust trait objects are not a stable ABI, so everything that crosses the library boundary is
 //! `#[repr(C)]` data and `extern "C"` functions: a header (ABI version, kle3-core version, rustc
 //! version, plugin name) and tables of entries, each a name, a parameter description, a factory
 //! taking JSON parameters and returning an opaque object, and a vtable over that object. The
 //! [`export_plugin!`] macro generates all of it from ordinary Rust types implementing
-//! [`Plant`] or [`PluginMeasure`] plus [`FromParams`]; every call is wrapped in `catch_unwind`, so a
+//! a role trait ([`Plant`], [`PluginMeasure`], [`EquilibriumPolicy`], [`TaskCost`], [`Learner`])
+//! plus [`FromParams`]; every call is wrapped in `catch_unwind`, so a
 //! panic in a plugin becomes an error (a factory) or NaN (a dynamics call), never an unwind
 //! across the boundary. Loaded libraries are reference-counted by the objects made from them and
 //! are never unloaded while one lives. All `unsafe` of kle3 lives in this file.
@@ -16,12 +18,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::cost::TaskCost;
+use crate::learner::{Learner, LearnerError, Observed, Prediction};
 use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Dims, Plant};
 use crate::policy::{EquilibriumPolicy, Lyapunov};
 
 /// The plugin ABI version; a library built for another one is refused.
-pub const ABI_VERSION: u32 = 3;
+pub const ABI_VERSION: u32 = 4;
 
 /// kle3-core's version, NUL-terminated (what a plugin records it was built against).
 pub const CORE_VERSION_C: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
@@ -53,6 +56,50 @@ pub const PANIC: i32 = 2;
 /// Factory: JSON parameters (bytes, len) → object; on error, a message into (buf, cap, *len).
 pub type Factory =
     extern "C" fn(*const u8, usize, *mut *mut c_void, *mut u8, usize, *mut usize) -> i32;
+
+/// The learner vtable. Observation status codes: 0 added, 1 replaced (index written), 2 discarded.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct LearnerVTable {
+    /// (obj, *input_dim, *output_dim).
+    pub dims: extern "C" fn(*const c_void, *mut usize, *mut usize),
+    /// (obj, z, y, *status, *index, msg buf, cap, *len) → OK / ERROR (message) / PANIC.
+    pub observe: extern "C" fn(
+        *mut c_void,
+        *const f64,
+        *const f64,
+        *mut u32,
+        *mut usize,
+        *mut u8,
+        usize,
+        *mut usize,
+    ) -> i32,
+    /// (obj, z, mean out, variance out) → code.
+    pub predict: extern "C" fn(*const c_void, *const f64, *mut f64, *mut f64) -> i32,
+    /// (obj, n·input_dim inputs, n, out) → code.
+    pub novelty_batch: extern "C" fn(*const c_void, *const f64, usize, *mut f64) -> i32,
+    /// Number of stored points.
+    pub stored_len: extern "C" fn(*const c_void) -> usize,
+    /// (obj, n, inputs out n·input_dim, targets out n·output_dim) → code; n = stored_len.
+    pub stored: extern "C" fn(*const c_void, usize, *mut f64, *mut f64) -> i32,
+    /// (obj, *value) → code; NaN when the learner has no such value.
+    pub min_stored_novelty: extern "C" fn(*const c_void, *mut f64) -> i32,
+    /// Frees the object.
+    pub free: extern "C" fn(*mut c_void),
+}
+
+/// One learner type.
+#[repr(C)]
+pub struct LearnerEntry {
+    /// Type name (NUL-terminated).
+    pub name: *const c_char,
+    /// Parameter description (NUL-terminated).
+    pub params: *const c_char,
+    /// Factory.
+    pub factory: Factory,
+    /// Vtable.
+    pub vtable: LearnerVTable,
+}
 
 /// The plant vtable.
 #[repr(C)]
@@ -208,6 +255,10 @@ pub struct PluginHeader {
     pub tasks: *const TaskEntry,
     /// Number of task-cost entries.
     pub n_tasks: usize,
+    /// Learner types.
+    pub learners: *const LearnerEntry,
+    /// Number of learner types.
+    pub n_learners: usize,
 }
 
 // SAFETY: entries and headers only hold pointers to 'static NUL-terminated strings and 'static
@@ -221,6 +272,8 @@ unsafe impl Sync for PluginHeader {}
 unsafe impl Sync for PolicyEntry {}
 // SAFETY: as above.
 unsafe impl Sync for TaskEntry {}
+// SAFETY: entries are immutable statics (pointers to 'static strings and functions).
+unsafe impl Sync for LearnerEntry {}
 
 // ---------- plugin side (instantiated in plugin crates by `export_plugin!`) ----------
 
@@ -240,6 +293,44 @@ pub mod export {
         }
     }
 
+    thread_local! {
+        static LAST_PANIC: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+    }
+    static HOOK: std::sync::Once = std::sync::Once::new();
+
+    /// Installs (once, in the plugin's copy of std) a panic hook that keeps the message for the
+    /// error the host gets, printing only the first panic in full (later ones, e.g. one per
+    /// control step, would flood the terminal).
+    fn install_hook() {
+        HOOK.call_once(|| {
+            let first = std::sync::atomic::AtomicBool::new(true);
+            std::panic::set_hook(Box::new(move |info| {
+                let msg = info
+                    .payload()
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| info.payload().downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "(no message)".into());
+                let at = info
+                    .location()
+                    .map(|l| format!(" at {}:{}", l.file(), l.line()))
+                    .unwrap_or_default();
+                if first.swap(false, std::sync::atomic::Ordering::Relaxed) {
+                    eprintln!("kle3 plugin panicked{at}: {msg} (later panics are reported as errors only)");
+                }
+                LAST_PANIC.with(|l| *l.borrow_mut() = Some(format!("{msg}{at}")));
+            }));
+        });
+    }
+
+    /// "what panicked: message" with the last panic's message on this thread.
+    fn panicked(what: &str) -> String {
+        match LAST_PANIC.with(|l| l.borrow_mut().take()) {
+            Some(m) => format!("{what} panicked: {m}"),
+            None => format!("{what} panicked"),
+        }
+    }
+
     fn params(ptr: *const u8, len: usize) -> Result<serde_json::Value, String> {
         // SAFETY: the host passes `len` readable bytes of UTF-8 JSON.
         let bytes = unsafe { std::slice::from_raw_parts(ptr, len) };
@@ -255,6 +346,7 @@ pub mod export {
         cap: usize,
         len: *mut usize,
     ) -> i32 {
+        install_hook();
         match catch_unwind(AssertUnwindSafe(|| {
             params(p, n).and_then(|v| T::from_params(&v))
         })) {
@@ -268,7 +360,7 @@ pub mod export {
                 ERROR
             }
             Err(_) => {
-                write_msg("the plugin's factory panicked", buf, cap, len);
+                write_msg(&panicked("the plugin's factory"), buf, cap, len);
                 PANIC
             }
         }
@@ -659,20 +751,195 @@ pub mod export {
             Err(_) => PANIC,
         }
     }
+
+    /// Learner dims.
+    pub extern "C" fn learner_dims<L: Learner>(p: *const c_void, nz: *mut usize, ny: *mut usize) {
+        let l = obj::<L>(p);
+        let (a, b) =
+            catch_unwind(AssertUnwindSafe(|| (l.input_dim(), l.output_dim()))).unwrap_or((0, 0));
+        // SAFETY: valid out-pointers from the host.
+        unsafe {
+            *nz = a;
+            *ny = b;
+        }
+    }
+
+    /// Learner observe.
+    #[allow(clippy::too_many_arguments)]
+    pub extern "C" fn learner_observe<L: Learner>(
+        p: *mut c_void,
+        z: *const f64,
+        y: *const f64,
+        status: *mut u32,
+        index: *mut usize,
+        buf: *mut u8,
+        cap: usize,
+        len: *mut usize,
+    ) -> i32 {
+        // SAFETY: `p` came from `factory::<L>`; the host serialises calls on one object.
+        let l = unsafe { &mut *(p as *mut L) };
+        let r = catch_unwind(AssertUnwindSafe(|| {
+            let (nz, ny) = (l.input_dim(), l.output_dim());
+            // SAFETY: the host passes input_dim and output_dim readable doubles.
+            let (z, y) = unsafe {
+                (
+                    std::slice::from_raw_parts(z, nz),
+                    std::slice::from_raw_parts(y, ny),
+                )
+            };
+            l.observe(&Vector::from_column_slice(z), &Vector::from_column_slice(y))
+        }));
+        match r {
+            Ok(Ok(o)) => {
+                let (code, i) = match o {
+                    Observed::Added => (0, 0),
+                    Observed::Replaced { index } => (1, index),
+                    Observed::Discarded => (2, 0),
+                };
+                // SAFETY: valid out-pointers from the host.
+                unsafe {
+                    *status = code;
+                    *index = i;
+                }
+                OK
+            }
+            Ok(Err(e)) => {
+                write_msg(&e.to_string(), buf, cap, len);
+                ERROR
+            }
+            Err(_) => {
+                write_msg(&panicked("the plugin's learner (observe)"), buf, cap, len);
+                PANIC
+            }
+        }
+    }
+
+    /// Learner predict.
+    pub extern "C" fn learner_predict<L: Learner>(
+        p: *const c_void,
+        z: *const f64,
+        mean: *mut f64,
+        var: *mut f64,
+    ) -> i32 {
+        let l = obj::<L>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            // SAFETY: the host passes input_dim readable doubles.
+            let z = unsafe { std::slice::from_raw_parts(z, l.input_dim()) };
+            (l.output_dim(), l.predict(&Vector::from_column_slice(z)))
+        })) {
+            Ok((ny, pr)) if pr.mean.len() == ny && pr.variance.len() == ny => {
+                // SAFETY: the host passes output_dim writable doubles for each.
+                unsafe {
+                    std::ptr::copy_nonoverlapping(pr.mean.as_ptr(), mean, ny);
+                    std::ptr::copy_nonoverlapping(pr.variance.as_ptr(), var, ny);
+                }
+                OK
+            }
+            Ok(_) => ERROR,
+            Err(_) => PANIC,
+        }
+    }
+
+    /// Learner novelty of a batch.
+    pub extern "C" fn learner_novelty_batch<L: Learner>(
+        p: *const c_void,
+        zs: *const f64,
+        n: usize,
+        out: *mut f64,
+    ) -> i32 {
+        let l = obj::<L>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let d = l.input_dim();
+            // SAFETY: the host passes n·input_dim readable doubles.
+            let flat = unsafe { std::slice::from_raw_parts(zs, n * d) };
+            let z: Vec<Vector> = (0..n)
+                .map(|i| Vector::from_column_slice(&flat[i * d..(i + 1) * d]))
+                .collect();
+            let mut o = vec![0.0; n];
+            l.novelty_batch(&z, &mut o);
+            o
+        })) {
+            Ok(o) => {
+                // SAFETY: the host passes n writable doubles.
+                unsafe { std::ptr::copy_nonoverlapping(o.as_ptr(), out, n) };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
+
+    /// Number of stored points.
+    pub extern "C" fn learner_stored_len<L: Learner>(p: *const c_void) -> usize {
+        let l = obj::<L>(p);
+        catch_unwind(AssertUnwindSafe(|| l.stored().0.len())).unwrap_or(0)
+    }
+
+    /// The stored points, flattened.
+    pub extern "C" fn learner_stored<L: Learner>(
+        p: *const c_void,
+        n: usize,
+        zs: *mut f64,
+        ys: *mut f64,
+    ) -> i32 {
+        let l = obj::<L>(p);
+        match catch_unwind(AssertUnwindSafe(|| {
+            let (z, y) = l.stored();
+            let zf: Vec<f64> = z.iter().flat_map(|v| v.iter().copied()).collect();
+            let yf: Vec<f64> = y.iter().flat_map(|v| v.iter().copied()).collect();
+            (l.input_dim(), l.output_dim(), z.len(), zf, yf)
+        })) {
+            Ok((dz, dy, m, zf, yf)) if m == n && zf.len() == n * dz && yf.len() == n * dy => {
+                // SAFETY: the host passes n·input_dim and n·output_dim writable doubles.
+                unsafe {
+                    std::ptr::copy_nonoverlapping(zf.as_ptr(), zs, zf.len());
+                    std::ptr::copy_nonoverlapping(yf.as_ptr(), ys, yf.len());
+                }
+                OK
+            }
+            Ok(_) => ERROR,
+            Err(_) => PANIC,
+        }
+    }
+
+    /// The smallest stored novelty (NaN for none).
+    pub extern "C" fn learner_min_stored_novelty<L: Learner>(p: *const c_void, v: *mut f64) -> i32 {
+        let l = obj::<L>(p);
+        match catch_unwind(AssertUnwindSafe(|| l.min_stored_novelty())) {
+            Ok(m) => {
+                // SAFETY: a valid out-pointer from the host.
+                unsafe { *v = m.unwrap_or(f64::NAN) };
+                OK
+            }
+            Err(_) => PANIC,
+        }
+    }
 }
 
-/// Exports a plugin: `export_plugin!(name = "my_plugin", plants = [("type_name", "params", Type), …],
-/// measures = [("type_name", "params", Type), …]);` — one line per type.
+/// Exports a plugin — one line per type, sections optional but in this order:
+///
+/// ```ignore
+/// kle3_core::export_plugin!(
+///     name = "my_plugin",
+///     plants = [("type_name", "parameter description", MyPlant)],
+///     measures = [("my_measure", "…", MyMeasure)],
+///     policies = [("my_policy", "…", MyPolicy)],
+///     tasks = [("my_task", "…", MyTask)],
+///     learners = [("my_learner", "…", MyLearner)],
+/// );
+/// ```
+///
+/// Each type implements its role's trait ([`Plant`], [`PluginMeasure`], [`EquilibriumPolicy`],
+/// [`TaskCost`], [`Learner`]) and [`FromParams`].
 #[macro_export]
 macro_rules! export_plugin {
-    (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?] $(,)?) => {
-        $crate::export_plugin!(name = $name, plants = [$(($pn, $pp, $pt)),*], measures = [$(($mn, $mp, $mt)),*], policies = [], tasks = []);
-    };
-    (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?], policies = [$(($qn:literal, $qp:literal, $qt:ty)),* $(,)?] $(,)?) => {
-        $crate::export_plugin!(name = $name, plants = [$(($pn, $pp, $pt)),*], measures = [$(($mn, $mp, $mt)),*], policies = [$(($qn, $qp, $qt)),*], tasks = []);
-    };
-    (name = $name:literal, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?], measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?], policies = [$(($qn:literal, $qp:literal, $qt:ty)),* $(,)?], tasks = [$(($tn:literal, $tp:literal, $tt:ty)),* $(,)?] $(,)?) => {
-        static KLE3_TASKS: &[$crate::plugin::TaskEntry] = &[$($crate::plugin::TaskEntry {
+    (name = $name:literal
+     $(, plants = [$(($pn:literal, $pp:literal, $pt:ty)),* $(,)?])?
+     $(, measures = [$(($mn:literal, $mp:literal, $mt:ty)),* $(,)?])?
+     $(, policies = [$(($qn:literal, $qp:literal, $qt:ty)),* $(,)?])?
+     $(, tasks = [$(($tn:literal, $tp:literal, $tt:ty)),* $(,)?])?
+     $(, learners = [$(($ln:literal, $lp:literal, $lt:ty)),* $(,)?])?
+     $(,)?) => {
+        static KLE3_TASKS: &[$crate::plugin::TaskEntry] = &[$($($crate::plugin::TaskEntry {
             name: concat!($tn, "\0").as_ptr() as *const ::std::ffi::c_char,
             params: concat!($tp, "\0").as_ptr() as *const ::std::ffi::c_char,
             factory: $crate::plugin::export::factory::<$tt>,
@@ -683,8 +950,8 @@ macro_rules! export_plugin {
                 terminal_gradient: $crate::plugin::export::task_terminal_gradient::<$tt>,
                 free: $crate::plugin::export::free::<$tt>,
             },
-        }),*];
-        static KLE3_PLANTS: &[$crate::plugin::PlantEntry] = &[$($crate::plugin::PlantEntry {
+        }),*)?];
+        static KLE3_PLANTS: &[$crate::plugin::PlantEntry] = &[$($($crate::plugin::PlantEntry {
             name: concat!($pn, "\0").as_ptr() as *const ::std::ffi::c_char,
             params: concat!($pp, "\0").as_ptr() as *const ::std::ffi::c_char,
             factory: $crate::plugin::export::factory::<$pt>,
@@ -696,8 +963,8 @@ macro_rules! export_plugin {
                 jacobians: $crate::plugin::export::jacobians::<$pt>,
                 free: $crate::plugin::export::free::<$pt>,
             },
-        }),*];
-        static KLE3_MEASURES: &[$crate::plugin::MeasureEntry] = &[$($crate::plugin::MeasureEntry {
+        }),*)?];
+        static KLE3_MEASURES: &[$crate::plugin::MeasureEntry] = &[$($($crate::plugin::MeasureEntry {
             name: concat!($mn, "\0").as_ptr() as *const ::std::ffi::c_char,
             params: concat!($mp, "\0").as_ptr() as *const ::std::ffi::c_char,
             factory: $crate::plugin::export::factory::<$mt>,
@@ -706,8 +973,8 @@ macro_rules! export_plugin {
                 observe: $crate::plugin::export::observe::<$mt>,
                 free: $crate::plugin::export::free::<$mt>,
             },
-        }),*];
-        static KLE3_POLICIES: &[$crate::plugin::PolicyEntry] = &[$($crate::plugin::PolicyEntry {
+        }),*)?];
+        static KLE3_POLICIES: &[$crate::plugin::PolicyEntry] = &[$($($crate::plugin::PolicyEntry {
             name: concat!($qn, "\0").as_ptr() as *const ::std::ffi::c_char,
             params: concat!($qp, "\0").as_ptr() as *const ::std::ffi::c_char,
             factory: $crate::plugin::export::factory::<$qt>,
@@ -720,7 +987,22 @@ macro_rules! export_plugin {
                 lyapunov_gradient: $crate::plugin::export::policy_lyapunov_gradient::<$qt>,
                 free: $crate::plugin::export::free::<$qt>,
             },
-        }),*];
+        }),*)?];
+        static KLE3_LEARNERS: &[$crate::plugin::LearnerEntry] = &[$($($crate::plugin::LearnerEntry {
+            name: concat!($ln, "\0").as_ptr() as *const ::std::ffi::c_char,
+            params: concat!($lp, "\0").as_ptr() as *const ::std::ffi::c_char,
+            factory: $crate::plugin::export::factory::<$lt>,
+            vtable: $crate::plugin::LearnerVTable {
+                dims: $crate::plugin::export::learner_dims::<$lt>,
+                observe: $crate::plugin::export::learner_observe::<$lt>,
+                predict: $crate::plugin::export::learner_predict::<$lt>,
+                novelty_batch: $crate::plugin::export::learner_novelty_batch::<$lt>,
+                stored_len: $crate::plugin::export::learner_stored_len::<$lt>,
+                stored: $crate::plugin::export::learner_stored::<$lt>,
+                min_stored_novelty: $crate::plugin::export::learner_min_stored_novelty::<$lt>,
+                free: $crate::plugin::export::free::<$lt>,
+            },
+        }),*)?];
         /// The plugin header kle3 reads.
         #[no_mangle]
         pub extern "C" fn kle3_plugin_header() -> $crate::plugin::PluginHeader {
@@ -737,6 +1019,8 @@ macro_rules! export_plugin {
                 n_policies: KLE3_POLICIES.len(),
                 tasks: KLE3_TASKS.as_ptr(),
                 n_tasks: KLE3_TASKS.len(),
+                learners: KLE3_LEARNERS.as_ptr(),
+                n_learners: KLE3_LEARNERS.len(),
             }
         }
     };
@@ -854,6 +1138,19 @@ pub struct PluginTaskType {
     plugin: String,
 }
 
+/// A learner type offered by a loaded plugin.
+#[derive(Clone)]
+pub struct PluginLearnerType {
+    /// Type name.
+    pub name: String,
+    /// Parameter description.
+    pub params: String,
+    factory: Factory,
+    vtable: LearnerVTable,
+    lib: Arc<libloading::Library>,
+    plugin: String,
+}
+
 /// A loaded plugin library.
 #[derive(Clone)]
 pub struct LoadedPlugin {
@@ -869,6 +1166,21 @@ pub struct LoadedPlugin {
     pub policies: Vec<PluginPolicyType>,
     /// Its task-cost types.
     pub tasks: Vec<PluginTaskType>,
+    /// Its learner types.
+    pub learners: Vec<PluginLearnerType>,
+}
+
+impl LoadedPlugin {
+    /// Every type name the plugin offers, of every role.
+    pub fn type_names(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = Vec::new();
+        v.extend(self.plants.iter().map(|t| t.name.as_str()));
+        v.extend(self.measures.iter().map(|t| t.name.as_str()));
+        v.extend(self.policies.iter().map(|t| t.name.as_str()));
+        v.extend(self.tasks.iter().map(|t| t.name.as_str()));
+        v.extend(self.learners.iter().map(|t| t.name.as_str()));
+        v
+    }
 }
 
 impl std::fmt::Debug for LoadedPlugin {
@@ -934,6 +1246,7 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         measures: Vec::new(),
         policies: Vec::new(),
         tasks: Vec::new(),
+        learners: Vec::new(),
     };
     // Every role's entry table becomes its host-side types the same way.
     macro_rules! collect {
@@ -968,6 +1281,12 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
         out.policies
     );
     collect!(header.tasks, header.n_tasks, PluginTaskType, out.tasks);
+    collect!(
+        header.learners,
+        header.n_learners,
+        PluginLearnerType,
+        out.learners
+    );
     Ok(out)
 }
 
@@ -1277,5 +1596,126 @@ impl TaskCost for PluginTaskObject {
         if (self.vt.terminal_gradient)(self.obj, x.as_ptr(), x.len(), mx.as_mut_ptr()) != OK {
             mx.fill(f64::NAN);
         }
+    }
+}
+
+impl PluginLearnerType {
+    /// Builds a learner from JSON parameters.
+    pub fn build(&self, params: &serde_json::Value) -> Result<PluginLearnerObject, PluginError> {
+        let obj = call_factory(self.factory, params, &self.plugin, &self.name)?;
+        let vt = self.vtable;
+        let (mut nz, mut ny) = (0usize, 0usize);
+        (vt.dims)(obj, &mut nz, &mut ny);
+        Ok(PluginLearnerObject {
+            obj,
+            vt,
+            nz,
+            ny,
+            _lib: self.lib.clone(),
+        })
+    }
+}
+
+/// A learner living in a plugin. Keeps its library loaded; a panic inside it becomes a
+/// [`LearnerError::Numerical`] (observe) or NaN (predictions, novelty).
+pub struct PluginLearnerObject {
+    obj: *mut c_void,
+    vt: LearnerVTable,
+    nz: usize,
+    ny: usize,
+    _lib: Arc<libloading::Library>,
+}
+
+// SAFETY: the object is an `L: Learner` (Send) made by `export::factory::<L>`, used by one thread
+// at a time (`Learner` is Send, not Sync).
+unsafe impl Send for PluginLearnerObject {}
+
+impl Drop for PluginLearnerObject {
+    fn drop(&mut self) {
+        (self.vt.free)(self.obj);
+    }
+}
+
+impl Learner for PluginLearnerObject {
+    fn input_dim(&self) -> usize {
+        self.nz
+    }
+    fn output_dim(&self) -> usize {
+        self.ny
+    }
+    fn observe(&mut self, z: &Vector, y: &Vector) -> Result<Observed, LearnerError> {
+        crate::learner::check_observation(z, y, self.nz, self.ny)?;
+        let (mut status, mut index) = (0u32, 0usize);
+        let mut buf = vec![0u8; 1024];
+        let mut len = 0usize;
+        let code = (self.vt.observe)(
+            self.obj,
+            z.as_ptr(),
+            y.as_ptr(),
+            &mut status,
+            &mut index,
+            buf.as_mut_ptr(),
+            buf.len(),
+            &mut len,
+        );
+        if code != OK {
+            buf.truncate(len);
+            return Err(LearnerError::Numerical(
+                String::from_utf8_lossy(&buf).into_owned(),
+            ));
+        }
+        Ok(match status {
+            0 => Observed::Added,
+            1 => Observed::Replaced { index },
+            _ => Observed::Discarded,
+        })
+    }
+    fn predict(&self, z: &Vector) -> Prediction {
+        let (mut mean, mut variance) = (Vector::zeros(self.ny), Vector::zeros(self.ny));
+        if z.len() != self.nz
+            || (self.vt.predict)(
+                self.obj,
+                z.as_ptr(),
+                mean.as_mut_ptr(),
+                variance.as_mut_ptr(),
+            ) != OK
+        {
+            mean.fill(f64::NAN);
+            variance.fill(f64::NAN);
+        }
+        Prediction { mean, variance }
+    }
+    fn novelty(&self, z: &Vector) -> f64 {
+        let mut out = [f64::NAN];
+        self.novelty_batch(std::slice::from_ref(z), &mut out);
+        out[0]
+    }
+    fn novelty_batch(&self, zs: &[Vector], out: &mut [f64]) {
+        let n = zs.len().min(out.len());
+        if zs.iter().any(|z| z.len() != self.nz) {
+            out.fill(f64::NAN);
+            return;
+        }
+        let flat: Vec<f64> = zs[..n].iter().flat_map(|v| v.iter().copied()).collect();
+        if (self.vt.novelty_batch)(self.obj, flat.as_ptr(), n, out.as_mut_ptr()) != OK {
+            out.fill(f64::NAN);
+        }
+    }
+    fn stored(&self) -> (Vec<Vector>, Vec<Vector>) {
+        let n = (self.vt.stored_len)(self.obj);
+        let (mut zf, mut yf) = (vec![0.0; n * self.nz], vec![0.0; n * self.ny]);
+        if (self.vt.stored)(self.obj, n, zf.as_mut_ptr(), yf.as_mut_ptr()) != OK {
+            return (Vec::new(), Vec::new());
+        }
+        let split = |f: &[f64], d: usize| -> Vec<Vector> {
+            (0..n)
+                .map(|i| Vector::from_column_slice(&f[i * d..(i + 1) * d]))
+                .collect()
+        };
+        (split(&zf, self.nz), split(&yf, self.ny))
+    }
+    fn min_stored_novelty(&self) -> Option<f64> {
+        let mut v = f64::NAN;
+        ((self.vt.min_stored_novelty)(self.obj, &mut v) == OK && !v.is_nan()).then_some(v)
     }
 }

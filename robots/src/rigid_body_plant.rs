@@ -63,9 +63,11 @@ impl RigidBodyPlant {
             .cloned()
             .chain(names.iter().map(|n| format!("{n}_dot")))
             .collect();
+        // `<joint>_effort` (the URDF's word for a joint's force or torque): a control must not
+        // share its name with the joint's position state.
         let controls: Vec<String> = actuation
             .iter()
-            .map(|(i, _, _)| names[*i].clone())
+            .map(|(i, _, _)| format!("{}_effort", names[*i]))
             .collect();
         let dims = Dims::named(states, controls).second_order(n);
         let bounds = Bounds::new(

@@ -236,7 +236,7 @@ fn urdf_cart_double_pendulum_matches_the_closed_form_model() {
             "pole2_hinge_dot"
         ]
     );
-    assert_eq!(urdf.dims().control_names, vec!["cart_slider"]);
+    assert_eq!(urdf.dims().control_names, vec!["cart_slider_effort"]);
     assert_eq!(urdf.control_bounds().upper[0], 100.0);
     let cf = CartDoublePendulum::new(Default::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);

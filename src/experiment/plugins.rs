@@ -48,31 +48,36 @@ pub fn load_plugin(
     path: &Path,
     loaded: &[LoadedPlugin],
 ) -> Result<LoadedPlugin, plugin::PluginError> {
+    let builtin = |names: Vec<&str>, role: &str| -> Vec<(String, String)> {
+        names
+            .into_iter()
+            .map(|n| (n.to_string(), format!("a built-in {role}")))
+            .collect()
+    };
     let mut taken: Vec<(String, String)> = Vec::new();
-    for (n, _, _) in registry::PLANTS {
-        taken.push((n.to_string(), "a built-in plant".into()));
-    }
-    for (n, _, _) in registry::MEASURES {
-        taken.push((n.to_string(), "a built-in measure".into()));
-    }
-    for (n, _, _) in registry::POLICIES {
-        taken.push((n.to_string(), "a built-in policy".into()));
-    }
-    for (n, _, _) in registry::TASKS {
-        taken.push((n.to_string(), "a built-in task".into()));
-    }
+    taken.extend(builtin(
+        registry::PLANTS.iter().map(|e| e.0).collect(),
+        "plant",
+    ));
+    taken.extend(builtin(
+        registry::MEASURES.iter().map(|e| e.0).collect(),
+        "measure",
+    ));
+    taken.extend(builtin(
+        registry::POLICIES.iter().map(|e| e.0).collect(),
+        "policy",
+    ));
+    taken.extend(builtin(
+        registry::TASKS.iter().map(|e| e.0).collect(),
+        "task",
+    ));
+    taken.extend(builtin(
+        registry::LEARNERS.iter().map(|e| e.0).collect(),
+        "learner",
+    ));
     for p in loaded {
-        for t in &p.plants {
-            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
-        }
-        for t in &p.measures {
-            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
-        }
-        for t in &p.policies {
-            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
-        }
-        for t in &p.tasks {
-            taken.push((t.name.clone(), format!("plugin `{}`", p.name)));
+        for n in p.type_names() {
+            taken.push((n.to_string(), format!("plugin `{}`", p.name)));
         }
     }
     plugin::load(path, &taken)
@@ -211,4 +216,25 @@ pub fn task(
         .build(&json(file, "task", t)?)
         .map_err(|e| file.error("task", format!("[task] {e}")))?;
     Ok(Some(Box::new(c)))
+}
+
+/// Builds a plugin learner named `kind` (parameters: the `[learner]` table without `type` and
+/// `inputs`), or `None` when no loaded plugin has one.
+pub fn learner(
+    plugins: &[LoadedPlugin],
+    file: &ExperimentFile,
+    kind: &str,
+    t: &Table,
+) -> Result<Option<Box<dyn kle3_core::Learner>>, ConfigError> {
+    let Some(ty) = plugins
+        .iter()
+        .flat_map(|p| p.learners.iter())
+        .find(|ty| ty.name == kind)
+    else {
+        return Ok(None);
+    };
+    let l = ty
+        .build(&json(file, "learner", t)?)
+        .map_err(|e| file.error("learner", format!("[learner] {e}")))?;
+    Ok(Some(Box::new(l)))
 }

@@ -4,7 +4,7 @@
 use kle3_core::gp::{Rbf, SparseGp};
 use kle3_core::linalg::diag;
 use kle3_core::{
-    Bounds, Dims, EquilibriumPolicy, GaussianMixture, GpVariance, ImportanceMeasure,
+    Bounds, Dims, EquilibriumPolicy, GaussianMixture, GpVariance, ImportanceMeasure, Learner,
     LinearIndependence, LinearPlant, Linearized, LqrPolicy, Matrix, Plant, QuadraticCost, TaskCost,
     UniformImportance, Vector,
 };
@@ -73,10 +73,16 @@ pub const MEASURES: &[(&str, &str, MeasureBuilder)] = &[
     ),
 ];
 
-/// Learners (each line: name, parameters).
-pub const LEARNERS: &[(&str, &str)] = &[(
+/// Builds a learner with `inputs` inputs and `outputs` outputs from its parameters (the
+/// `[learner]` table without `type` and `inputs`, which the runner reads itself).
+pub type LearnerBuilder =
+    fn(&ExperimentFile, &Table, usize, usize) -> Result<Box<dyn Learner>, ConfigError>;
+
+/// Learners. Every learner also takes `inputs` (names of x/u components: the learner's input z).
+pub const LEARNERS: &[(&str, &str, LearnerBuilder)] = &[(
     "sparse_gp",
-    "incremental sparse GP: inputs (names of x/u components), lengthscales, signal_variance, noise_variance, budget",
+    "incremental sparse GP with an RBF-ARD kernel: inputs, lengthscales, signal_variance, noise_variance, budget, novelty_threshold (η: δ ≤ η·s² is not stored; default 0)",
+    sparse_gp,
 )];
 
 /// Measurements (what the robot senses).
@@ -97,6 +103,10 @@ pub const BASELINES: &[(&str, &str)] = &[
     (
         "noise",
         "the policy plus uniform noise of ± fraction of the control range",
+    ),
+    (
+        "matched_noise",
+        "the policy plus uniform noise whose mean |u − μ(x)| per control equals the trial's KL-E3 run's",
     ),
 ];
 
@@ -463,32 +473,37 @@ fn gaussian_mixture(
 /// Parameters of the `sparse_gp` learner.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SparseGpSpec {
-    /// Learner input components (names of state or control components).
-    pub inputs: Vec<String>,
+struct SparseGpSpec {
     /// RBF lengthscales (one per input, or one for all).
-    pub lengthscales: Vec<f64>,
+    lengthscales: Vec<f64>,
     /// Signal variance s².
-    pub signal_variance: f64,
+    signal_variance: f64,
     /// Noise variance σ².
-    pub noise_variance: f64,
+    noise_variance: f64,
     /// Budget M.
-    pub budget: usize,
+    budget: usize,
+    /// η: observations with δ(z) ≤ η·s² are not stored. Default 0.
+    #[serde(default)]
+    novelty_threshold: f64,
 }
 
-impl SparseGpSpec {
-    /// Builds the GP for `outputs` outputs.
-    pub fn build(&self, f: &ExperimentFile, outputs: usize) -> Result<SparseGp<Rbf>, ConfigError> {
-        let d = self.inputs.len();
-        let ls = if self.lengthscales.len() == 1 {
-            vec![self.lengthscales[0]; d]
-        } else {
-            self.lengthscales.clone()
-        };
-        check_len(f, "learner", "lengthscales", &ls, d)?;
-        let k = Rbf::new(Vector::from_vec(ls), self.signal_variance)
-            .map_err(|e| f.error("learner", format!("[learner] {e}")))?;
-        SparseGp::new(k, self.noise_variance, self.budget, outputs)
-            .map_err(|e| f.error("learner", format!("[learner] {e}")))
-    }
+fn sparse_gp(
+    f: &ExperimentFile,
+    t: &Table,
+    d: usize,
+    outputs: usize,
+) -> Result<Box<dyn Learner>, ConfigError> {
+    let p: SparseGpSpec = f.params("learner", "sparse_gp", t)?;
+    let ls = if p.lengthscales.len() == 1 {
+        vec![p.lengthscales[0]; d]
+    } else {
+        p.lengthscales.clone()
+    };
+    check_len(f, "learner", "lengthscales", &ls, d)?;
+    let k = Rbf::new(Vector::from_vec(ls), p.signal_variance)
+        .map_err(|e| f.error("learner", format!("[learner] {e}")))?;
+    let gp = SparseGp::new(k, p.noise_variance, p.budget, outputs)
+        .and_then(|g| g.with_novelty_threshold(p.novelty_threshold))
+        .map_err(|e| f.error("learner", format!("[learner] {e}")))?;
+    Ok(Box::new(gp))
 }

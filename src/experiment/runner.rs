@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use kle3_core::explore::{Component, Kle3Controller, Kle3Settings, Mode, SearchDomain};
-use kle3_core::gp::{Rbf, SparseGp};
 use kle3_core::linalg::diag;
 use kle3_core::{
     EquilibriumPolicy, ImportanceMeasure, Learner, LearnerError, Observed, Plant, Prediction,
@@ -17,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 use serde_json::json;
 
-use super::registry::{self, lookup, SparseGpSpec};
+use super::registry::{self, lookup};
 use super::spec::{ConfigError, ExperimentFile};
 
 /// Set (e.g. by a Ctrl-C handler) to stop running trials at the next step; what ran is kept and
@@ -62,6 +61,10 @@ pub struct RunSpec {
     pub seed: u64,
     /// Trials. Default 1.
     pub trials: usize,
+    /// Safety envelope checked at every step of every run: `{ state_name = bound, … }` means
+    /// |xᵢ| ≤ bound (the state's own units). The summary says whether each run stayed inside.
+    /// Default: none.
+    pub state_limits: std::collections::BTreeMap<String, f64>,
 }
 
 impl Default for RunSpec {
@@ -71,6 +74,7 @@ impl Default for RunSpec {
             duration: 10.0,
             seed: 0,
             trials: 1,
+            state_limits: Default::default(),
         }
     }
 }
@@ -92,7 +96,38 @@ enum Measurement {
 #[derive(Debug, Clone)]
 enum Baseline {
     PolicyOnly,
-    Noise { fraction: f64 },
+    /// Uniform noise of ± fraction·(range/2) on each bounded control.
+    Noise {
+        fraction: f64,
+    },
+    /// Uniform noise matched to the trial's KL-E3 run, per control: the same mean |u| (total
+    /// control effort; the amplitude is found by fixed-point iteration on re-runs) or the same
+    /// mean |u − μ(x)| (what the run added to the policy).
+    MatchedNoise {
+        total_effort: bool,
+    },
+}
+
+/// Fixed-point iterations for `matched_noise` with `match = "effort"`, and the relative
+/// tolerance at which they stop.
+const MATCH_ITERATIONS: usize = 8;
+const MATCH_TOLERANCE: f64 = 0.01;
+
+/// What one run of a trial does.
+#[derive(Debug, Clone, Copy)]
+enum RunKind<'a> {
+    Explore,
+    /// A baseline with, for noise, the amplitude aₖ per control of uniform noise ±aₖ.
+    Baseline(&'a Baseline, Option<&'a [f64]>),
+}
+
+/// `[learner]`: its type, parameters (without `type` and `inputs`), inputs.
+#[derive(Debug, Clone)]
+struct LearnerSpec {
+    kind: String,
+    table: toml::Table,
+    inputs: Vec<String>,
+    comps: Vec<Component>,
 }
 
 /// A loaded, validated experiment.
@@ -104,9 +139,12 @@ pub struct Experiment {
     pub run: RunSpec,
     explore: Kle3Settings,
     coverage: CoverageSpec,
-    learner: Option<(SparseGpSpec, Vec<Component>)>,
+    learner: Option<LearnerSpec>,
     measurement: Option<Measurement>,
-    baseline: Baseline,
+    /// (label, baseline): the label names the output file and the summary entry.
+    baselines: Vec<(String, Baseline)>,
+    /// (state index, name, bound) from `[run] state_limits`.
+    state_limits: Vec<(usize, String, f64)>,
 }
 
 struct Trial {
@@ -115,7 +153,7 @@ struct Trial {
     policy: Box<dyn EquilibriumPolicy>,
     controller: Kle3Controller,
     measure: Box<dyn ImportanceMeasure>,
-    learner: Option<SparseGp<Rbf>>,
+    learner: Option<Box<dyn Learner>>,
 }
 
 /// A learner that knows nothing (measures without a learner ignore it).
@@ -205,6 +243,8 @@ pub type ShapeCurve = (Vec<[f64; 4]>, Vec<(f64, f64)>);
 /// One run (explore or baseline) of one trial.
 #[derive(Debug, Clone)]
 pub struct RunResult {
+    /// Mean |u − μ(x)| per control over the run (what the run added to the policy) [control units].
+    pub mean_perturbation: Vec<f64>,
     /// Steps.
     pub records: Vec<StepRecord>,
     /// The learner's data-set CSV.
@@ -216,11 +256,20 @@ pub struct RunResult {
     pub shape: Option<ShapeCurve>,
 }
 
-/// All trials: (explore, baseline) per trial.
+/// One trial: the KL-E3 run and each baseline's run, on the same seed.
+#[derive(Debug, Clone)]
+pub struct TrialResult {
+    /// KL-E3.
+    pub kl_e3: RunResult,
+    /// (label, run) per `[baseline]`, in the file's order.
+    pub baselines: Vec<(String, RunResult)>,
+}
+
+/// All trials.
 #[derive(Debug, Clone)]
 pub struct Report {
     /// Per trial.
-    pub trials: Vec<(RunResult, RunResult)>,
+    pub trials: Vec<TrialResult>,
     /// Wall time [s].
     pub wall_seconds: f64,
 }
@@ -266,46 +315,140 @@ impl Experiment {
             coverage,
             learner: None,
             measurement: None,
-            baseline: Baseline::PolicyOnly,
+            baselines: Vec::new(),
+            state_limits: Vec::new(),
         };
         // Build once to validate everything and resolve names against the plants.
         let world = me.world()?;
         let dims = world.0.dims().clone();
-        if let Some((kind, t)) = me.file.role("learner")? {
-            if kind != "sparse_gp" {
+        if let Some((kind, mut t)) = me.file.role("learner")? {
+            let builtin = registry::LEARNERS.iter().any(|e| e.0 == kind);
+            let plugin = me
+                .plugins
+                .iter()
+                .any(|p| p.learners.iter().any(|l| l.name == kind));
+            if !builtin && !plugin {
+                let extra: Vec<&str> = me
+                    .plugins
+                    .iter()
+                    .flat_map(|p| p.learners.iter().map(|l| l.name.as_str()))
+                    .collect();
                 return Err(registry::unknown(
                     &me.file,
                     "learner",
                     &kind,
-                    registry::LEARNERS.iter().map(|e| e.0),
+                    registry::LEARNERS
+                        .iter()
+                        .map(|e| e.0)
+                        .chain(extra.iter().copied()),
                 ));
             }
-            let spec: SparseGpSpec = me.file.params("learner", &kind, &t)?;
-            let comps = spec
-                .inputs
+            let inputs: Vec<String> = match t.remove("inputs") {
+                None => {
+                    return Err(me.file.error(
+                        "learner",
+                        "[learner] needs `inputs = [...]`: the names of the state or control components the learner takes as input".into(),
+                    ))
+                }
+                Some(v) => v.try_into().map_err(|e: toml::de::Error| {
+                    me.file.error(
+                        "learner",
+                        format!("[learner] inputs: {}; expected a list of component names", e.message()),
+                    )
+                })?,
+            };
+            let comps = inputs
                 .iter()
                 .map(|n| {
                     component(&dims, n)
                         .ok_or_else(|| me.unknown_name("learner", "inputs", n, &dims))
                 })
                 .collect::<Result<Vec<_>, _>>()?;
-            me.learner = Some((spec, comps));
+            me.learner = Some(LearnerSpec {
+                kind,
+                table: t,
+                inputs,
+                comps,
+            });
         }
         if let Some((kind, t)) = me.file.role("measurement")? {
             me.measurement = Some(me.measurement_spec(&kind, &t, &dims)?);
         }
-        if let Some((kind, t)) = me.file.role("baseline")? {
-            me.baseline = match kind.as_str() {
-                "policy_only" => Baseline::PolicyOnly,
+        me.baselines = me.baselines()?;
+        for (name, &bound) in &me.run.state_limits {
+            let i = dims
+                .state_names
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| me.unknown_name("run", "state_limits", name, &dims))?;
+            if !(bound.is_finite() && bound > 0.0) {
+                return Err(me.file.error(
+                    "run",
+                    format!("[run] state_limits: {name} = {bound}: expected a finite bound > 0"),
+                ));
+            }
+            me.state_limits.push((i, name.clone(), bound));
+        }
+        if me.learner.is_some() != me.measurement.is_some() {
+            return Err(me.file.error(
+                "learner",
+                "[learner] and [measurement] go together: give both or neither".into(),
+            ));
+        }
+        me.build_trial(0)?;
+        Ok(me)
+    }
+
+    /// `[baseline]` or `[[baseline]]`s (default: the policy alone), each with its label: its
+    /// type, with `_2`, `_3`, … appended when a type repeats.
+    fn baselines(&self) -> Result<Vec<(String, Baseline)>, ConfigError> {
+        let f = &self.file;
+        let given = f.roles("baseline")?;
+        if given.is_empty() {
+            return Ok(vec![("policy_only".into(), Baseline::PolicyOnly)]);
+        }
+        let mut out: Vec<(String, Baseline)> = Vec::new();
+        let mut kinds: Vec<String> = Vec::new();
+        for (kind, t) in given {
+            let b = match kind.as_str() {
+                "policy_only" => {
+                    if let Some(k) = t.keys().next() {
+                        return Err(f.error(
+                            "baseline",
+                            format!("[baseline] type \"policy_only\": unknown field `{k}`; it takes no parameters"),
+                        ));
+                    }
+                    Baseline::PolicyOnly
+                }
+                "matched_noise" => {
+                    #[derive(Deserialize)]
+                    #[serde(deny_unknown_fields)]
+                    struct M {
+                        #[serde(default, rename = "match")]
+                        matched: Option<String>,
+                    }
+                    let m: M = f.params("baseline", &kind, &t)?;
+                    let total_effort = match m.matched.as_deref() {
+                        None | Some("effort") => true,
+                        Some("perturbation") => false,
+                        Some(other) => {
+                            return Err(f.error(
+                                "baseline",
+                                format!("[baseline] match = \"{other}\": expected \"effort\" (mean |u|) or \"perturbation\" (mean |u − μ(x)|)"),
+                            ))
+                        }
+                    };
+                    Baseline::MatchedNoise { total_effort }
+                }
                 "noise" => {
                     #[derive(Deserialize)]
                     #[serde(deny_unknown_fields)]
                     struct N {
                         fraction: f64,
                     }
-                    let n: N = me.file.params("baseline", &kind, &t)?;
+                    let n: N = f.params("baseline", &kind, &t)?;
                     if !(n.fraction.is_finite() && (0.0..=1.0).contains(&n.fraction)) {
-                        return Err(me.file.error(
+                        return Err(f.error(
                             "baseline",
                             format!(
                                 "[baseline] fraction = {}: expected a value in [0, 1]",
@@ -319,22 +462,23 @@ impl Experiment {
                 }
                 _ => {
                     return Err(registry::unknown(
-                        &me.file,
+                        f,
                         "baseline",
                         &kind,
                         registry::BASELINES.iter().map(|e| e.0),
                     ))
                 }
             };
+            kinds.push(kind.clone());
+            let repeats = kinds.iter().filter(|k| **k == kind).count() - 1;
+            let label = if repeats == 0 {
+                kind.clone()
+            } else {
+                format!("{kind}_{}", repeats + 1)
+            };
+            out.push((label, b));
         }
-        if me.learner.is_some() != me.measurement.is_some() {
-            return Err(me.file.error(
-                "learner",
-                "[learner] and [measurement] go together: give both or neither".into(),
-            ));
-        }
-        me.build_trial(0)?;
-        Ok(me)
+        Ok(out)
     }
 
     fn unknown_name(
@@ -427,12 +571,24 @@ impl Experiment {
                 "[world] type \"linearized\" is only valid for [model]".into(),
             ));
         }
-        if let Some(p) = super::plugins::plant(&self.plugins, &self.file, "world", &kind, &t)? {
-            return Ok(p);
+        let built = match super::plugins::plant(&self.plugins, &self.file, "world", &kind, &t)? {
+            Some(p) => p,
+            None => {
+                let b = lookup(&self.file, "world", &kind, registry::PLANTS)
+                    .map_err(|e| self.with_plugin_names(e, "world", &kind))?;
+                b(&self.file, "world", &t, None)?
+            }
+        };
+        // Names are how configs and CSV columns refer to components: they must be unique.
+        let d = built.0.dims();
+        let all: Vec<&String> = d.state_names.iter().chain(&d.control_names).collect();
+        if let Some(dup) = all.iter().enumerate().find(|(i, n)| all[..*i].contains(n)) {
+            return Err(self.file.error(
+                "world",
+                format!("[world] type \"{kind}\": the component name `{}` is used twice among its states and controls ({}); names must be unique", dup.1, all.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")),
+            ));
         }
-        let b = lookup(&self.file, "world", &kind, registry::PLANTS)
-            .map_err(|e| self.with_plugin_names(e, "world", &kind))?;
-        b(&self.file, "world", &t, None)
+        Ok(built)
     }
 
     fn with_plugin_names(&self, e: ConfigError, section: &str, kind: &str) -> ConfigError {
@@ -535,16 +691,7 @@ impl Experiment {
             settings,
         )
         .map_err(|e| f.error("coverage", format!("controller: {e}")))?;
-        let learner = match &self.learner {
-            None => None,
-            Some((spec, _)) => {
-                let outputs = match &self.measurement {
-                    Some(Measurement::StateDerivative { components, .. }) => components.len(),
-                    _ => 1,
-                };
-                Some(spec.build(f, outputs)?)
-            }
-        };
+        let learner = self.build_learner()?;
         Ok(Trial {
             world,
             x0,
@@ -553,6 +700,47 @@ impl Experiment {
             measure,
             learner,
         })
+    }
+
+    /// What the controller plans with (the `[model]` type, or the world's when absent): βλ is
+    /// certified on this model's rollout; the world check measures how it carries over.
+    fn model_kind(&self) -> String {
+        match self.file.role("model") {
+            Ok(Some((k, _))) => format!("[model] {k}"),
+            _ => "[world] (no [model] given)".into(),
+        }
+    }
+
+    /// The `[learner]`, built-in or from a plugin, checked against its inputs and the
+    /// measurement's outputs.
+    fn build_learner(&self) -> Result<Option<Box<dyn Learner>>, ConfigError> {
+        let Some(spec) = &self.learner else {
+            return Ok(None);
+        };
+        let f = &self.file;
+        let outputs = match &self.measurement {
+            Some(Measurement::StateDerivative { components, .. }) => components.len(),
+            _ => 1,
+        };
+        let d = spec.inputs.len();
+        let l = match super::plugins::learner(&self.plugins, f, &spec.kind, &spec.table)? {
+            Some(l) => l,
+            None => {
+                lookup(f, "learner", &spec.kind, registry::LEARNERS)?(f, &spec.table, d, outputs)?
+            }
+        };
+        if l.input_dim() != d || l.output_dim() != outputs {
+            return Err(f.error(
+                "learner",
+                format!(
+                    "[learner] inputs: learner `{}` takes {} input(s) and gives {} output(s), but inputs lists {d} and the measurement gives {outputs}",
+                    spec.kind,
+                    l.input_dim(),
+                    l.output_dim()
+                ),
+            ));
+        }
+        Ok(Some(l))
     }
 
     fn truth(&self, x: &Vector, next: &Vector, dt: f64) -> Vector {
@@ -574,20 +762,26 @@ impl Experiment {
         }
     }
 
-    /// Runs one trial's explore (`explore = true`) or baseline run.
+    /// Runs one trial's KL-E3 run or one of its baselines.
     fn run_one(
         &self,
         trial: usize,
-        explore: bool,
+        kind: RunKind<'_>,
         on_step: &(dyn Fn() + Sync),
     ) -> Result<RunResult, RunError> {
         let mut tr = self.build_trial(trial)?;
+        let explore = matches!(kind, RunKind::Explore);
         let seed = self.run.seed.wrapping_add(trial as u64);
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
         let dt = self.explore.dt;
         let steps = (self.run.duration / dt).round() as usize;
         let (nx, nu) = (tr.world.dims().nx, tr.world.dims().nu);
         let bounds = tr.world.control_bounds().clone();
+        // Uniform noise ±aₖ on control k (mean |noise| = aₖ/2).
+        let noise_amplitude: Option<&[f64]> = match kind {
+            RunKind::Explore => None,
+            RunKind::Baseline(_, a) => a,
+        };
         let lyap_v =
             |p: &dyn EquilibriumPolicy, x: &Vector| p.lyapunov().map_or(f64::NAN, |l| l.value(x));
         let mut x = tr.x0.clone();
@@ -595,7 +789,7 @@ impl Experiment {
         let comps: Vec<Component> = self
             .learner
             .as_ref()
-            .map(|l| l.1.clone())
+            .map(|l| l.comps.clone())
             .unwrap_or_default();
         let dom: Vec<Component> = tr.controller.domain().components().to_vec();
         let mut records = Vec::with_capacity(steps);
@@ -609,6 +803,10 @@ impl Experiment {
         let (mut prev_mode, mut v_mu, mut window_bound, mut worst_ratio, mut violations) =
             (Mode::Equilibrium, 0.0, 0.0, 0.0f64, 0usize);
         let mut x_mu = Vector::zeros(nx);
+        let mut worst_overshoot = f64::NEG_INFINITY;
+        let (mut sum_abs_u, mut sum_abs_du) = (vec![0.0; nu], vec![0.0; nu]);
+        let mut max_abs_x = vec![0.0f64; nx];
+        let (mut learner_errors, mut learner_first_error) = (0usize, None::<String>);
         for i in 0..steps {
             if INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
                 interrupted = true;
@@ -616,9 +814,10 @@ impl Experiment {
             }
             on_step();
             let t = i as f64 * dt;
+            tr.policy.control(&x, &mut mu);
             let (mode, mig, tau, lambda, beta, bound) = if explore {
                 let learner_ref: &dyn Learner = match &tr.learner {
-                    Some(g) => g,
+                    Some(g) => g.as_ref(),
                     None => &NoLearner,
                 };
                 let measure = &tr.measure;
@@ -672,18 +871,22 @@ impl Experiment {
                 }
                 (d.mode, d.mig_tau, d.tau, d.lambda, d.beta, d.bound)
             } else {
-                tr.policy.control(&x, &mut u);
-                if let Baseline::Noise { fraction } = self.baseline {
+                u.copy_from(&mu);
+                if let Some(a) = noise_amplitude {
                     for k in 0..nu {
-                        let range = bounds.upper[k] - bounds.lower[k];
-                        if range.is_finite() {
-                            u[k] += fraction * 0.5 * range * rng.random_range(-1.0..1.0);
-                        }
+                        u[k] += a[k] * rng.random_range(-1.0..1.0);
                     }
                     bounds.clamp(&mut u);
                 }
                 (Mode::Equilibrium, 0.0, f64::NAN, 0.0, 0.0, 0.0)
             };
+            for k in 0..nu {
+                sum_abs_u[k] += u[k].abs();
+                sum_abs_du[k] += (u[k] - mu[k]).abs();
+            }
+            for (m, v) in max_abs_x.iter_mut().zip(x.iter()) {
+                *m = m.max(v.abs());
+            }
             tr.world.step(&x, &u, dt, &mut next);
             // The certified bound, checked on the world: inside a window, V(x) − V_μ(x) ≤ βλ with
             // V_μ accumulating the rise V would have had under μ from the actual state.
@@ -692,12 +895,12 @@ impl Experiment {
                     v_mu = lyap_v(tr.policy.as_ref(), &x);
                     window_bound = bound;
                 }
-                tr.policy.control(&x, &mut mu);
                 tr.world.step(&x, &mu, dt, &mut x_mu);
                 v_mu += lyap_v(tr.policy.as_ref(), &x_mu) - lyap_v(tr.policy.as_ref(), &x);
                 let excess = lyap_v(tr.policy.as_ref(), &next) - v_mu;
                 if excess.is_finite() && window_bound > 0.0 {
                     worst_ratio = worst_ratio.max(excess / window_bound);
+                    worst_overshoot = worst_overshoot.max(excess - window_bound);
                 }
                 if excess > window_bound * (1.0 + 1e-9) + 1e-12 {
                     violations += 1;
@@ -719,21 +922,23 @@ impl Experiment {
                 for v in y.iter_mut() {
                     *v += noise * rng.random_range(-1.0..1.0);
                 }
-                tr.policy.control(&next, &mut mu);
                 for (k, c) in comps.iter().enumerate() {
                     z[k] = match c {
                         Component::State(i) => next[*i],
                         Component::Control(i) => u[*i],
                     };
                 }
-                let _ = g.add(&z, &y);
+                if let Err(e) = g.observe(&z, &y) {
+                    learner_errors += 1;
+                    learner_first_error.get_or_insert_with(|| format!("t = {t:.3} s: {e}"));
+                }
                 tr.measure.observe(&z, &y);
             }
             let min_delta = tr
                 .learner
                 .as_ref()
-                .and_then(|g| g.min_stored_delta())
-                .map_or(f64::NAN, |v| v.1);
+                .and_then(|g| g.min_stored_novelty())
+                .unwrap_or(f64::NAN);
             records.push(StepRecord {
                 t,
                 x: x.iter().copied().collect(),
@@ -750,6 +955,9 @@ impl Experiment {
             std::mem::swap(&mut x, &mut next);
         }
         let wall = started.elapsed().as_secs_f64();
+        let ran = records.len().max(1) as f64;
+        let mean_effort: Vec<f64> = sum_abs_u.iter().map(|v| v / ran).collect();
+        let mean_perturbation: Vec<f64> = sum_abs_du.iter().map(|v| v / ran).collect();
         // Summary: coverage of the first domain component, the shape RMSE, V.
         let c0 = &self.coverage.domain[0];
         let comp0 = dom[0];
@@ -769,7 +977,9 @@ impl Experiment {
             .filter(|g| visited.iter().any(|v| (*v - **g).abs() <= 2.0 * sigma0))
             .count() as f64
             / grid.len() as f64;
-        let rmse = match (&self.measurement, &tr.learner) {
+        // For a shape measurement over the learner's only input: the true shape, the learner's
+        // mean and std over the domain, and the RMSE of the mean.
+        let shape_curve = match (&self.measurement, &tr.learner) {
             (
                 Some(Measurement::ShapeHeight {
                     component,
@@ -778,89 +988,192 @@ impl Experiment {
                     ..
                 }),
                 Some(g),
-            ) if comps == [Component::State(*component)] => {
-                let e2: f64 = grid
-                    .iter()
-                    .map(|s| {
-                        let truth = amplitude * (2.0 * std::f64::consts::PI * s / wavelength).sin();
-                        (g.predict(&Vector::from_element(1, *s)).mean[0] - truth).powi(2)
-                    })
-                    .sum::<f64>()
-                    / grid.len() as f64;
-                Some(e2.sqrt())
-            }
-            _ => None,
-        };
-        let max_v = records
-            .iter()
-            .map(|r| r.v)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let mut dataset_csv = Vec::new();
-        if let Some(g) = &tr.learner {
-            let names: Vec<String> = self
-                .learner
-                .as_ref()
-                .map(|l| l.0.inputs.clone())
-                .unwrap_or_default();
-            g.dataset()
-                .write_csv(&mut dataset_csv, Some(&names), None)
-                .map_err(|e| RunError::Io {
-                    path: "dataset".into(),
-                    message: e.to_string(),
-                })?;
-        }
-        let summary = json!({
-            "trial": trial, "seed": seed, "mode": if explore { "kl_e3" } else { "baseline" },
-            "steps": steps, "windows": windows, "max_bound": max_bound, "max_v": max_v,
-            "final_v": records.last().map_or(f64::NAN, |r| r.v),
-            "coverage": covered, "rmse": rmse,
-            "dataset_size": tr.learner.as_ref().map_or(0, |g| g.len()),
-            "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_delta()).map(|v| v.1),
-            "wall_seconds": wall,
-            "interrupted": interrupted,
-            "diverged_at": diverged,
-            "bound_held_on_world": violations == 0,
-            "bound_violations_on_world": violations,
-            "worst_rise_over_bound_on_world": worst_ratio,
-        });
-        let shape = match (&self.measurement, &tr.learner) {
-            (
-                Some(Measurement::ShapeHeight {
-                    component,
-                    amplitude,
-                    wavelength,
-                    ..
-                }),
-                Some(g),
-            ) if comps == [Component::State(*component)] => {
-                let curve = grid
-                    .iter()
+            ) if comps == [Component::State(*component)] => Some(
+                grid.iter()
                     .map(|s| {
                         let p = g.predict(&Vector::from_element(1, *s));
                         [
                             *s,
                             amplitude * (2.0 * std::f64::consts::PI * s / wavelength).sin(),
                             p.mean[0],
-                            p.variance[0].sqrt(),
+                            p.variance[0].max(0.0).sqrt(),
                         ]
                     })
-                    .collect();
-                let pts = g
-                    .inputs()
-                    .iter()
-                    .zip(g.targets())
-                    .map(|(z, y)| (z[0], y[0]))
-                    .collect();
-                Some((curve, pts))
-            }
+                    .collect::<Vec<[f64; 4]>>(),
+            ),
             _ => None,
         };
+        let rmse = shape_curve.as_ref().map(|c| {
+            (c.iter().map(|r| (r[2] - r[1]).powi(2)).sum::<f64>() / c.len() as f64).sqrt()
+        });
+        let max_v = records
+            .iter()
+            .map(|r| r.v)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut dataset_csv = Vec::new();
+        let stored = tr.learner.as_ref().map(|g| g.stored());
+        if let (Some(g), Some(spec)) = (&tr.learner, &self.learner) {
+            g.write_dataset_csv(&mut dataset_csv, &spec.inputs)
+                .map_err(|e| RunError::Io {
+                    path: "dataset".into(),
+                    message: e.to_string(),
+                })?;
+        }
+        let names = &tr.world.dims().state_names;
+        let max_abs_state: serde_json::Map<String, serde_json::Value> = names
+            .iter()
+            .zip(&max_abs_x)
+            .map(|(n, v)| (n.clone(), json!(v)))
+            .collect();
+        let limits_held = (!self.state_limits.is_empty()).then(|| {
+            self.state_limits
+                .iter()
+                .all(|(i, _, b)| max_abs_x[*i] <= *b)
+        });
+        let label = match kind {
+            RunKind::Explore => "kl_e3".to_string(),
+            RunKind::Baseline(b, _) => self
+                .baselines
+                .iter()
+                .find(|(_, x)| std::ptr::eq(x, b))
+                .map_or("baseline".into(), |(l, _)| l.clone()),
+        };
+        let summary = json!({
+            "trial": trial, "seed": seed, "mode": label,
+            "steps": steps, "windows": windows, "max_bound": max_bound, "max_v": max_v,
+            "final_v": records.last().map_or(f64::NAN, |r| r.v),
+            "coverage": covered, "rmse": rmse,
+            "mean_effort": mean_effort,
+            "mean_perturbation": mean_perturbation,
+            "max_abs_state": max_abs_state,
+            "state_limits_held": limits_held,
+            "dataset_size": stored.as_ref().map_or(0, |s| s.0.len()),
+            "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_novelty()),
+            "learner_errors": learner_errors,
+            "learner_first_error": learner_first_error,
+            "wall_seconds": wall,
+            "interrupted": interrupted,
+            "diverged_at": diverged,
+            "bound_certified_on": self.model_kind(),
+            "windows_cut_by_guard": tr.controller.windows_cut(),
+            "bound_held_on_world": violations == 0,
+            "bound_violations_on_world": violations,
+            "worst_rise_over_bound_on_world": worst_ratio,
+            "worst_rise_minus_bound_on_world": if worst_overshoot.is_finite() { json!(worst_overshoot) } else { serde_json::Value::Null },
+        });
+        let shape = shape_curve.map(|curve| {
+            let pts = stored
+                .as_ref()
+                .map(|(zs, ys)| zs.iter().zip(ys).map(|(z, y)| (z[0], y[0])).collect())
+                .unwrap_or_default();
+            (curve, pts)
+        });
         Ok(RunResult {
+            mean_perturbation,
             records,
             dataset_csv: String::from_utf8(dataset_csv).unwrap_or_default(),
             summary,
             shape,
         })
+    }
+
+    /// A trial: its KL-E3 run, then each baseline on the same seed.
+    fn run_trial(&self, k: usize, on_step: &(dyn Fn() + Sync)) -> Result<TrialResult, RunError> {
+        let kl_e3 = self.run_one(k, RunKind::Explore, on_step)?;
+        let mut baselines = Vec::new();
+        for (label, b) in &self.baselines {
+            let run = match b {
+                Baseline::PolicyOnly => self.run_one(k, RunKind::Baseline(b, None), on_step)?,
+                Baseline::Noise { fraction } => {
+                    let bounds = self.world()?.0.control_bounds().clone();
+                    let a: Vec<f64> = (0..bounds.lower.len())
+                        .map(|i| {
+                            let range = bounds.upper[i] - bounds.lower[i];
+                            if range.is_finite() {
+                                fraction * 0.5 * range
+                            } else {
+                                0.0
+                            }
+                        })
+                        .collect();
+                    self.run_one(k, RunKind::Baseline(b, Some(&a)), on_step)?
+                }
+                Baseline::MatchedNoise { total_effort } => {
+                    self.matched_noise(k, b, *total_effort, &kl_e3, on_step)?
+                }
+            };
+            baselines.push((label.clone(), run));
+        }
+        Ok(TrialResult { kl_e3, baselines })
+    }
+
+    /// The matched-noise baseline of trial `k`. Uniform noise ±aₖ has mean |noise| aₖ/2, so
+    /// matching the perturbation takes aₖ = 2·mean|u − μ(x)| of the KL-E3 run; matching the total
+    /// effort starts there and iterates aₖ ← aₖ·target/achieved (mean |u| grows monotonically
+    /// with aₖ) until within 1 % or 8 re-runs. The summary records target, achieved and runs.
+    fn matched_noise(
+        &self,
+        k: usize,
+        b: &Baseline,
+        total_effort: bool,
+        kl_e3: &RunResult,
+        on_step: &(dyn Fn() + Sync),
+    ) -> Result<RunResult, RunError> {
+        let effort = |r: &RunResult| -> Vec<f64> {
+            r.summary["mean_effort"]
+                .as_array()
+                .map(|a| a.iter().map(|v| v.as_f64().unwrap_or(f64::NAN)).collect())
+                .unwrap_or_default()
+        };
+        let mut a: Vec<f64> = kl_e3.mean_perturbation.iter().map(|m| 2.0 * m).collect();
+        let target = if total_effort {
+            effort(kl_e3)
+        } else {
+            kl_e3.mean_perturbation.clone()
+        };
+        let mut runs = 1;
+        // The first run advances the progress bar; re-runs are not counted in it.
+        let silent: &(dyn Fn() + Sync) = &|| {};
+        let mut run = self.run_one(k, RunKind::Baseline(b, Some(&a)), on_step)?;
+        while total_effort && runs < MATCH_ITERATIONS {
+            let got = effort(&run);
+            let off = target
+                .iter()
+                .zip(&got)
+                .map(|(t, g)| ((g - t) / t.max(1e-12)).abs())
+                .fold(0.0, f64::max);
+            if off.is_nan()
+                || off <= MATCH_TOLERANCE
+                || INTERRUPT.load(std::sync::atomic::Ordering::Relaxed)
+            {
+                break;
+            }
+            for ((ai, t), g) in a.iter_mut().zip(&target).zip(&got) {
+                if *g > 0.0 && g.is_finite() {
+                    *ai *= t / g;
+                }
+            }
+            runs += 1;
+            run = self.run_one(k, RunKind::Baseline(b, Some(&a)), silent)?;
+        }
+        let achieved = if total_effort {
+            effort(&run)
+        } else {
+            run.mean_perturbation.clone()
+        };
+        run.summary["matched"] = json!({
+            "quantity": if total_effort { "mean |u|" } else { "mean |u - mu(x)|" },
+            "target": target,
+            "achieved": achieved,
+            "noise_amplitude": a,
+            "runs": runs,
+        });
+        Ok(run)
+    }
+
+    /// Runs per trial (KL-E3 plus each baseline).
+    pub fn runs_per_trial(&self) -> usize {
+        1 + self.baselines.len()
     }
 
     /// Runs every trial (in parallel) and its baseline; `trials`/`seed` override `[run]`.
@@ -892,8 +1205,7 @@ impl Experiment {
         let threads = std::thread::available_parallelism()
             .map_or(1, |v| v.get())
             .min(n);
-        let mut out: Vec<Option<Result<(RunResult, RunResult), RunError>>> =
-            (0..n).map(|_| None).collect();
+        let mut out: Vec<Option<Result<TrialResult, RunError>>> = (0..n).map(|_| None).collect();
         std::thread::scope(|scope| {
             let chunks: Vec<Vec<usize>> = (0..threads)
                 .map(|t| (0..n).filter(|k| k % threads == t).collect())
@@ -904,14 +1216,7 @@ impl Experiment {
                     let me = &me;
                     scope.spawn(move || {
                         ks.into_iter()
-                            .map(|k| {
-                                (
-                                    k,
-                                    me.run_one(k, true, on_step).and_then(|a| {
-                                        me.run_one(k, false, on_step).map(|b| (a, b))
-                                    }),
-                                )
-                            })
+                            .map(|k| (k, me.run_trial(k, on_step)))
                             .collect::<Vec<_>>()
                     })
                 })
@@ -939,7 +1244,7 @@ impl Experiment {
         let mut tr = self.build_trial(0)?;
         let x = tr.x0.clone();
         let learner: &dyn Learner = match &tr.learner {
-            Some(g) => g,
+            Some(g) => g.as_ref(),
             None => &NoLearner,
         };
         let measure = &tr.measure;
@@ -982,7 +1287,8 @@ impl Experiment {
         PathBuf::from("runs").join(format!("{name}-{secs}"))
     }
 
-    /// Writes config.toml, trajectory.csv (trial 0), baseline.csv, dataset.csv and summary.json.
+    /// Writes config.toml, trajectory.csv (trial 0's KL-E3 run), baseline_<label>.csv (trial 0's
+    /// run of each baseline), dataset.csv, summary.json and the SVG plots.
     pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<(), RunError> {
         let io = |p: &Path| {
             let path = p.display().to_string();
@@ -1005,8 +1311,16 @@ impl Experiment {
             let (w, _) = self.world()?;
             (w.dims().state_names.clone(), w.dims().control_names.clone())
         };
-        let (a, b) = &report.trials[0];
-        for (name, r) in [("trajectory.csv", a), ("baseline.csv", b)] {
+        let a = &report.trials[0].kl_e3;
+        let files: Vec<(String, &RunResult)> = std::iter::once(("trajectory.csv".to_string(), a))
+            .chain(
+                report.trials[0]
+                    .baselines
+                    .iter()
+                    .map(|(l, r)| (format!("baseline_{l}.csv"), r)),
+            )
+            .collect();
+        for (name, r) in files {
             let path = out.join(name);
             let mut w = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io(&path))?);
             writeln!(
@@ -1065,7 +1379,12 @@ impl Experiment {
         let summary = json!({
             "experiment": self.file.path.display().to_string(),
             "kle3_version": kle3_core::VERSION,
-            "trials": report.trials.iter().map(|(a, b)| json!({"kl_e3": a.summary, "baseline": b.summary})).collect::<Vec<_>>(),
+            "trials": report.trials.iter().map(|t| json!({
+                "kl_e3": t.kl_e3.summary,
+                "baselines": t.baselines.iter().map(|(l, r)| (l.clone(), r.summary.clone())).collect::<serde_json::Map<_, _>>(),
+            })).collect::<Vec<_>>(),
+            "aggregate": report.aggregate(),
+            "state_limits": self.state_limits.iter().map(|(_, n, b)| (n.clone(), json!(b))).collect::<serde_json::Map<_, _>>(),
             "wall_seconds": report.wall_seconds,
         });
         std::fs::write(
@@ -1074,6 +1393,114 @@ impl Experiment {
         )
         .map_err(io(out))?;
         Ok(())
+    }
+}
+
+impl Report {
+    /// Every run of every trial as (label, run): `kl_e3` first, then the baselines.
+    fn runs(&self) -> impl Iterator<Item = (&str, &RunResult)> {
+        self.trials.iter().flat_map(|t| {
+            std::iter::once(("kl_e3", &t.kl_e3))
+                .chain(t.baselines.iter().map(|(l, r)| (l.as_str(), r)))
+        })
+    }
+
+    /// The labels in order (`kl_e3`, then each baseline).
+    pub fn labels(&self) -> Vec<String> {
+        let mut v = vec!["kl_e3".to_string()];
+        if let Some(t) = self.trials.first() {
+            v.extend(t.baselines.iter().map(|(l, _)| l.clone()));
+        }
+        v
+    }
+
+    /// Across trials, per label: mean / min / max of coverage, RMSE and mean effort (mean |u|
+    /// over controls), and whether the bound and the state limits held in every trial.
+    pub fn aggregate(&self) -> serde_json::Value {
+        let stat = |v: &[f64]| -> serde_json::Value {
+            if v.is_empty() {
+                return serde_json::Value::Null;
+            }
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            json!({
+                "mean": mean,
+                "min": v.iter().copied().fold(f64::INFINITY, f64::min),
+                "max": v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            })
+        };
+        let mut out = serde_json::Map::new();
+        for label in self.labels() {
+            let runs: Vec<&RunResult> = self
+                .runs()
+                .filter(|(l, _)| *l == label)
+                .map(|(_, r)| r)
+                .collect();
+            let nums = |key: &str| -> Vec<f64> {
+                runs.iter()
+                    .filter_map(|r| r.summary[key].as_f64())
+                    .collect()
+            };
+            let effort: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| r.summary["mean_effort"].as_array())
+                .map(|a| a.iter().filter_map(|v| v.as_f64()).sum::<f64>() / a.len().max(1) as f64)
+                .collect();
+            let all = |key: &str| -> serde_json::Value {
+                let v: Vec<bool> = runs
+                    .iter()
+                    .filter_map(|r| r.summary[key].as_bool())
+                    .collect();
+                if v.is_empty() {
+                    serde_json::Value::Null
+                } else {
+                    json!(v.iter().all(|b| *b))
+                }
+            };
+            out.insert(
+                label,
+                json!({
+                    "trials": runs.len(),
+                    "coverage": stat(&nums("coverage")),
+                    "rmse": stat(&nums("rmse")),
+                    "mean_effort": stat(&effort),
+                    "windows": stat(&nums("windows")),
+                    "bound_held_on_world": all("bound_held_on_world"),
+                    "state_limits_held": all("state_limits_held"),
+                }),
+            );
+        }
+        serde_json::Value::Object(out)
+    }
+
+    /// A few lines for a terminal: per label, coverage, RMSE and effort (mean over trials).
+    pub fn table(&self) -> String {
+        let agg = self.aggregate();
+        let mut s = format!(
+            "  {:<16} {:>9} {:>9} {:>9} {:>8}  {}\n",
+            "run", "coverage", "RMSE", "effort", "windows", "βλ held on world / state limits held"
+        );
+        let f =
+            |v: &serde_json::Value| v["mean"].as_f64().map_or("—".into(), |x| format!("{x:.4}"));
+        for label in self.labels() {
+            let a = &agg[&label];
+            s += &format!(
+                "  {:<16} {:>9} {:>9} {:>9} {:>8}  {} / {}\n",
+                label,
+                f(&a["coverage"]),
+                f(&a["rmse"]),
+                f(&a["mean_effort"]),
+                a["windows"]["mean"]
+                    .as_f64()
+                    .map_or("—".into(), |x| format!("{x:.1}")),
+                a["bound_held_on_world"]
+                    .as_bool()
+                    .map_or("—", |b| if b { "yes" } else { "no" }),
+                a["state_limits_held"]
+                    .as_bool()
+                    .map_or("—", |b| if b { "yes" } else { "no" }),
+            );
+        }
+        s
     }
 }
 

@@ -231,9 +231,36 @@ impl ExperimentFile {
                 format!("[{section}] must be a table with a `type` key"),
             ));
         };
+        self.split_type(section, t).map(Some)
+    }
+
+    /// A role that may be given several times: one `[section]` table or an array of tables
+    /// (`[[section]]`), each `{ type = "...", ... }`. Empty when the section is absent.
+    pub fn roles(&self, section: &str) -> Result<Vec<(String, Table)>, ConfigError> {
+        match self.root.get(section) {
+            None => Ok(Vec::new()),
+            Some(Value::Table(t)) => Ok(vec![self.split_type(section, t)?]),
+            Some(Value::Array(items)) => items
+                .iter()
+                .map(|v| match v.as_table() {
+                    Some(t) => self.split_type(section, t),
+                    None => Err(self.error(
+                        section,
+                        format!("[[{section}]] entries must be tables with a `type` key"),
+                    )),
+                })
+                .collect(),
+            Some(_) => Err(self.error(
+                section,
+                format!("[{section}] must be a table (or [[{section}]] tables) with a `type` key"),
+            )),
+        }
+    }
+
+    fn split_type(&self, section: &str, t: &Table) -> Result<(String, Table), ConfigError> {
         let mut t = t.clone();
         match t.remove("type") {
-            Some(Value::String(s)) => Ok(Some((s, t))),
+            Some(Value::String(s)) => Ok((s, t)),
             Some(other) => Err(self.error(
                 section,
                 format!("[{section}] type = {other}: expected a string"),

@@ -146,6 +146,9 @@ pub struct CycleDiagnostics {
     pub qp_status: QpStatus,
     /// Why the cycle fell back to μ, if it did.
     pub fallback: Option<Fallback>,
+    /// This cycle ended the window early: the measured rise of V plus the predicted next step's
+    /// would have exceeded βλ (see [`Kle3Settings::window_guard`]).
+    pub window_cut: bool,
 }
 
 /// The KL-E3 controller: coverage objective, adjoint, μ⋆, τ/λ switching, committed windows.
@@ -211,7 +214,25 @@ pub struct Kle3Controller {
     /// The committed window (preallocated; meaningful while `window_active`).
     win: Window,
     window_active: bool,
+    guard: Guard,
     diag: CycleDiagnostics,
+}
+
+/// The window guard's state (preallocated).
+struct Guard {
+    /// Whether `excess` belongs to the window starting at `tau`.
+    in_window: bool,
+    tau: f64,
+    /// Σ [V(xₖ₊₁) − V(Φ(xₖ, μ(xₖ)))] over the window's steps so far.
+    excess: f64,
+    /// Φ(x, μ(x)) of the last step, and Φ(x, u).
+    pred_mu: Vector,
+    pred_u: Vector,
+    mu: Vector,
+    k: [Vector; 4],
+    stages: [Vector; 3],
+    /// Windows ended early so far.
+    cuts: usize,
 }
 
 impl Kle3Controller {
@@ -322,6 +343,17 @@ impl Kle3Controller {
                 beta: 0.0,
             },
             window_active: false,
+            guard: Guard {
+                in_window: false,
+                tau: f64::NAN,
+                excess: 0.0,
+                pred_mu: Vector::zeros(nx),
+                pred_u: Vector::zeros(nx),
+                mu: Vector::zeros(nu),
+                k: std::array::from_fn(|_| Vector::zeros(nx)),
+                stages: std::array::from_fn(|_| Vector::zeros(nx)),
+                cuts: 0,
+            },
             diag: CycleDiagnostics::default(),
             coverage,
             settings,
@@ -698,9 +730,53 @@ impl Kle3Controller {
     ) -> Result<&CycleDiagnostics, ControlError> {
         check_len("u", u, self.p.nu)?;
         self.plan(t, x, importance)?;
-        let mode = self.control(t, x, u);
+        let mut mode = self.control(t, x, u);
+        self.diag.window_cut = false;
+        if mode == Mode::Exploring && self.settings.window_guard {
+            mode = self.guard(x, u);
+        } else {
+            self.guard.in_window = false;
+        }
         self.diag.mode = mode;
         self.remember(x, u);
         Ok(&self.diag)
+    }
+
+    /// Windows the guard has ended early so far.
+    pub fn windows_cut(&self) -> usize {
+        self.guard.cuts
+    }
+
+    /// The window guard (see [`Kle3Settings::window_guard`]) for the exploring control `u` at
+    /// the measured state `x`: keeps `u` and returns `Exploring`, or ends the window, writes
+    /// μ(x) into `u` and returns `Equilibrium`.
+    fn guard(&mut self, x: &Vector, u: &mut Vector) -> Mode {
+        let Some(v) = self.p.policy.lyapunov() else {
+            return Mode::Exploring;
+        };
+        let g = &mut self.guard;
+        if g.in_window && g.tau == self.win.tau {
+            // What the last step added: measured V against the model's V under μ.
+            g.excess += v.value(x) - v.value(&g.pred_mu);
+        } else {
+            g.in_window = true;
+            g.tau = self.win.tau;
+            g.excess = 0.0;
+        }
+        self.p.policy.control(x, &mut g.mu);
+        self.p.advance(x, u, &mut g.pred_u, &mut g.k, &mut g.stages);
+        self.p
+            .advance(x, &g.mu, &mut g.pred_mu, &mut g.k, &mut g.stages);
+        let next = v.value(&g.pred_u) - v.value(&g.pred_mu);
+        let bound = self.win.beta * self.win.lambda;
+        if g.excess + next > bound * (1.0 + 1e-12) {
+            u.copy_from(&g.mu);
+            g.in_window = false;
+            g.cuts += 1;
+            self.window_active = false;
+            self.diag.window_cut = true;
+            return Mode::Equilibrium;
+        }
+        Mode::Exploring
     }
 }

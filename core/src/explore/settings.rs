@@ -87,6 +87,11 @@ pub struct Kle3Settings {
     pub window_control: WindowControl,
     /// MIG(τ) must be below −mig_threshold to try a window. Default 0.
     pub mig_threshold: f64,
+    /// End a window early when the rise of V it caused so far on the measured states,
+    /// Σₖ [V(xₖ₊₁) − V(Φ(xₖ, μ(xₖ)))], plus the model's prediction of the next step's would
+    /// exceed βλ. βλ is certified for the planning model; the guard carries the bound to the real
+    /// system up to one step's model error. Needs a Lyapunov function (no-op without). Default true.
+    pub window_guard: bool,
 }
 
 impl Default for Kle3Settings {
@@ -115,6 +120,7 @@ impl Default for Kle3Settings {
             armijo: 0.0,
             window_control: WindowControl::Feedback,
             mig_threshold: 0.0,
+            window_guard: true,
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use std::io::{self, Write};
 
+use crate::learner::column_names;
 use crate::linalg::Vector;
 
 /// One observation.
@@ -83,14 +84,8 @@ impl Dataset {
         input_names: Option<&[String]>,
         output_names: Option<&[String]>,
     ) -> io::Result<()> {
-        let zn: Vec<String> = match input_names {
-            Some(n) if n.len() == self.dim_in => n.to_vec(),
-            _ => (0..self.dim_in).map(|i| format!("z{i}")).collect(),
-        };
-        let yn: Vec<String> = match output_names {
-            Some(n) if n.len() == self.dim_out => n.to_vec(),
-            _ => (0..self.dim_out).map(|i| format!("y{i}")).collect(),
-        };
+        let zn = column_names(input_names.unwrap_or(&[]), self.dim_in, "z");
+        let yn = column_names(output_names.unwrap_or(&[]), self.dim_out, "y");
         writeln!(
             w,
             "id,{},{},delta,kept,replaced_by",

@@ -10,6 +10,9 @@
 //! predictive (latent) variance. For a stored point, δᵢ = 1/[K_n⁻¹]ᵢᵢ − σ², its δ with respect to
 //! the others. At budget, a new point with δ > minᵢ δᵢ replaces that point — provided the
 //! replacement does not lower the set's smallest δ (greedy max–min), else it is discarded.
+//! Optionally ([`SparseGp::with_novelty_threshold`]) a point with δ(z) ≤ η·k(z, z) is discarded
+//! outright, below budget too — the insertion test of Nguyen-Tuong & Peters. Without it, data at
+//! a high rate (500 Hz) fills the budget with near-copies of the first positions visited.
 
 use crate::gp::dataset::Dataset;
 use crate::gp::kernel::{Kernel, Rbf};
@@ -64,6 +67,8 @@ pub struct SparseGp<K: Kernel = Rbf> {
     dataset: Dataset,
     /// Residual tolerance of the periodic accuracy check.
     tolerance: f64,
+    /// η: observations with δ(z) ≤ η·k(z, z) are discarded (0 = none).
+    threshold: f64,
 }
 
 /// Smallest noise variance relative to the prior variance k(z, z).
@@ -125,8 +130,23 @@ impl<K: Kernel + Clone> SparseGp<K> {
             baseline: 0.0,
             dataset: Dataset::new(d, dim_out),
             tolerance: 1e-9,
+            threshold: 0.0,
             kernel,
         })
+    }
+
+    /// Discards observations whose novelty δ(z) is at most `eta`·k(z, z) (η ∈ [0, 1); 0 = keep
+    /// the default behaviour). Returns an error for η outside [0, 1).
+    pub fn with_novelty_threshold(mut self, eta: f64) -> Result<Self, GpError> {
+        if !(eta.is_finite() && (0.0..1.0).contains(&eta)) {
+            return Err(GpError::Setting {
+                field: "novelty_threshold",
+                value: eta.to_string(),
+                expected: "a value in [0, 1)",
+            });
+        }
+        self.threshold = eta;
+        Ok(self)
     }
 
     /// The kernel.
@@ -308,26 +328,7 @@ impl<K: Kernel + Clone> SparseGp<K> {
     }
 
     fn check_input(&self, z: &Vector, y: &Vector) -> Result<(), LearnerError> {
-        if z.len() != self.kernel.dim() {
-            return Err(LearnerError::Dimension {
-                what: "input z",
-                expected: self.kernel.dim(),
-                got: z.len(),
-            });
-        }
-        if y.len() != self.dim_out {
-            return Err(LearnerError::Dimension {
-                what: "output y",
-                expected: self.dim_out,
-                got: y.len(),
-            });
-        }
-        for (what, v) in [("input z", z), ("output y", y)] {
-            if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return Err(LearnerError::NonFinite { what, index, value });
-            }
-        }
-        Ok(())
+        crate::learner::check_observation(z, y, self.kernel.dim(), self.dim_out)
     }
 
     /// Incorporates (z, y); see the module docs for the rule at budget.
@@ -337,7 +338,9 @@ impl<K: Kernel + Clone> SparseGp<K> {
         self.solve_w();
         let delta = self.delta_from_bw(z);
         let id = self.dataset.push(z, y, delta);
-        let outcome = if self.m < self.budget {
+        let outcome = if delta <= self.threshold * self.kernel.k(z, z) {
+            Observed::Discarded
+        } else if self.m < self.budget {
             self.append(z, y, id);
             Observed::Added
         } else {
@@ -546,5 +549,19 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
     }
     fn novelty_batch(&self, zs: &[Vector], out: &mut [f64]) {
         SparseGp::novelty_batch(self, zs, out);
+    }
+    fn stored(&self) -> (Vec<Vector>, Vec<Vector>) {
+        (self.inputs().to_vec(), self.targets().to_vec())
+    }
+    fn min_stored_novelty(&self) -> Option<f64> {
+        self.min_stored_delta().map(|v| v.1)
+    }
+    fn write_dataset_csv(
+        &self,
+        w: &mut dyn std::io::Write,
+        input_names: &[String],
+    ) -> std::io::Result<()> {
+        self.dataset
+            .write_csv(&mut &mut *w, Some(input_names), None)
     }
 }

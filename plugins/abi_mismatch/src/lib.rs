@@ -19,5 +19,7 @@ pub extern "C" fn kle3_plugin_header() -> PluginHeader {
         n_policies: 0,
         tasks: std::ptr::null(),
         n_tasks: 0,
+        learners: std::ptr::null(),
+        n_learners: 0,
     }
 }
