@@ -2,6 +2,7 @@
 //! at every step of every window, V(x(t)) − V_μ(x(t)) ≤ βλ, where V_μ follows the paper's
 //! definition — V at the window start plus the rise V would have had under μ along the actual
 //! trajectory — accumulated per step as V_μ ← V_μ + V(Φ(x, μ(x))) − V(x). With β_max set, β ≤ β_max.
+//! On a world that differs from the model, the window guard keeps the measured rise within βλ.
 //! Also: the adjoint on the nonlinear cart double pendulum (exact Jacobians) against central
 //! differences.
 
@@ -31,6 +32,15 @@ fn importance(s: &[Vector], out: &mut [f64]) {
 }
 
 fn controller(model: Box<dyn Plant>, policy: LqrPolicy, beta_max: Option<f64>) -> Kle3Controller {
+    controller_with(model, policy, beta_max, true)
+}
+
+fn controller_with(
+    model: Box<dyn Plant>,
+    policy: LqrPolicy,
+    beta_max: Option<f64>,
+    window_guard: bool,
+) -> Kle3Controller {
     let dims = model.dims().clone();
     let domain = SearchDomain::new(&dims, &[("x", -1.0, 1.0)]).unwrap();
     let settings = Kle3Settings {
@@ -42,6 +52,7 @@ fn controller(model: Box<dyn Plant>, policy: LqrPolicy, beta_max: Option<f64>) -
         lambda0: 0.05,
         lambda_max: 0.05,
         beta_max,
+        window_guard,
         ..Default::default()
     };
     let cost = QuadraticCost::new(
@@ -188,4 +199,69 @@ fn adjoint_matches_finite_differences_on_the_nonlinear_cart_double_pendulum() {
     let rel = (&grad - &fd).norm() / fd.norm();
     eprintln!("nonlinear CDP: relative error {rel:.2e}");
     assert!(rel < 1e-5, "∂J/∂x0 {grad} vs {fd}: {rel:.2e}");
+}
+
+/// Runs the controller planning on the linearisation while the world is `world`; returns
+/// (windows cut by the guard, worst over windows of [Σ (V(xₖ₊₁) − V(Φ_model(xₖ, μ(xₖ)))) − βλ −
+/// the last step's model error of V], i.e. what the guard promises to keep ≤ 0).
+fn guarded_run(world: &dyn Plant, guard: bool) -> (usize, f64, usize) {
+    let cdp = CartDoublePendulum::new(Default::default()).unwrap();
+    let lin = Linearized::new(&cdp, &Vector::zeros(6), &Vector::zeros(1)).unwrap();
+    let policy = lqr(&lin);
+    let mut ctl = controller_with(Box::new(lin.clone()), policy.clone(), None, guard);
+    let v = policy.lyapunov().unwrap();
+    let mut ws = IntegratorWorkspace::new(6);
+    let z = || Vector::zeros(6);
+    let (mut x, mut next, mut pred_u, mut pred_mu) = (z(), z(), z(), z());
+    let (mut u, mut mu) = (Vector::zeros(1), Vector::zeros(1));
+    let (mut excess, mut worst, mut bound, mut windows) = (0.0, f64::NEG_INFINITY, 0.0, 0);
+    let mut prev_mode = Mode::Equilibrium;
+    for i in 0..5000 {
+        let t = i as f64 * 0.002;
+        let d = ctl.step(t, &x, &mut importance, &mut u).unwrap().clone();
+        let starts = d.mode == Mode::Exploring
+            && (prev_mode != Mode::Exploring || (d.planned && (d.tau - t).abs() < 1e-9));
+        if starts {
+            excess = 0.0;
+            bound = d.bound;
+            windows += 1;
+        }
+        prev_mode = d.mode;
+        Integrator::Rk4.step(world, &x, &u, 0.002, &mut ws, &mut next);
+        if d.mode == Mode::Exploring {
+            policy.control(&x, &mut mu);
+            Integrator::Rk4.step(&lin, &x, &mu, 0.002, &mut ws, &mut pred_mu);
+            Integrator::Rk4.step(&lin, &x, &u, 0.002, &mut ws, &mut pred_u);
+            excess += v.value(&next) - v.value(&pred_mu);
+            let last_error = (v.value(&next) - v.value(&pred_u)).max(0.0);
+            worst = f64::max(worst, excess - bound - last_error);
+        }
+        std::mem::swap(&mut x, &mut next);
+    }
+    (ctl.windows_cut(), worst, windows)
+}
+
+#[test]
+fn window_guard_keeps_the_measured_rise_within_beta_lambda_on_a_mismatched_world() {
+    // The world's actuator is 1.6× stronger than the model's: windows push V up faster than
+    // planned, so βλ (certified on the model) does not hold on the world unless the guard ends
+    // windows early.
+    let cdp = CartDoublePendulum::new(Default::default()).unwrap();
+    let lin = Linearized::new(&cdp, &Vector::zeros(6), &Vector::zeros(1)).unwrap();
+    let world = kle3::kle3_core::LinearPlant::new(lin.a().clone(), lin.b() * 1.6).unwrap();
+    let (cut_off, worst_off, w_off) = guarded_run(&world, false);
+    let (cut_on, worst_on, w_on) = guarded_run(&world, true);
+    eprintln!("guard off: {w_off} windows, worst excess {worst_off:.3e}; on: {w_on} windows, {cut_on} cut, worst {worst_on:.3e}");
+    assert_eq!(cut_off, 0);
+    assert!(
+        worst_off > 0.0,
+        "without the guard the bound fails on this world"
+    );
+    assert!(cut_on > 0, "the guard acts");
+    assert!(worst_on <= 1e-9, "with the guard: {worst_on:.3e}");
+    // On the model itself the guard never acts (the certificate is exact there).
+    let (cut_model, worst_model, w_model) = guarded_run(&lin, true);
+    assert!(w_model > 10);
+    assert_eq!(cut_model, 0, "no cut when the world is the model");
+    assert!(worst_model <= 1e-9);
 }

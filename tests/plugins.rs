@@ -366,7 +366,10 @@ fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
     exp.write_outputs(&report, &out).unwrap();
     let csv = std::fs::read_to_string(out.join("dataset.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next().unwrap(), "id,cart_slider,y0,delta,kept,replaced_by");
+    assert_eq!(
+        lines.next().unwrap(),
+        "id,cart_slider,y0,delta,kept,replaced_by"
+    );
     assert_eq!(lines.count(), e.records.len());
     assert_eq!(
         e.summary["dataset_size"].as_u64().unwrap() as usize,
@@ -377,7 +380,10 @@ fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
     std::fs::remove_dir_all(&out).ok();
 
     // Its dimensions are checked against [learner] inputs.
-    let bad = text.replace("inputs = [\"cart_slider\"]", "inputs = [\"cart_slider\", \"cart_slider_dot\"]");
+    let bad = text.replace(
+        "inputs = [\"cart_slider\"]",
+        "inputs = [\"cart_slider\", \"cart_slider_dot\"]",
+    );
     let msg = Experiment::from_file(
         ExperimentFile::parse(&bad, &root().join("examples/cdp_fourier_short.toml")).unwrap(),
     )

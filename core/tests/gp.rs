@@ -412,3 +412,58 @@ fn accuracy_loss_on_an_ill_conditioned_stream_is_detected_and_repaired() {
     );
     assert!(e_inv < 1e-8 && e_alpha < 1e-8);
 }
+
+#[test]
+fn novelty_threshold_keeps_high_rate_near_copies_out_of_the_budget() {
+    // A cart sweeping [-1, 1] sampled at 500 Hz: without a threshold the budget first fills with
+    // the first 50 samples (all within 0.05 of the start) and near-copies stay stored; with
+    // η = 0.05 no two stored inputs are closer than δ = η·s² allows.
+    let k = Rbf::new(Vector::from_vec(vec![0.2]), 0.1).unwrap();
+    let sweep: Vec<f64> = (0..2000).map(|i| -1.0 + i as f64 * 0.001).collect();
+    let spread = |eta: f64| -> (usize, f64) {
+        let mut gp = SparseGp::new(k.clone(), 1e-4, 50, 1)
+            .unwrap()
+            .with_novelty_threshold(eta)
+            .unwrap();
+        let mut discarded = 0;
+        for &x in &sweep[..50] {
+            let o = gp
+                .observe(
+                    &Vector::from_element(1, x),
+                    &Vector::from_element(1, x.sin()),
+                )
+                .unwrap();
+            discarded += usize::from(o == Observed::Discarded);
+        }
+        assert!(eta > 0.0 || discarded == 0);
+        for &x in &sweep[50..] {
+            gp.observe(
+                &Vector::from_element(1, x),
+                &Vector::from_element(1, x.sin()),
+            )
+            .unwrap();
+        }
+        let mut zs: Vec<f64> = gp.inputs().iter().map(|z| z[0]).collect();
+        zs.sort_by(f64::total_cmp);
+        let gap = zs.windows(2).map(|w| w[1] - w[0]).fold(f64::MAX, f64::min);
+        (gp.len(), gap)
+    };
+    let (_, without) = spread(0.0);
+    let (n, with) = spread(0.05);
+    // δ of a point at distance d from its neighbour ≈ 1 − exp(−d²/ℓ²) ≥ 0.05 → d ≳ 0.045.
+    assert!(
+        with > 0.04,
+        "with η = 0.05 the closest stored inputs are {with} apart"
+    );
+    assert!(without < 0.01, "without: {without}");
+    assert!(n < 50, "near-copies are not stored: {n}");
+    // Every stored point is novel with respect to the others by more than η·s².
+    assert!(SparseGp::new(k.clone(), 1e-4, 50, 1)
+        .unwrap()
+        .with_novelty_threshold(1.0)
+        .is_err());
+    assert!(SparseGp::new(k, 1e-4, 50, 1)
+        .unwrap()
+        .with_novelty_threshold(f64::NAN)
+        .is_err());
+}
