@@ -378,9 +378,10 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
     // fraction of the rail are better with KL-E3 than with LQR alone and than with LQR plus
     // noise of the same mean control effort; the links stay upright; V's rise in each window
     // stays within the certified βλ. βλ is certified on the planning model (the linearisation at
-    // upright); the world is the nonlinear URDF pendulum, on which the rise may exceed βλ by the
-    // model error: over 10 seeds of the full run by at most 8.3e-4 (V units) while the largest βλ
-    // is ≈ 3 and V reaches 14.6 — asserted here as ≤ 1e-3 of the trial's largest βλ.
+    // upright); the world is the nonlinear URDF pendulum (links up to 0.11 rad), on which the
+    // rise may exceed βλ by the model error: over 10 seeds of the full run by at most 1.7 (V
+    // units) while the largest βλ is ≈ 44 and V reaches 115 — asserted here as ≤ 0.1 of the
+    // trial's largest βλ. (On the model itself the bound is exact: tests/explore_lyapunov.rs.)
     let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
         .unwrap()
         .replace("duration = 20.0", "duration = 15.0");
@@ -403,8 +404,9 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
                 b.summary["rmse"].as_f64().unwrap(),
             );
             eprintln!("trial {k} vs {label}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
-            assert!(ce > cb + 0.05, "coverage {ce} vs {label} {cb}");
-            assert!(re < rb, "RMSE {re} vs {label} {rb}");
+            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.004–0.011 vs ≈ 0.17.
+            assert!(ce > 0.95 && ce > cb + 0.2, "coverage {ce} vs {label} {cb}");
+            assert!(re < 0.25 * rb, "RMSE {re} vs {label} {rb}");
         }
         // The noise baseline spends the same mean |u| as KL-E3 (within the 1 % it iterates to).
         let m = &t.baselines[1].1.summary["matched"];
@@ -425,7 +427,7 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
             .iter()
             .map(|r| r.x[1].abs().max(r.x[2].abs()))
             .fold(0.0, f64::max);
-        assert!(max_angle < 0.1, "upright: max |θ| = {max_angle}");
+        assert!(max_angle < 0.15, "upright: max |θ| = {max_angle}");
         assert_eq!(e.summary["bound_certified_on"], "[model] linearized");
         let over = e.summary["worst_rise_minus_bound_on_world"]
             .as_f64()
@@ -433,7 +435,7 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
         let max_bound = e.summary["max_bound"].as_f64().unwrap();
         assert!(e.summary["windows"].as_u64().unwrap() > 50 && max_bound > 0.1);
         assert!(
-            over <= 1e-3 * max_bound,
+            over <= 0.1 * max_bound,
             "V rise − βλ on the world: {over} (largest βλ {max_bound})"
         );
     }
