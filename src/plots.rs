@@ -193,12 +193,14 @@ pub fn write_plots(
     root.present().map_err(err)
 }
 
-/// The learned shape: the true height, the GP mean ± 2σ and the stored measurements.
+/// The learned shape: the true height, the learner's mean ± 2σ and the stored measurements;
+/// `run` names the run in the caption.
 pub fn shape_plot(
     path: &Path,
     curve: &[[f64; 4]],
     points: &[(f64, f64)],
     name: &str,
+    run: &str,
 ) -> PlotResult {
     if curve.is_empty() {
         return Ok(());
@@ -214,7 +216,7 @@ pub fn shape_plot(
     let (x0, x1) = (curve[0][0], curve[curve.len() - 1][0]);
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            "shape: truth, GP mean ± 2σ, collected points",
+            format!("{run}: true shape, GP mean ± 2σ, stored points"),
             ("sans-serif", 18),
         )
         .margin(10)
@@ -255,9 +257,14 @@ pub fn shape_plot(
         .label("GP mean")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE));
     chart
-        .draw_series(points.iter().map(|p| Circle::new(*p, 3, RED.filled())))
+        .draw_series(
+            points
+                .iter()
+                .filter(|p| (x0..=x1).contains(&p.0))
+                .map(|p| Circle::new(*p, 3, RED.filled())),
+        )
         .map_err(err)?
-        .label("stored points")
+        .label("stored points (inside the domain)")
         .legend(|(x, y)| Circle::new((x + 9, y), 3, RED.filled()));
     chart
         .configure_series_labels()
@@ -265,5 +272,84 @@ pub fn shape_plot(
         .border_style(BLACK)
         .draw()
         .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// One bar per run with its mean over trials and a min–max whisker, for each metric.
+/// `rows`: (run label, [(metric name, min, mean, max)]).
+pub fn comparison_plot(path: &Path, rows: &[(String, Vec<(String, f64, f64, f64)>)]) -> PlotResult {
+    let metrics: Vec<String> = rows
+        .first()
+        .map(|r| r.1.iter().map(|m| m.0.clone()).collect())
+        .unwrap_or_default();
+    if metrics.is_empty() {
+        return Ok(());
+    }
+    let root = SVGBackend::new(path, (450 * metrics.len() as u32, 380)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let panels = root.split_evenly((1, metrics.len()));
+    let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    for (mi, (panel, metric)) in panels.iter().zip(&metrics).enumerate() {
+        let vals: Vec<(f64, f64, f64)> = rows
+            .iter()
+            .map(|r| {
+                r.1.get(mi)
+                    .map_or((f64::NAN, f64::NAN, f64::NAN), |m| (m.1, m.2, m.3))
+            })
+            .collect();
+        let hi = vals
+            .iter()
+            .map(|v| v.2)
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
+        let hi = if hi > 0.0 { 1.1 * hi } else { 1.0 };
+        let n = rows.len();
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("{metric} (mean, min–max over trials)"),
+                ("sans-serif", 16),
+            )
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..n as f64, 0.0..hi)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(0)
+            .draw()
+            .map_err(err)?;
+        for (k, (lo, mean, max)) in vals.iter().enumerate() {
+            if !mean.is_finite() {
+                continue;
+            }
+            let c = colors[k % colors.len()];
+            let x = k as f64;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x + 0.2, 0.0), (x + 0.8, *mean)],
+                    c.mix(0.5).filled(),
+                )))
+                .map_err(err)?
+                .label(format!("{} {mean:.4}", rows[k].0))
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 16, y + 5)], c.mix(0.5).filled())
+                });
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x + 0.5, *lo), (x + 0.5, *max)],
+                    BLACK.stroke_width(2),
+                )))
+                .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+    }
     root.present().map_err(err)
 }

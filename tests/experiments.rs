@@ -55,6 +55,16 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
         {
             assert!(out.join(f).exists(), "{}: {f} missing", path.display());
         }
+        for svg in [
+            "states.svg",
+            "lyapunov.svg",
+            "mig_lambda.svg",
+            "coverage.svg",
+            "comparison.svg",
+        ] {
+            let text = std::fs::read_to_string(out.join(svg)).unwrap_or_else(|_| panic!("{svg}"));
+            assert!(text.starts_with("<svg"), "{svg}");
+        }
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
         let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
         assert_eq!(header[0], "t");
@@ -98,6 +108,9 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
             let svg = std::fs::read_to_string(out.join("shape.svg"))
                 .expect("shape.svg for a shape measurement");
             assert!(svg.contains("GP mean") && svg.contains("true shape"));
+            for (l, _) in &report.trials[0].baselines {
+                assert!(out.join(format!("shape_{l}.svg")).exists(), "shape_{l}.svg");
+            }
         }
         std::fs::remove_dir_all(&out).ok();
     }

@@ -1368,14 +1368,42 @@ impl Experiment {
             path: out.display().to_string(),
             message,
         })?;
-        if let Some((curve, pts)) = &a.shape {
-            crate::plots::shape_plot(&out.join("shape.svg"), curve, pts, &c0.name).map_err(
-                |message| RunError::Io {
-                    path: out.display().to_string(),
-                    message,
-                },
-            )?;
+        let plot_err = |message| RunError::Io {
+            path: out.display().to_string(),
+            message,
+        };
+        // The learned shape of trial 0's every run: shape.svg (KL-E3), shape_<label>.svg.
+        let shapes = std::iter::once(("shape.svg".to_string(), "KL-E3", a)).chain(
+            report.trials[0]
+                .baselines
+                .iter()
+                .map(|(l, r)| (format!("shape_{l}.svg"), l.as_str(), r)),
+        );
+        for (file, label, r) in shapes {
+            if let Some((curve, pts)) = &r.shape {
+                crate::plots::shape_plot(&out.join(file), curve, pts, &c0.name, label)
+                    .map_err(plot_err)?;
+            }
         }
+        // Coverage and RMSE (when there is one) of every run, over the trials.
+        let agg = report.aggregate();
+        let rows: Vec<(String, Vec<(String, f64, f64, f64)>)> = report
+            .labels()
+            .into_iter()
+            .map(|l| {
+                let metrics = ["coverage", "rmse"]
+                    .iter()
+                    .filter(|m| agg[&l][**m].is_object())
+                    .map(|m| {
+                        let v = &agg[&l][*m];
+                        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+                        (m.to_string(), f("min"), f("mean"), f("max"))
+                    })
+                    .collect();
+                (l, metrics)
+            })
+            .collect();
+        crate::plots::comparison_plot(&out.join("comparison.svg"), &rows).map_err(plot_err)?;
         let summary = json!({
             "experiment": self.file.path.display().to_string(),
             "kle3_version": kle3_core::VERSION,
