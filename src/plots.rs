@@ -275,9 +275,12 @@ pub fn shape_plot(
     root.present().map_err(err)
 }
 
+/// (metric name, min, mean, max) of one run over the trials.
+pub type MetricStats = (String, f64, f64, f64);
+
 /// One bar per run with its mean over trials and a min–max whisker, for each metric.
-/// `rows`: (run label, [(metric name, min, mean, max)]).
-pub fn comparison_plot(path: &Path, rows: &[(String, Vec<(String, f64, f64, f64)>)]) -> PlotResult {
+/// `rows`: (run label, its metrics).
+pub fn comparison_plot(path: &Path, rows: &[(String, Vec<MetricStats>)]) -> PlotResult {
     let metrics: Vec<String> = rows
         .first()
         .map(|r| r.1.iter().map(|m| m.0.clone()).collect())

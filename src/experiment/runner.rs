@@ -1387,7 +1387,7 @@ impl Experiment {
         }
         // Coverage and RMSE (when there is one) of every run, over the trials.
         let agg = report.aggregate();
-        let rows: Vec<(String, Vec<(String, f64, f64, f64)>)> = report
+        let rows: Vec<(String, Vec<crate::plots::MetricStats>)> = report
             .labels()
             .into_iter()
             .map(|l| {
