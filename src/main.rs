@@ -6,6 +6,19 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use kle3::demo::{self, DemoSettings};
 
+/// `println!` that ends the program quietly when stdout is closed (`kle3 list | head`): every
+/// output file is written before anything is printed, so nothing is lost.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($t)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+        }
+    }};
+}
+
 /// kle3: safe active data acquisition for robots (KL-ergodic exploration from equilibrium).
 #[derive(Parser, Debug)]
 #[command(name = "kle3", version, about, long_about = None)]
@@ -137,7 +150,7 @@ fn main() -> ExitCode {
             });
             match result {
                 Ok(text) => {
-                    println!("{text}");
+                    out!("{text}");
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
@@ -158,12 +171,12 @@ fn main() -> ExitCode {
                 Ok(t) => {
                     let (med, p90) = (t[t.len() / 2], t[(t.len() * 9 / 10).min(t.len() - 1)]);
                     if json {
-                        println!(
+                        out!(
                             "{}",
                             serde_json::json!({"config": config.display().to_string(), "cycles": t.len(), "median_us": med, "p90_us": p90})
                         );
                     } else {
-                        println!(
+                        out!(
                             "{}: {} planning cycles, median {med:.1} µs, p90 {p90:.1} µs",
                             config.display(),
                             t.len()
@@ -179,7 +192,7 @@ fn main() -> ExitCode {
         }
         Command::Validate { config } => match kle3::experiment::Experiment::load(&config) {
             Ok(_) => {
-                println!("{}: valid", config.display());
+                out!("{}: valid", config.display());
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -273,13 +286,13 @@ fn main() -> ExitCode {
             let none = |_: &kle3::kle3_core::plugin::LoadedPlugin| Vec::new();
             section("measurement", rows(x::MEASUREMENTS.to_vec(), &none));
             section("baseline", rows(x::BASELINES.to_vec(), &none));
-            print!("{s}");
-            println!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials");
+            out!("{}", s.trim_end_matches('\n'));
+            out!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials");
             ExitCode::SUCCESS
         }
         Command::Explore { steps, out } => match kle3::explore_demo::compare(steps, &out) {
             Ok(text) => {
-                println!("{text}");
+                out!("{text}");
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -304,7 +317,7 @@ fn main() -> ExitCode {
                 json,
             ) {
                 Ok(text) => {
-                    println!("{text}");
+                    out!("{text}");
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
@@ -329,28 +342,29 @@ fn main() -> ExitCode {
             let csv = out.join("trajectory.csv");
             match demo::run(&settings, Some(&csv)) {
                 Ok(r) => {
-                    println!("cart double pendulum balanced by LQR (500 Hz, RK4, {duration} s)");
-                    println!(
+                    out!("cart double pendulum balanced by LQR (500 Hz, RK4, {duration} s)");
+                    out!(
                         "  closed-loop spectral abscissa   {:+.3} 1/s",
                         r.closed_loop_abscissa
                     );
-                    println!("  largest |theta|                 {:.4} rad", r.max_angle);
-                    println!(
+                    out!("  largest |theta|                 {:.4} rad", r.max_angle);
+                    out!(
                         "  |theta1| + |theta2| at the end  {:.2e} rad",
                         r.final_angle
                     );
-                    println!(
+                    out!(
                         "  V start -> end                  {:.4e} -> {:.4e}",
-                        r.v_start, r.v_end
+                        r.v_start,
+                        r.v_end
                     );
-                    println!("  largest |force|                 {:.2} N", r.max_force);
-                    println!(
+                    out!("  largest |force|                 {:.2} N", r.max_force);
+                    out!(
                         "  {} steps in {:.1} ms wall ({:.0}x real time)",
                         r.steps,
                         r.wall_seconds * 1e3,
                         duration / r.wall_seconds.max(1e-12)
                     );
-                    println!("  trajectory: {}", csv.display());
+                    out!("  trajectory: {}", csv.display());
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

@@ -387,19 +387,19 @@ fn ctrl_c_leaves_flushed_valid_outputs() {
 
 #[test]
 fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
-    // The paper's first experiment, shortened to 15 s: the GP's shape RMSE and the covered
+    // The paper's first experiment, whole (20 s; about 3 s of wall time in the test profile): the GP's shape RMSE and the covered
     // fraction of the rail are better with KL-E3 than with LQR alone and than with LQR plus
     // noise of the same mean control effort; the links stay upright; V's rise in each window
     // stays within the certified βλ. βλ is certified on the planning model (the linearisation at
-    // upright); the world is the nonlinear URDF pendulum (links up to 0.11 rad), on which the
-    // rise may exceed βλ by the model error: over 10 seeds of the full run by at most 1.7 (V
-    // units) while the largest βλ is ≈ 44 and V reaches 115 — asserted here as ≤ 0.1 of the
-    // trial's largest βλ. (On the model itself the bound is exact: tests/explore_lyapunov.rs.)
+    // upright); the world is the nonlinear URDF pendulum (links up to 0.07 rad), on which the
+    // rise may exceed βλ by the model error: over 10 seeds of the full run by at most 2.7e-4 (V
+    // units) while the largest βλ is ≈ 90 — asserted here as ≤ 1e-3 of the trial's largest βλ.
+    // (On the model itself the bound is exact: tests/explore_lyapunov.rs.)
     let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
         .unwrap()
-        .replace("duration = 20.0", "duration = 15.0");
+        .replace("trials = 1", "trials = 2");
     let exp = Experiment::from_file(
-        ExperimentFile::parse(&text, &root().join("examples/cdp_short.toml")).unwrap(),
+        ExperimentFile::parse(&text, &root().join("examples/cdp_two_trials.toml")).unwrap(),
     )
     .unwrap();
     let report = exp.run(Some(2), Some(0)).unwrap();
@@ -417,7 +417,7 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
                 b.summary["rmse"].as_f64().unwrap(),
             );
             eprintln!("trial {k} vs {label}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
-            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.004–0.011 vs ≈ 0.17.
+            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.005–0.026 vs ≈ 0.17.
             assert!(ce > 0.95 && ce > cb + 0.2, "coverage {ce} vs {label} {cb}");
             assert!(re < 0.25 * rb, "RMSE {re} vs {label} {rb}");
         }
@@ -440,15 +440,18 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
             .iter()
             .map(|r| r.x[1].abs().max(r.x[2].abs()))
             .fold(0.0, f64::max);
-        assert!(max_angle < 0.15, "upright: max |θ| = {max_angle}");
+        assert!(max_angle < 0.1, "upright: max |θ| = {max_angle}");
         assert_eq!(e.summary["bound_certified_on"], "[model] linearized");
+        // With V_μ predicted by the planning model from the measured states (what the window
+        // guard bounds), the rise stays within βλ up to the last step's model error.
+        assert_eq!(e.summary["bound_held_with_model_counterfactual"], true);
         let over = e.summary["worst_rise_minus_bound_on_world"]
             .as_f64()
             .unwrap();
         let max_bound = e.summary["max_bound"].as_f64().unwrap();
         assert!(e.summary["windows"].as_u64().unwrap() > 50 && max_bound > 0.1);
         assert!(
-            over <= 0.1 * max_bound,
+            over <= 1e-3 * max_bound,
             "V rise − βλ on the world: {over} (largest βλ {max_bound})"
         );
     }

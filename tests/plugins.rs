@@ -353,9 +353,9 @@ fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
         e.summary["rmse"].as_f64().unwrap(),
         lqr.summary["rmse"].as_f64().unwrap(),
     );
-    // 12 s: the data covers the rail after about 10 s (with this seed RMSE 5.3 at 8 s, 0.18 at
-    // 10 s, 0.005 at 12 s); LQR alone sees only the middle and the Fourier fit extrapolates
-    // (RMSE ~2).
+    // 12 s: the data covers the rail after about 10 s (with this seed RMSE 0.30 at 8 s, 4e-4 at
+    // 10 s, 1e-3 at 12 s); LQR alone sees only the middle and the Fourier fit extrapolates
+    // (RMSE 2–6).
     assert!(
         re < 0.15 && re < rl,
         "RMSE {re} (KL-E3) vs {rl} (LQR alone)"

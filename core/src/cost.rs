@@ -57,11 +57,13 @@ impl QuadraticCost {
     }
 }
 
-/// A weight matrix with a fast path for the (common) diagonal case.
+/// A weight matrix with fast paths for the (common) zero and diagonal cases: a zero weight (no
+/// task cost on u, or the pure-coverage task) costs nothing in the rollout and the adjoint.
 #[derive(Debug, Clone)]
 struct Weight {
     full: Matrix,
     diag: Option<Vec<f64>>,
+    zero: bool,
 }
 
 impl Weight {
@@ -69,10 +71,18 @@ impl Weight {
         let n = m.nrows();
         let is_diag = (0..n).all(|i| (0..n).all(|j| i == j || m[(i, j)] == 0.0));
         let diag = is_diag.then(|| (0..n).map(|i| m[(i, i)]).collect());
-        Self { full: m, diag }
+        let zero = m.iter().all(|w| *w == 0.0);
+        Self {
+            full: m,
+            diag,
+            zero,
+        }
     }
     /// ½ (v − c)ᵀ W (v − c).
     fn half_quadratic(&self, v: &Vector, c: &Vector) -> f64 {
+        if self.zero {
+            return 0.0;
+        }
         match &self.diag {
             Some(d) => {
                 0.5 * d
@@ -86,6 +96,10 @@ impl Weight {
     }
     /// W (v − c) into `out`.
     fn gradient(&self, v: &Vector, c: &Vector, out: &mut Vector) {
+        if self.zero {
+            out.fill(0.0);
+            return;
+        }
         match &self.diag {
             Some(d) => {
                 for (o, (w, (a, b))) in out.iter_mut().zip(d.iter().zip(v.iter().zip(c.iter()))) {

@@ -804,6 +804,8 @@ impl Experiment {
             (Mode::Equilibrium, 0.0, 0.0, 0.0f64, 0usize);
         let mut x_mu = Vector::zeros(nx);
         let mut worst_overshoot = f64::NEG_INFINITY;
+        let (mut m_mu, mut m_u) = (Vector::zeros(nx), Vector::zeros(nx));
+        let (mut excess_model, mut violations_model) = (0.0, 0usize);
         let (mut sum_abs_u, mut sum_abs_du) = (vec![0.0; nu], vec![0.0; nu]);
         let mut max_abs_x = vec![0.0f64; nx];
         let (mut learner_errors, mut learner_first_error) = (0usize, None::<String>);
@@ -889,11 +891,24 @@ impl Experiment {
             }
             tr.world.step(&x, &u, dt, &mut next);
             // The certified bound, checked on the world: inside a window, V(x) − V_μ(x) ≤ βλ with
-            // V_μ accumulating the rise V would have had under μ from the actual state.
+            // V_μ accumulating the rise V would have had under μ from the actual state — once with
+            // the world's counterfactual (what a simulation can know), once with the planning
+            // model's (what a robot can know, and what the window guard bounds).
             if explore && mode == Mode::Exploring {
                 if prev_mode != Mode::Exploring || (lambda > 0.0 && (tau - t).abs() < 0.5 * dt) {
                     v_mu = lyap_v(tr.policy.as_ref(), &x);
                     window_bound = bound;
+                    excess_model = 0.0;
+                }
+                let model = tr.controller.model();
+                model.step(&x, &mu, dt, &mut m_mu);
+                model.step(&x, &u, dt, &mut m_u);
+                let v_next = lyap_v(tr.policy.as_ref(), &next);
+                excess_model += v_next - lyap_v(tr.policy.as_ref(), &m_mu);
+                // The guard can only act on predictions: one step's model error is allowed.
+                let last_error = (v_next - lyap_v(tr.policy.as_ref(), &m_u)).max(0.0);
+                if excess_model - window_bound - last_error > 1e-9 * (1.0 + window_bound.abs()) {
+                    violations_model += 1;
                 }
                 tr.world.step(&x, &mu, dt, &mut x_mu);
                 v_mu += lyap_v(tr.policy.as_ref(), &x_mu) - lyap_v(tr.policy.as_ref(), &x);
@@ -1056,6 +1071,7 @@ impl Experiment {
             "diverged_at": diverged,
             "bound_certified_on": self.model_kind(),
             "windows_cut_by_guard": tr.controller.windows_cut(),
+            "bound_held_with_model_counterfactual": violations_model == 0,
             "bound_held_on_world": violations == 0,
             "bound_violations_on_world": violations,
             "worst_rise_over_bound_on_world": worst_ratio,
@@ -1492,6 +1508,7 @@ impl Report {
                     "rmse": stat(&nums("rmse")),
                     "mean_effort": stat(&effort),
                     "windows": stat(&nums("windows")),
+                    "bound_held_with_model_counterfactual": all("bound_held_with_model_counterfactual"),
                     "bound_held_on_world": all("bound_held_on_world"),
                     "state_limits_held": all("state_limits_held"),
                 }),
@@ -1505,14 +1522,19 @@ impl Report {
         let agg = self.aggregate();
         let mut s = format!(
             "  {:<16} {:>9} {:>9} {:>9} {:>8}  {}\n",
-            "run", "coverage", "RMSE", "effort", "windows", "βλ held on world / state limits held"
+            "run",
+            "coverage",
+            "RMSE",
+            "effort",
+            "windows",
+            "βλ held (model V_μ / world V_μ), state limits held"
         );
         let f =
             |v: &serde_json::Value| v["mean"].as_f64().map_or("—".into(), |x| format!("{x:.4}"));
         for label in self.labels() {
             let a = &agg[&label];
             s += &format!(
-                "  {:<16} {:>9} {:>9} {:>9} {:>8}  {} / {}\n",
+                "  {:<16} {:>9} {:>9} {:>9} {:>8}  {} / {}, {}\n",
                 label,
                 f(&a["coverage"]),
                 f(&a["rmse"]),
@@ -1520,6 +1542,9 @@ impl Report {
                 a["windows"]["mean"]
                     .as_f64()
                     .map_or("—".into(), |x| format!("{x:.1}")),
+                a["bound_held_with_model_counterfactual"]
+                    .as_bool()
+                    .map_or("—", |b| if b { "yes" } else { "no" }),
                 a["bound_held_on_world"]
                     .as_bool()
                     .map_or("—", |b| if b { "yes" } else { "no" }),
