@@ -1,5 +1,5 @@
-//! ABA and its Jacobians (∂q̈/∂q, ∂q̈/∂q̇ by dual numbers) for the half-cheetah (9 dof) and the
-//! panda arm (9 dof).
+//! ABA and its Jacobians (∂q̈/∂q, ∂q̈/∂q̇) for the half-cheetah (9 dof, with its ground contacts:
+//! dual-number RNEA derivatives) and the panda arm (9 dof: analytical RNEA derivatives).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use kle3_core::{Matrix, Plant, Vector};

@@ -18,6 +18,7 @@ pub mod model;
 pub mod quadrotor;
 pub mod rigid_body_plant;
 pub mod rnea;
+pub mod rnea_derivatives;
 pub mod spatial;
 pub mod urdf;
 
@@ -31,6 +32,7 @@ pub use model::{Body, JointKind, JointLimits, Model, ModelBuilder};
 pub use quadrotor::{minimal_error, Quadrotor, QuadrotorError, QuadrotorLqr, ThrusterConfig};
 pub use rigid_body_plant::{RigidBodyPlant, RobotError};
 pub use rnea::rnea;
+pub use rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
 pub use urdf::{
     load_rigid_body, load_urdf, parse_urdf, parse_urdf_floating, RigidBodyUrdf, UrdfError,
 };

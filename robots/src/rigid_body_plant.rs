@@ -20,6 +20,7 @@ use crate::data::Data;
 use crate::kinematics::update_transforms;
 use crate::model::Model;
 use crate::rnea::rnea;
+use crate::rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
 use crate::urdf::{load_urdf, UrdfError};
 
 /// Why a robot could not be loaded.
@@ -43,6 +44,8 @@ pub struct RigidBodyPlant {
     b: Matrix,
     data: Mutex<Data<f64>>,
     dual: Mutex<Data<Dual64>>,
+    /// Workspace of the analytical RNEA derivatives (contact-free models).
+    deriv: Mutex<RneaDerivativesData>,
     contacts: Vec<ContactPoint>,
     contact: ContactParams,
     ws: Mutex<IntegratorWorkspace>,
@@ -78,6 +81,7 @@ impl RigidBodyPlant {
         Self {
             data: Mutex::new(Data::new(&model)),
             dual: Mutex::new(Data::new(&model)),
+            deriv: Mutex::new(RneaDerivativesData::new(&model)),
             contacts: Vec::new(),
             contact: ContactParams::default(),
             ws: Mutex::new(IntegratorWorkspace::new(2 * n)),
@@ -136,6 +140,35 @@ impl RigidBodyPlant {
         }
         update_transforms(&self.model, d, q);
         contact_forces(&self.model, d, v, &self.contacts, &self.contact, f_ext);
+    }
+
+    /// −[∂τ/∂q, ∂τ/∂q̇] of RNEA with the contact forces, by dual numbers (one pass per
+    /// direction), into `rhs` (n × 2n).
+    fn dual_rnea_derivatives(&self, q: &[f64], v: &[f64], qdd: &[f64], rhs: &mut DMatrix<f64>) {
+        let n = self.model.nq();
+        let mut dd = self.dual.lock().unwrap_or_else(|e| e.into_inner());
+        let mut qd: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
+        let mut vd: Vec<Dual64> = v.iter().map(|&x| Dual64::from(x)).collect();
+        let ad: Vec<Dual64> = qdd.iter().map(|&x| Dual64::from(x)).collect();
+        let mut fe = vec![nalgebra::Vector6::<Dual64>::zeros(); n];
+        for j in 0..2 * n {
+            if j < n {
+                qd[j].eps = 1.0;
+            } else {
+                vd[j - n].eps = 1.0;
+            }
+            self.external(&mut dd, &qd, &vd, &mut fe);
+            let fe = (!self.contacts.is_empty()).then_some(&fe[..]);
+            rnea(&self.model, &mut dd, &qd, &vd, &ad, fe);
+            for i in 0..n {
+                rhs[(i, j)] = -dd.out[i].eps;
+            }
+            if j < n {
+                qd[j].eps = 0.0;
+            } else {
+                vd[j - n].eps = 0.0;
+            }
+        }
     }
 
     /// The model.
@@ -219,8 +252,9 @@ impl Plant for RigidBodyPlant {
 
     /// Exact Jacobians by differentiating inverse dynamics: with q̈ = ABA(q, q̇, τ(q, q̇, u)) and
     /// τ = RNEA(q, q̇, q̈) − τ_passive, ∂q̈/∂(q, q̇) = −M⁻¹ [∂RNEA/∂(q, q̇) + (diag k, diag b)] at
-    /// that q̈; the RNEA derivatives by dual numbers (one pass per direction, RNEA being far
-    /// cheaper than ABA), M by CRBA. ∂f/∂u = [0; M⁻¹B].
+    /// that q̈, M by CRBA; ∂f/∂u = [0; M⁻¹B]. The RNEA derivatives are analytical
+    /// ([`rnea_derivatives`]) without contacts, and by dual numbers (one RNEA pass per direction)
+    /// with them, the contact forces being differentiated along.
     fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
         let n = self.model.nq();
         let (q, v) = (&x.as_slice()[..n], &x.as_slice()[n..]);
@@ -235,37 +269,25 @@ impl Plant for RigidBodyPlant {
             return;
         };
         drop(d);
-        let mut dd = self.dual.lock().unwrap_or_else(|e| e.into_inner());
-        let mut qd: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
-        let mut vd: Vec<Dual64> = v.iter().map(|&x| Dual64::from(x)).collect();
-        let ad: Vec<Dual64> = qdd.iter().map(|&x| Dual64::from(x)).collect();
-        let mut fe = vec![nalgebra::Vector6::<Dual64>::zeros(); n];
         // rhs = −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b]  (n × 2n)
         let mut rhs = DMatrix::zeros(n, 2 * n);
-        for j in 0..2 * n {
-            if j < n {
-                qd[j].eps = 1.0;
-            } else {
-                vd[j - n].eps = 1.0;
-            }
-            if self.contacts.is_empty() {
-                rnea(&self.model, &mut dd, &qd, &vd, &ad, None);
-            } else {
-                self.external(&mut dd, &qd, &vd, &mut fe);
-                rnea(&self.model, &mut dd, &qd, &vd, &ad, Some(&fe));
-            }
+        if self.contacts.is_empty() {
+            let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+            let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
+            rnea_derivatives(&self.model, &mut d, &mut ws, q, v, qdd);
             for i in 0..n {
-                rhs[(i, j)] = -dd.out[i].eps;
+                for j in 0..n {
+                    rhs[(i, j)] = -ws.dtau_dq[(i, j)];
+                    rhs[(i, n + j)] = -ws.dtau_dv[(i, j)];
+                }
             }
-            if j < n {
-                qd[j].eps = 0.0;
-                rhs[(j, j)] -= self.model.bodies[j].stiffness;
-            } else {
-                vd[j - n].eps = 0.0;
-                rhs[(j - n, j)] -= self.model.bodies[j - n].damping;
-            }
+        } else {
+            self.dual_rnea_derivatives(q, v, qdd, &mut rhs);
         }
-        drop(dd);
+        for j in 0..n {
+            rhs[(j, j)] -= self.model.bodies[j].stiffness;
+            rhs[(j, n + j)] -= self.model.bodies[j].damping;
+        }
         chol.solve_mut(&mut rhs);
         fx.fill(0.0);
         for i in 0..n {

@@ -494,3 +494,76 @@ fn floating_base_from_a_robot_config() {
     assert_eq!(plant.dims().state_names[3], "root_yaw");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// ∂τ/∂q and ∂τ/∂q̇ of RNEA by dual numbers, one pass per direction (the reference).
+fn dual_rnea_derivatives(
+    model: &Model,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    use num_dual::Dual64;
+    let n = model.nq();
+    let mut d = Data::<Dual64>::new(model);
+    let (mut dq, mut dv) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    for k in 0..2 * n {
+        let seed = |x: &[f64], at: Option<usize>| -> Vec<Dual64> {
+            x.iter()
+                .enumerate()
+                .map(|(i, &xi)| Dual64::new(xi, if Some(i) == at { 1.0 } else { 0.0 }))
+                .collect()
+        };
+        let qd = seed(q, (k < n).then_some(k));
+        let vd = seed(v, (k >= n).then(|| k - n));
+        let ad = seed(a, None);
+        rnea(model, &mut d, &qd, &vd, &ad, None);
+        for i in 0..n {
+            if k < n {
+                dq[(i, k)] = d.out[i].eps;
+            } else {
+                dv[(i, k - n)] = d.out[i].eps;
+            }
+        }
+    }
+    (dq, dv)
+}
+
+#[test]
+fn analytical_rnea_derivatives_equal_the_dual_number_ones() {
+    // Random branching trees (mixed joints, offsets, non-unit axes) and the shipped robots, at
+    // random states: the analytical ∂τ/∂(q, q̇) equal the dual-number ones to rounding.
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut models: Vec<Model> = [1, 2, 5, 9, 12]
+        .iter()
+        .map(|&n| random_tree(&mut rng, n))
+        .collect();
+    models.push(load_urdf(&urdf_dir().join("half_cheetah.urdf")).unwrap());
+    models.push(load_urdf(&root().join("robots/tests/fixtures/urdf/panda.urdf")).unwrap());
+    for model in &models {
+        let n = model.nq();
+        let mut data = Data::<f64>::new(model);
+        let mut ws = kle3_robots::RneaDerivativesData::new(model);
+        for _ in 0..5 {
+            let mut r = || -> Vec<f64> { (0..n).map(|_| rng.random_range(-1.5..1.5)).collect() };
+            let (q, v, a) = (r(), r(), r());
+            kle3_robots::rnea_derivatives(model, &mut data, &mut ws, &q, &v, &a);
+            let (dq, dv) = (ws.dtau_dq.clone(), ws.dtau_dv.clone());
+            let (rq, rv) = dual_rnea_derivatives(model, &q, &v, &a);
+            let scale = rq.amax().max(rv.amax()).max(1.0);
+            assert!(
+                (&dq - &rq).amax() < 1e-11 * scale,
+                "{}: ∂τ/∂q {dq} vs {rq}",
+                model.name
+            );
+            assert!(
+                (&dv - &rv).amax() < 1e-11 * scale,
+                "{}: ∂τ/∂q̇ {dv} vs {rv}",
+                model.name
+            );
+            // RNEA's τ is left in data.out.
+            let mut d2 = Data::<f64>::new(model);
+            rnea(model, &mut d2, &q, &v, &a, None);
+            assert!((&data.out - &d2.out).amax() < 1e-12 * scale);
+        }
+    }
+}
