@@ -238,56 +238,34 @@ fn main() -> ExitCode {
                     s.push_str(&format!("  {n:<22} {p}\n"));
                 }
             };
-            section(
-                "world] / [model",
-                rows(x::PLANTS.iter().map(|e| (e.0, e.1)).collect(), &|p| {
-                    p.plants
-                        .iter()
-                        .map(|t| (t.name.clone(), t.params.clone()))
-                        .collect()
-                }),
-            );
-            section(
-                "policy",
-                rows(x::POLICIES.iter().map(|e| (e.0, e.1)).collect(), &|p| {
-                    p.policies
-                        .iter()
-                        .map(|t| (t.name.clone(), t.params.clone()))
-                        .collect()
-                }),
-            );
-            section(
-                "task",
-                rows(x::TASKS.iter().map(|e| (e.0, e.1)).collect(), &|p| {
-                    p.tasks
-                        .iter()
-                        .map(|t| (t.name.clone(), t.params.clone()))
-                        .collect()
-                }),
-            );
-            section(
-                "measure",
-                rows(x::MEASURES.iter().map(|e| (e.0, e.1)).collect(), &|p| {
-                    p.measures
-                        .iter()
-                        .map(|t| (t.name.clone(), t.params.clone()))
-                        .collect()
-                }),
-            );
-            section(
-                "learner",
-                rows(x::LEARNERS.iter().map(|e| (e.0, e.1)).collect(), &|p| {
-                    p.learners
-                        .iter()
-                        .map(|t| (t.name.clone(), t.params.clone()))
-                        .collect()
-                }),
-            );
+            // Built-in rows of a registry table (name, parameters, builder).
+            macro_rules! builtin {
+                ($t:expr) => {
+                    $t.iter().map(|e| (e.0, e.1)).collect::<Vec<(&str, &str)>>()
+                };
+            }
+            for (title, role, table) in [
+                ("world] / [model", "plant", builtin!(x::PLANTS)),
+                ("policy", "policy", builtin!(x::POLICIES)),
+                ("task", "task", builtin!(x::TASKS)),
+                ("measure", "measure", builtin!(x::MEASURES)),
+                ("learner", "learner", builtin!(x::LEARNERS)),
+            ] {
+                section(
+                    title,
+                    rows(table, &|p| {
+                        p.types(role)
+                            .into_iter()
+                            .map(|(n, q)| (n.to_string(), q.to_string()))
+                            .collect()
+                    }),
+                );
+            }
             let none = |_: &kle3::kle3_core::plugin::LoadedPlugin| Vec::new();
             section("measurement", rows(x::MEASUREMENTS.to_vec(), &none));
             section("baseline", rows(x::BASELINES.to_vec(), &none));
             out!("{}", s.trim_end_matches('\n'));
-            out!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials");
+            out!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials, state_limits = {{ state = bound }}");
             ExitCode::SUCCESS
         }
         Command::Explore { steps, out } => match kle3::explore_demo::compare(steps, &out) {

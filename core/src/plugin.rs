@@ -1170,16 +1170,32 @@ pub struct LoadedPlugin {
     pub learners: Vec<PluginLearnerType>,
 }
 
+/// The roles a plugin can offer types for, as named in [`LoadedPlugin::types`].
+pub const ROLES: [&str; 5] = ["plant", "measure", "policy", "task", "learner"];
+
 impl LoadedPlugin {
+    /// (name, parameter description) of the plugin's types of `role` (one of [`ROLES`]; empty
+    /// for any other).
+    pub fn types(&self, role: &str) -> Vec<(&str, &str)> {
+        fn rows<'a>(it: impl Iterator<Item = (&'a String, &'a String)>) -> Vec<(&'a str, &'a str)> {
+            it.map(|(n, p)| (n.as_str(), p.as_str())).collect()
+        }
+        match role {
+            "plant" => rows(self.plants.iter().map(|t| (&t.name, &t.params))),
+            "measure" => rows(self.measures.iter().map(|t| (&t.name, &t.params))),
+            "policy" => rows(self.policies.iter().map(|t| (&t.name, &t.params))),
+            "task" => rows(self.tasks.iter().map(|t| (&t.name, &t.params))),
+            "learner" => rows(self.learners.iter().map(|t| (&t.name, &t.params))),
+            _ => Vec::new(),
+        }
+    }
+
     /// Every type name the plugin offers, of every role.
     pub fn type_names(&self) -> Vec<&str> {
-        let mut v: Vec<&str> = Vec::new();
-        v.extend(self.plants.iter().map(|t| t.name.as_str()));
-        v.extend(self.measures.iter().map(|t| t.name.as_str()));
-        v.extend(self.policies.iter().map(|t| t.name.as_str()));
-        v.extend(self.tasks.iter().map(|t| t.name.as_str()));
-        v.extend(self.learners.iter().map(|t| t.name.as_str()));
-        v
+        ROLES
+            .iter()
+            .flat_map(|r| self.types(r).into_iter().map(|t| t.0))
+            .collect()
     }
 }
 

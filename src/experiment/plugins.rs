@@ -158,83 +158,46 @@ pub fn plant(
     Ok(Some((Box::new(p), x0)))
 }
 
-/// A plugin measure of type `kind`, if a plugin has it.
-pub fn measure(
-    plugins: &[LoadedPlugin],
-    file: &ExperimentFile,
-    kind: &str,
-    t: &Table,
-) -> Result<Option<Box<dyn ImportanceMeasure>>, ConfigError> {
-    let Some(ty) = plugins
-        .iter()
-        .flat_map(|p| p.measures.iter())
-        .find(|ty| ty.name == kind)
-    else {
-        return Ok(None);
+/// `fn $name(plugins, file, kind, table)`: builds the plugin type `kind` of one role from the
+/// role's table (as JSON), or `None` when no loaded plugin has it; errors name the section.
+macro_rules! plugin_role {
+    ($(#[$doc:meta])* $name:ident, $field:ident, $section:literal, $out:ty) => {
+        $(#[$doc])*
+        pub fn $name(
+            plugins: &[LoadedPlugin],
+            file: &ExperimentFile,
+            kind: &str,
+            t: &Table,
+        ) -> Result<Option<Box<$out>>, ConfigError> {
+            let Some(ty) = plugins
+                .iter()
+                .flat_map(|p| p.$field.iter())
+                .find(|ty| ty.name == kind)
+            else {
+                return Ok(None);
+            };
+            let obj = ty
+                .build(&json(file, $section, t)?)
+                .map_err(|e| file.error($section, format!("[{}] {e}", $section)))?;
+            Ok(Some(Box::new(obj)))
+        }
     };
-    let m = ty
-        .build(&json(file, "measure", t)?)
-        .map_err(|e| file.error("measure", format!("[measure] {e}")))?;
-    Ok(Some(Box::new(m)))
 }
 
-/// A plugin policy of type `kind`, if a plugin has it.
-pub fn policy(
-    plugins: &[LoadedPlugin],
-    file: &ExperimentFile,
-    kind: &str,
-    t: &Table,
-) -> Result<Option<Box<dyn kle3_core::EquilibriumPolicy>>, ConfigError> {
-    let Some(ty) = plugins
-        .iter()
-        .flat_map(|p| p.policies.iter())
-        .find(|ty| ty.name == kind)
-    else {
-        return Ok(None);
-    };
-    let p = ty
-        .build(&json(file, "policy", t)?)
-        .map_err(|e| file.error("policy", format!("[policy] {e}")))?;
-    Ok(Some(Box::new(p)))
-}
-
-/// Builds a plugin task cost named `kind`, or `None` when no loaded plugin has one.
-pub fn task(
-    plugins: &[LoadedPlugin],
-    file: &ExperimentFile,
-    kind: &str,
-    t: &Table,
-) -> Result<Option<Box<dyn kle3_core::TaskCost>>, ConfigError> {
-    let Some(ty) = plugins
-        .iter()
-        .flat_map(|p| p.tasks.iter())
-        .find(|ty| ty.name == kind)
-    else {
-        return Ok(None);
-    };
-    let c = ty
-        .build(&json(file, "task", t)?)
-        .map_err(|e| file.error("task", format!("[task] {e}")))?;
-    Ok(Some(Box::new(c)))
-}
-
-/// Builds a plugin learner named `kind` (parameters: the `[learner]` table without `type` and
-/// `inputs`), or `None` when no loaded plugin has one.
-pub fn learner(
-    plugins: &[LoadedPlugin],
-    file: &ExperimentFile,
-    kind: &str,
-    t: &Table,
-) -> Result<Option<Box<dyn kle3_core::Learner>>, ConfigError> {
-    let Some(ty) = plugins
-        .iter()
-        .flat_map(|p| p.learners.iter())
-        .find(|ty| ty.name == kind)
-    else {
-        return Ok(None);
-    };
-    let l = ty
-        .build(&json(file, "learner", t)?)
-        .map_err(|e| file.error("learner", format!("[learner] {e}")))?;
-    Ok(Some(Box::new(l)))
-}
+plugin_role!(
+    /// A plugin importance measure of type `kind`, if a plugin has it.
+    measure, measures, "measure", dyn ImportanceMeasure
+);
+plugin_role!(
+    /// A plugin equilibrium policy of type `kind`, if a plugin has it.
+    policy, policies, "policy", dyn kle3_core::EquilibriumPolicy
+);
+plugin_role!(
+    /// A plugin task cost of type `kind`, if a plugin has it.
+    task, tasks, "task", dyn kle3_core::TaskCost
+);
+plugin_role!(
+    /// A plugin learner of type `kind` (parameters: the `[learner]` table without `type` and
+    /// `inputs`), if a plugin has it.
+    learner, learners, "learner", dyn kle3_core::Learner
+);

@@ -106,7 +106,7 @@ pub const BASELINES: &[(&str, &str)] = &[
     ),
     (
         "matched_noise",
-        "the policy plus uniform noise whose mean |u − μ(x)| per control equals the trial's KL-E3 run's",
+        "the policy plus uniform noise with the trial's KL-E3 mean |u| per control (match = \"effort\", re-run to 1 %) or mean |u − μ(x)| (match = \"perturbation\")",
     ),
 ];
 
