@@ -68,7 +68,11 @@ pub struct Coverage {
     scratch: Vec<f64>,
     /// Gradient scratch: c (N×H) and Gᵀ = S̃ c (d×H).
     c_t: Matrix,
-    g_t: Matrix,
+    /// c_kj (max_points × N), Σ_j c_kj s̃_j (max_points × d) and s̃ᵀ (N × d) for the gradient's
+    /// matrix product.
+    c_kj: Matrix,
+    g_kd: Matrix,
+    s_wt: Matrix,
     tmp: Vector,
     tmp2: Vector,
     rng: ChaCha8Rng,
@@ -129,7 +133,9 @@ impl Coverage {
             cached_points: 0,
             scratch: vec![0.0; n],
             c_t: Matrix::zeros(n, max_points),
-            g_t: Matrix::zeros(d, max_points),
+            c_kj: Matrix::zeros(max_points, n),
+            g_kd: Matrix::zeros(max_points, d),
+            s_wt: Matrix::zeros(n, d),
             tmp: Vector::zeros(d),
             tmp2: Vector::zeros(d),
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -196,6 +202,7 @@ impl Coverage {
             self.s_sq[j] = self.whiten(&self.samples[j], |i, s| col[(i, j)] = s);
             self.s_w = col;
         }
+        self.s_w.transpose_to(&mut self.s_wt);
     }
 
     /// Sets p from unnormalised importance p̃ ≥ 0 (one per sample):
@@ -358,34 +365,28 @@ impl Coverage {
         let kp = self.cached_points;
         assert_eq!(v.len(), kp, "gradient needs the points of the last kl call");
         let n = self.samples.len();
-        // c_kj = (p_j − q_j) E_kj / acc_j; Gᵀ[:, k] = Σ_j c_kj s̃_j and csum_k = Σ_j c_kj, one
-        // contiguous pass over each sample's column of E.
+        // c_kj = (p_j − q_j) E_kj / acc_j (one contiguous pass over each sample's column of E),
+        // csum_k = Σ_j c_kj, and G[k, :] = Σ_j c_kj s̃_jᵀ as one matrix product C·S̃ᵀ.
         let rows = self.big_e.nrows();
-        let d = self.d;
-        self.g_t.fill(0.0);
-        self.scratch[..n].fill(0.0);
         let csum = &mut self.c_t.as_mut_slice()[..kp];
         csum.fill(0.0);
-        let g = self.g_t.as_mut_slice();
-        let s_w = self.s_w.as_slice();
         for j in 0..n {
             let w = (self.p[j] - self.q[j]) / self.acc[j];
-            let col = &self.big_e.as_slice()[j * rows..j * rows + kp];
-            let sj = &s_w[j * d..(j + 1) * d];
-            for (k, e) in col.iter().enumerate() {
-                let c = w * e;
-                csum[k] += c;
-                let gk = &mut g[k * d..(k + 1) * d];
-                for (gi, si) in gk.iter_mut().zip(sj) {
-                    *gi += c * si;
-                }
+            let e = &self.big_e.as_slice()[j * rows..j * rows + kp];
+            let c = &mut self.c_kj.as_mut_slice()[j * rows..j * rows + kp];
+            for ((ck, ek), sk) in c.iter_mut().zip(e).zip(csum.iter_mut()) {
+                *ck = w * ek;
+                *sk += *ck;
             }
         }
+        self.g_kd
+            .rows_mut(0, kp)
+            .gemm(1.0, &self.c_kj.rows(0, kp), &self.s_wt, 0.0);
         for (k, g) in grad.iter_mut().enumerate().take(kp) {
             let csum = self.c_t.as_slice()[k];
             // G̃ = Σ_j c_jk (s̃_j − ṽ_k); ∂D/∂v_k = −L⁻ᵀ G̃.
             for i in 0..self.d {
-                self.tmp[i] = self.g_t[(i, k)] - csum * self.v_w[(k, i)];
+                self.tmp[i] = self.g_kd[(k, i)] - csum * self.v_w[(k, i)];
             }
             match &self.l_inv_diag {
                 Some(diag) => {
