@@ -87,7 +87,7 @@ impl Weight {
             Some(d) => {
                 0.5 * d
                     .iter()
-                    .zip(v.iter().zip(c.iter()))
+                    .zip(v.as_slice().iter().zip(c.as_slice()))
                     .map(|(w, (a, b))| w * (a - b) * (a - b))
                     .sum::<f64>()
             }
@@ -102,7 +102,11 @@ impl Weight {
         }
         match &self.diag {
             Some(d) => {
-                for (o, (w, (a, b))) in out.iter_mut().zip(d.iter().zip(v.iter().zip(c.iter()))) {
+                for (o, (w, (a, b))) in out
+                    .as_mut_slice()
+                    .iter_mut()
+                    .zip(d.iter().zip(v.as_slice().iter().zip(c.as_slice())))
+                {
                     *o = w * (a - b);
                 }
             }

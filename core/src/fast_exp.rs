@@ -80,6 +80,64 @@ pub fn exp_sum(xs: &[f64], shift: f64) -> f64 {
     s
 }
 
+/// ln x for positive, normal, finite x (the caller checks; see [`ln_in_place`]): x = 2ᵉ·m with
+/// m ∈ [√½, √2), ln m = 2 atanh(s) with s = (m − 1)/(m + 1), |s| ≤ 0.1716, as a series in s²
+/// (11 terms, truncation < 1e-18), e·ln2 in two parts. Branch-free, so loops over it vectorise.
+/// Within 2 ulp of `f64::ln` (tested).
+#[inline(always)]
+pub fn ln_positive(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    // Select, not branch: m in [√½, √2).
+    let big = m > std::f64::consts::SQRT_2;
+    m = if big { 0.5 * m } else { m };
+    e += i64::from(big);
+    // fdlibm's form: ln(1 + f) = f − f²/2 + s(f²/2 + R), R = 2 Σ_{i≥1} s²ⁱ/(2i+1), so the
+    // leading term f = m − 1 is exact and only small corrections are rounded.
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let z8 = z4 * z4;
+    // Σ_{i=1..11} z^{i−1}/(2i+1), Estrin.
+    let c = |i: u32| 1.0 / (2 * i + 1) as f64;
+    let p01 = c(1) + z * c(2);
+    let p23 = c(3) + z * c(4);
+    let p45 = c(5) + z * c(6);
+    let p67 = c(7) + z * c(8);
+    let p89 = c(9) + z * c(10);
+    let q0 = p01 + z2 * p23;
+    let q1 = p45 + z2 * p67;
+    let q2 = p89 + z2 * c(11);
+    let tail = (q0 + z4 * q1) + z8 * q2;
+    let r = 2.0 * z * tail;
+    let hfsq = 0.5 * f * f;
+    let ef = e as f64;
+    ef * LN2_HI + (f - (hfsq - (s * (hfsq + r) + ef * LN2_LO)))
+}
+
+/// `xs[i] = ln xs[i]` in place: vectorised when every entry is positive, normal and finite
+/// (dispatched like [`exp_sum_into`]), else `f64::ln` for all (NaN, ±∞, 0 and subnormals keep
+/// their exact meaning).
+pub fn ln_in_place(xs: &mut [f64]) {
+    if xs.iter().all(|x| x.is_normal() && *x > 0.0) {
+        ln_positive_in_place(xs);
+    } else {
+        for x in xs.iter_mut() {
+            *x = x.ln();
+        }
+    }
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
+fn ln_positive_in_place(xs: &mut [f64]) {
+    for x in xs.iter_mut() {
+        *x = ln_positive(*x);
+    }
+}
+
 /// Σᵢ aᵢbᵢ with four accumulators.
 #[inline]
 pub fn sum_products(a: &[f64], b: &[f64]) -> f64 {
@@ -148,5 +206,47 @@ mod tests {
         let mut out = vec![0.0; 37];
         assert!((super::exp_sum_into(&xs, 0.3, &mut out) - exact).abs() < 1e-15 * exact);
         assert!((out[5] - (-3.8f64).exp()).abs() < 1e-16);
+    }
+
+    #[test]
+    fn fast_ln_matches_libm_to_two_ulp() {
+        let mut worst: f64 = 0.0;
+        let mut s = 7u64;
+        let mut xs = Vec::new();
+        for i in 0..200_000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+            // Log-uniform over 1e-300..1e300, and densely around 1 (cancellation region).
+            let x = if i % 2 == 0 {
+                10f64.powf(-300.0 + 600.0 * u)
+            } else {
+                0.5 + u
+            };
+            let (a, b) = (super::ln_positive(x), x.ln());
+            let err = if b == 0.0 {
+                a.abs()
+            } else {
+                ((a - b) / b).abs()
+            };
+            worst = worst.max(err);
+            xs.push(x);
+        }
+        assert!(worst < 4.5e-16, "worst relative error {worst:e}");
+        assert_eq!(super::ln_positive(1.0), 0.0);
+        let mut ys = xs.clone();
+        super::ln_in_place(&mut ys);
+        assert!(xs
+            .iter()
+            .zip(&ys)
+            .all(|(x, y)| (x.ln() - y).abs() <= 4.5e-16 * x.ln().abs().max(1e-300)));
+        let mut special = [0.0, -1.0, f64::INFINITY, f64::NAN, 1e-310, 2.0];
+        super::ln_in_place(&mut special);
+        assert_eq!(special[0], f64::NEG_INFINITY);
+        assert!(special[1].is_nan() && special[3].is_nan());
+        assert_eq!(special[2], f64::INFINITY);
+        assert_eq!(special[4], 1e-310f64.ln());
+        assert_eq!(special[5], 2f64.ln());
     }
 }

@@ -160,8 +160,14 @@ impl Bounds {
 
     /// Clamps `u` into the box, in place.
     pub fn clamp(&self, u: &mut Vector) {
-        for i in 0..u.len() {
-            u[i] = u[i].clamp(self.lower[i], self.upper[i]);
+        // Slices, not indexing: this runs a few hundred times per control cycle.
+        for ((ui, lo), hi) in u
+            .as_mut_slice()
+            .iter_mut()
+            .zip(self.lower.as_slice())
+            .zip(self.upper.as_slice())
+        {
+            *ui = ui.clamp(*lo, *hi);
         }
     }
 

@@ -54,16 +54,18 @@ impl Lyapunov for QuadraticLyapunov {
     fn value(&self, x: &Vector) -> f64 {
         // (x − x₀)ᵀP(x − x₀) without a temporary: Σᵢⱼ dᵢ Pᵢⱼ dⱼ.
         let n = self.x0.len();
+        let (xs, x0) = (x.as_slice(), self.x0.as_slice());
         let mut v = 0.0;
-        for j in 0..n {
-            let dj = x[j] - self.x0[j];
+        for (j, col) in self.p.as_slice().chunks_exact(n).enumerate() {
+            let dj = xs[j] - x0[j];
             if dj == 0.0 {
                 continue;
             }
-            let mut s = 0.0;
-            for i in 0..n {
-                s += (x[i] - self.x0[i]) * self.p[(i, j)];
-            }
+            let s: f64 = col
+                .iter()
+                .zip(xs.iter().zip(x0))
+                .map(|(p, (a, b))| (a - b) * p)
+                .sum();
             v += s * dj;
         }
         v

@@ -157,10 +157,13 @@ impl Adjoint {
             p.policy.jacobian(x, &mut self.mu_x);
             let mut rho_k = std::mem::take(&mut self.rho[k]);
             rho_k.copy_from(&self.xbar);
-            rho_k.gemv_tr(1.0, &self.mu_x, &self.ubar, 1.0);
+            // ρ_k = x̄ + Π_xᵀg_k + μ_xᵀ(ū + Π_uᵀg_k): the pullback of g_k joins ū, so one
+            // product with μ_xᵀ serves both.
             if k >= 1 {
-                self.add_domain_pullback(p, k, &mut rho_k);
+                p.domain
+                    .add_project_transpose(&self.gv[k - 1], &mut rho_k, &mut self.ubar);
             }
+            rho_k.gemv_tr(1.0, &self.mu_x, &self.ubar, 1.0);
             ok &= rho_k.iter().all(|v| v.is_finite()) && self.g[k].iter().all(|v| v.is_finite());
             self.rho[k] = rho_k;
         }

@@ -14,7 +14,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::explore::domain::SearchDomain;
-use crate::fast_exp::{exp, exp_sum, exp_sum_into, sum};
+use crate::fast_exp::{exp, exp_sum, exp_sum_into, ln_in_place, sum};
 use crate::linalg::{check_pd, check_shape, Matrix, MatrixError, Vector};
 
 /// Why importance values were refused.
@@ -66,6 +66,8 @@ pub struct Coverage {
     cached_points: usize,
     /// Per-sample scratch (ln Q of a partial evaluation, gradient weights).
     scratch: Vec<f64>,
+    /// Per-sample log-sum-exp shifts while the logarithms are taken in one batch.
+    shift: Vec<f64>,
     /// Gradient scratch: c (N×H) and Gᵀ = S̃ c (d×H).
     c_t: Matrix,
     /// c_kj (max_points × N), Σ_j c_kj s̃_j (max_points × d) and s̃ᵀ (N × d) for the gradient's
@@ -132,6 +134,7 @@ impl Coverage {
             q: vec![0.0; n],
             cached_points: 0,
             scratch: vec![0.0; n],
+            shift: vec![0.0; n],
             c_t: Matrix::zeros(n, max_points),
             c_kj: Matrix::zeros(max_points, n),
             g_kd: Matrix::zeros(max_points, d),
@@ -219,8 +222,9 @@ impl Coverage {
         let total: f64 = p_tilde.iter().map(|v| v + floor).sum();
         for (j, pt) in p_tilde.iter().enumerate() {
             self.p[j] = (pt + floor) / total;
-            self.ln_p[j] = self.p[j].ln();
         }
+        self.ln_p.copy_from_slice(&self.p);
+        ln_in_place(&mut self.ln_p);
         Ok(())
     }
 
@@ -263,7 +267,12 @@ impl Coverage {
                 *e = -0.5 * (sj + msq - 2.0 * *e);
             }
             let max = lse_parts(col, f64::NEG_INFINITY);
-            self.ln_mem[j] = max + exp_sum(col, max).ln();
+            self.shift[j] = max;
+            self.ln_mem[j] = exp_sum(col, max);
+        }
+        ln_in_place(&mut self.ln_mem[..n]);
+        for (l, m) in self.ln_mem.iter_mut().zip(&self.shift) {
+            *l += m;
         }
     }
 
@@ -322,7 +331,11 @@ impl Coverage {
             acc += exp_sum_into(e_col, r, big);
             self.r[j] = r;
             self.acc[j] = acc;
-            self.ln_q[j] = r + acc.ln();
+            self.ln_q[j] = acc;
+        }
+        ln_in_place(&mut self.ln_q);
+        for (l, r) in self.ln_q.iter_mut().zip(&self.r) {
+            *l += r;
         }
         self.cached_points = kp;
         let (kl, ln_s) = self.divergence(&self.ln_q);
@@ -353,8 +366,12 @@ impl Coverage {
             prefix += sum(big);
             let fresh = &self.prod_v.as_slice()[j * rows + from..j * rows + kp];
             let m = lse_parts(fresh, self.r[j]);
-            let acc = prefix * exp(self.r[j] - m) + exp_sum(fresh, m);
-            self.scratch[j] = m + acc.ln();
+            self.scratch[j] = prefix * exp(self.r[j] - m) + exp_sum(fresh, m);
+            self.shift[j] = m;
+        }
+        ln_in_place(&mut self.scratch);
+        for (l, m) in self.scratch.iter_mut().zip(&self.shift) {
+            *l += m;
         }
         let (kl, _) = self.divergence(&self.scratch);
         kl

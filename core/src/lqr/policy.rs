@@ -160,7 +160,7 @@ impl EquilibriumPolicy for LqrPolicy {
         let ks = k.as_slice();
         let us = u.as_mut_slice();
         us.copy_from_slice(self.offset.as_slice());
-        for (j, xj) in x.iter().enumerate() {
+        for (j, xj) in x.as_slice().iter().enumerate() {
             for (ui, kij) in us.iter_mut().zip(&ks[j * m..(j + 1) * m]) {
                 *ui -= kij * xj;
             }
@@ -168,16 +168,27 @@ impl EquilibriumPolicy for LqrPolicy {
         self.bounds.clamp(u);
     }
     fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
+        // K and μ_x are column-major m×n: entry (i, j) at j·m + i.
         let k = &self.solution.k;
-        for i in 0..k.nrows() {
+        let m = k.nrows();
+        let (ks, xs) = (k.as_slice(), x.as_slice());
+        let out = mu_x.as_mut_slice();
+        for i in 0..m {
             // Unsaturated value of axis i; saturated axes do not respond to x.
-            let mut ui = self.offset[i];
-            for j in 0..k.ncols() {
-                ui -= k[(i, j)] * x[j];
-            }
+            let ui = self.offset[i]
+                - ks[i..]
+                    .iter()
+                    .step_by(m)
+                    .zip(xs)
+                    .map(|(kij, xj)| kij * xj)
+                    .sum::<f64>();
             let saturated = ui < self.bounds.lower[i] || ui > self.bounds.upper[i];
-            for j in 0..k.ncols() {
-                mu_x[(i, j)] = if saturated { 0.0 } else { -k[(i, j)] };
+            for (o, kij) in out[i..]
+                .iter_mut()
+                .step_by(m)
+                .zip(ks[i..].iter().step_by(m))
+            {
+                *o = if saturated { 0.0 } else { -kij };
             }
         }
     }
