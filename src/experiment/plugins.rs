@@ -142,19 +142,7 @@ pub fn plant(
         .build(&json(file, section, &t)?)
         .map_err(|e| file.error(section, format!("[{section}] {e}")))?;
     let n = kle3_core::Plant::dims(&p).nx;
-    let x0 = match x0 {
-        Some(v) if v.len() == n => kle3_core::Vector::from_vec(v),
-        Some(v) => {
-            return Err(file.error(
-                section,
-                format!(
-                    "[{section}] initial_state: {} numbers given, expected {n}",
-                    v.len()
-                ),
-            ))
-        }
-        None => kle3_core::Vector::zeros(n),
-    };
+    let x0 = registry::initial(file, section, x0, n)?;
     Ok(Some((Box::new(p), x0)))
 }
 

@@ -165,19 +165,31 @@ fn check_len(
     Ok(())
 }
 
-fn initial(
+/// An optional vector field of length `n` (zeros when absent).
+fn vector_or_zeros(
     file: &ExperimentFile,
     section: &str,
+    field: &str,
     v: Option<Vec<f64>>,
     n: usize,
 ) -> Result<Vector, ConfigError> {
     match v {
         None => Ok(Vector::zeros(n)),
         Some(v) => {
-            check_len(file, section, "initial_state", &v, n)?;
+            check_len(file, section, field, &v, n)?;
             Ok(Vector::from_vec(v))
         }
     }
+}
+
+/// The optional `initial_state` (zeros when absent; also checks it is finite).
+pub(super) fn initial(
+    file: &ExperimentFile,
+    section: &str,
+    v: Option<Vec<f64>>,
+    n: usize,
+) -> Result<Vector, ConfigError> {
+    vector_or_zeros(file, section, "initial_state", v, n)
 }
 
 fn cart_double_pendulum(
@@ -323,14 +335,8 @@ fn linearized(
         )
     })?;
     let (nx, nu) = (w.dims().nx, w.dims().nu);
-    let x0 = initial(f, s, p.x0, nx)?;
-    let u0 = match p.u0 {
-        Some(u) => {
-            check_len(f, s, "u0", &u, nu)?;
-            Vector::from_vec(u)
-        }
-        None => Vector::zeros(nu),
-    };
+    let x0 = vector_or_zeros(f, s, "x0", p.x0, nx)?;
+    let u0 = vector_or_zeros(f, s, "u0", p.u0, nu)?;
     let lin = Linearized::new(w, &x0, &u0).map_err(|e| f.error(s, format!("[{s}] {e}")))?;
     Ok((Box::new(lin), x0))
 }
@@ -354,14 +360,8 @@ fn lqr(
     let (nx, nu) = (model.dims().nx, model.dims().nu);
     check_len(f, s, "q", &p.q, nx)?;
     check_len(f, s, "r", &p.r, nu)?;
-    let x0 = initial(f, s, p.x0, nx)?;
-    let u0 = match p.u0 {
-        Some(u) => {
-            check_len(f, s, "u0", &u, nu)?;
-            Vector::from_vec(u)
-        }
-        None => Vector::zeros(nu),
-    };
+    let x0 = vector_or_zeros(f, s, "x0", p.x0, nx)?;
+    let u0 = vector_or_zeros(f, s, "u0", p.u0, nu)?;
     let pol = LqrPolicy::about(model, &x0, &u0, &diag(&p.q), &diag(&p.r))
         .map_err(|e| f.error(s, format!("[policy] lqr: {e}")))?;
     Ok(Box::new(pol))
@@ -442,7 +442,7 @@ fn task_quadratic(
     check_len(f, s, "r", &r, nu)?;
     let qf = p.qf.unwrap_or_else(|| vec![0.0; nx]);
     check_len(f, s, "qf", &qf, nx)?;
-    let x_ref = initial(f, s, p.x_ref, nx)?;
+    let x_ref = vector_or_zeros(f, s, "x_ref", p.x_ref, nx)?;
     QuadraticCost::new(diag(&p.q), diag(&r), diag(&qf), x_ref, Vector::zeros(nu))
         .map(|c| Box::new(c) as Box<dyn TaskCost>)
         .map_err(|e| f.error(s, format!("[task] quadratic: {e}")))
