@@ -238,22 +238,16 @@ fn main() -> ExitCode {
                     s.push_str(&format!("  {n:<22} {p}\n"));
                 }
             };
-            // Built-in rows of a registry table (name, parameters, builder).
-            macro_rules! builtin {
-                ($t:expr) => {
-                    $t.iter().map(|e| (e.0, e.1)).collect::<Vec<(&str, &str)>>()
-                };
-            }
-            for (title, role, table) in [
-                ("world] / [model", "plant", builtin!(x::PLANTS)),
-                ("policy", "policy", builtin!(x::POLICIES)),
-                ("task", "task", builtin!(x::TASKS)),
-                ("measure", "measure", builtin!(x::MEASURES)),
-                ("learner", "learner", builtin!(x::LEARNERS)),
+            for (title, role) in [
+                ("world] / [model", "plant"),
+                ("policy", "policy"),
+                ("task", "task"),
+                ("measure", "measure"),
+                ("learner", "learner"),
             ] {
                 section(
                     title,
-                    rows(table, &|p| {
+                    rows(x::builtin_types(role), &|p| {
                         p.types(role)
                             .into_iter()
                             .map(|(n, q)| (n.to_string(), q.to_string()))

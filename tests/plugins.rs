@@ -32,16 +32,23 @@ fn a_plugin_robot_runs_an_experiment() {
     assert!((last.x[1] - 1.0).abs() < 0.2, "height {}", last.x[1]);
 }
 
-#[test]
-fn the_fisher_information_plugin_drives_the_shape_experiment() {
-    build_plugins();
+/// examples/cart_double_pendulum_fisher.toml shortened to `duration` (its text and the
+/// experiment built from it).
+fn fisher_experiment(duration: &str) -> (String, Experiment) {
     let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum_fisher.toml"))
         .unwrap()
-        .replace("duration = 20.0", "duration = 2.0");
+        .replace("duration = 20.0", &format!("duration = {duration}"));
     let exp = Experiment::from_file(
         ExperimentFile::parse(&text, &root().join("examples/cdp_fisher_short.toml")).unwrap(),
     )
     .unwrap_or_else(|e| panic!("{e}"));
+    (text, exp)
+}
+
+#[test]
+fn the_fisher_information_plugin_drives_the_shape_experiment() {
+    build_plugins();
+    let (_, exp) = fisher_experiment("2.0");
     assert_eq!(exp.plugins()[0].measures[0].name, "fisher_information");
     let report = exp.run(Some(1), Some(0)).unwrap();
     let e = &report.trials[0].kl_e3;
@@ -338,13 +345,7 @@ fn a_plugin_policy_matches_the_same_lqr_designed_on_the_host() {
 #[test]
 fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
     build_plugins();
-    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum_fisher.toml"))
-        .unwrap()
-        .replace("duration = 20.0", "duration = 12.0");
-    let exp = Experiment::from_file(
-        ExperimentFile::parse(&text, &root().join("examples/cdp_fourier_short.toml")).unwrap(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let (text, exp) = fisher_experiment("12.0");
     assert_eq!(exp.plugins()[0].learners[0].name, "fourier_regression");
     let report = exp.run(Some(1), Some(0)).unwrap();
     let t = &report.trials[0];
@@ -385,7 +386,7 @@ fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
         "inputs = [\"cart_slider\", \"cart_slider_dot\"]",
     );
     let msg = Experiment::from_file(
-        ExperimentFile::parse(&bad, &root().join("examples/cdp_fourier_short.toml")).unwrap(),
+        ExperimentFile::parse(&bad, &root().join("examples/cdp_fisher_short.toml")).unwrap(),
     )
     .err()
     .unwrap()
@@ -400,7 +401,7 @@ fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
         "harmonics = 0\nperiod = 2.4                    #",
     );
     let msg = Experiment::from_file(
-        ExperimentFile::parse(&bad, &root().join("examples/cdp_fourier_short.toml")).unwrap(),
+        ExperimentFile::parse(&bad, &root().join("examples/cdp_fisher_short.toml")).unwrap(),
     )
     .err()
     .unwrap()

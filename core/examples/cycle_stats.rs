@@ -2,16 +2,9 @@
 //! `cargo run --release -p kle3-core --example cycle_stats`.
 include!("../benches/support/control_cycle_setup.rs");
 fn main() {
-    for (n, m, dt, hz, ns, mem, dd) in [
-        (6, 1, 0.002, 0.2, 20, 100, 1),
-        (22, 4, 0.005, 0.1, 100, 20, 22),
-    ] {
-        let mut ctl = controller(n, m, dt, hz, ns, mem, dd);
-        let x = Vector::from_fn(n, |i, _| 0.1 * ((i as f64) * 0.7).sin());
-        let u = Vector::zeros(m);
-        for i in 0..mem {
-            ctl.remember(&(&x * (1.0 - i as f64 / mem as f64)), &u);
-        }
+    for size in &SIZES {
+        let (mut ctl, x) = ready(size);
+        let n = size.n;
         let mut t = 0.0;
         let reps = 2000;
         let t0 = std::time::Instant::now();

@@ -178,15 +178,20 @@ pub fn sum(xs: &[f64]) -> f64 {
 mod tests {
     use super::exp;
 
+    /// 200 000 (index, u) with u uniform in [0, 1) from a fixed LCG seeded with `seed`.
+    fn uniforms(seed: u64) -> impl Iterator<Item = (usize, f64)> {
+        (0..200_000).scan(seed, |s, i| {
+            *s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            Some((i, (*s >> 11) as f64 / (1u64 << 53) as f64))
+        })
+    }
+
     #[test]
     fn fast_exp_matches_libm_to_two_ulp() {
         let mut worst: f64 = 0.0;
-        let mut s = 1u64;
-        for i in 0..200_000 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+        for (i, u) in uniforms(1) {
             let x = if i % 2 == 0 {
                 -708.0 + 1417.0 * u
             } else {
@@ -211,13 +216,8 @@ mod tests {
     #[test]
     fn fast_ln_matches_libm_to_two_ulp() {
         let mut worst: f64 = 0.0;
-        let mut s = 7u64;
         let mut xs = Vec::new();
-        for i in 0..200_000 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+        for (i, u) in uniforms(7) {
             // Log-uniform over 1e-300..1e300, and densely around 1 (cancellation region).
             let x = if i % 2 == 0 {
                 10f64.powf(-300.0 + 600.0 * u)

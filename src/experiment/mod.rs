@@ -7,7 +7,9 @@ mod runner;
 mod spec;
 
 pub use plugins::{find_plugin, load_plugin};
-pub use registry::{BASELINES, LEARNERS, MEASUREMENTS, MEASURES, PLANTS, POLICIES, TASKS};
+pub use registry::{
+    builtin_types, BASELINES, LEARNERS, MEASUREMENTS, MEASURES, PLANTS, POLICIES, TASKS,
+};
 pub use runner::{
     CoverageSpec, DomainEntry, Experiment, Report, RunError, RunResult, RunSpec, StepRecord,
     INTERRUPT,

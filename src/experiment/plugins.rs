@@ -48,33 +48,12 @@ pub fn load_plugin(
     path: &Path,
     loaded: &[LoadedPlugin],
 ) -> Result<LoadedPlugin, plugin::PluginError> {
-    let builtin = |names: Vec<&str>, role: &str| -> Vec<(String, String)> {
-        names
-            .into_iter()
-            .map(|n| (n.to_string(), format!("a built-in {role}")))
-            .collect()
-    };
     let mut taken: Vec<(String, String)> = Vec::new();
-    taken.extend(builtin(
-        registry::PLANTS.iter().map(|e| e.0).collect(),
-        "plant",
-    ));
-    taken.extend(builtin(
-        registry::MEASURES.iter().map(|e| e.0).collect(),
-        "measure",
-    ));
-    taken.extend(builtin(
-        registry::POLICIES.iter().map(|e| e.0).collect(),
-        "policy",
-    ));
-    taken.extend(builtin(
-        registry::TASKS.iter().map(|e| e.0).collect(),
-        "task",
-    ));
-    taken.extend(builtin(
-        registry::LEARNERS.iter().map(|e| e.0).collect(),
-        "learner",
-    ));
+    for role in plugin::ROLES {
+        for (n, _) in registry::builtin_types(role) {
+            taken.push((n.to_string(), format!("a built-in {role}")));
+        }
+    }
     for p in loaded {
         for n in p.type_names() {
             taken.push((n.to_string(), format!("plugin `{}`", p.name)));

@@ -110,6 +110,22 @@ pub const BASELINES: &[(&str, &str)] = &[
     ),
 ];
 
+/// (name, parameters) of the built-in types of a plugin-capable role — the role names of
+/// [`kle3_core::plugin::ROLES`] — for `kle3 list` and the plugin loader's collision check.
+pub fn builtin_types(role: &str) -> Vec<(&'static str, &'static str)> {
+    fn rows<T>(t: &[(&'static str, &'static str, T)]) -> Vec<(&'static str, &'static str)> {
+        t.iter().map(|e| (e.0, e.1)).collect()
+    }
+    match role {
+        "plant" => rows(PLANTS),
+        "measure" => rows(MEASURES),
+        "policy" => rows(POLICIES),
+        "task" => rows(TASKS),
+        "learner" => rows(LEARNERS),
+        _ => Vec::new(),
+    }
+}
+
 /// Finds a registered type, or an error with the closest name and the list.
 pub fn lookup<'a, T>(
     file: &ExperimentFile,

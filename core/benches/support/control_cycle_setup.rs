@@ -77,6 +77,54 @@ fn controller(
     .unwrap()
 }
 
+/// One benchmark size: n, m, dt [s], horizon [s], samples N, remembered points, domain dims.
+pub struct Size {
+    pub name: &'static str,
+    pub n: usize,
+    pub m: usize,
+    pub dt: f64,
+    pub horizon: f64,
+    pub samples: usize,
+    pub memory: usize,
+    pub domain: usize,
+}
+
+/// The two sizes: the cart double pendulum's and the quadrotor's.
+pub const SIZES: [Size; 2] = [
+    Size {
+        name: "cycle cart-double-pendulum size (n=6 m=1 H=100 N=20)",
+        n: 6,
+        m: 1,
+        dt: 0.002,
+        horizon: 0.2,
+        samples: 20,
+        memory: 100,
+        domain: 1,
+    },
+    Size {
+        name: "cycle quadrotor size (n=22 m=4 H=20 N=100)",
+        n: 22,
+        m: 4,
+        dt: 0.005,
+        horizon: 0.1,
+        samples: 100,
+        memory: 20,
+        domain: 22,
+    },
+];
+
+/// The controller of a size with its memory full of visited points, and the state it plans
+/// from.
+pub fn ready(s: &Size) -> (Kle3Controller, Vector) {
+    let mut ctl = controller(s.n, s.m, s.dt, s.horizon, s.samples, s.memory, s.domain);
+    let x = Vector::from_fn(s.n, |i, _| 0.1 * ((i as f64) * 0.7).sin());
+    let u = Vector::zeros(s.m);
+    for i in 0..s.memory {
+        ctl.remember(&(&x * (1.0 - i as f64 / s.memory as f64)), &u);
+    }
+    (ctl, x)
+}
+
 /// The bench's importance: a bump at 0.5 in the first domain coordinate.
 pub fn imp(s: &[Vector], out: &mut [f64]) {
     for (o, si) in out.iter_mut().zip(s) {
