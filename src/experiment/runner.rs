@@ -117,7 +117,7 @@ const MATCH_TOLERANCE: f64 = 0.01;
 #[derive(Debug, Clone, Copy)]
 enum RunKind<'a> {
     Explore,
-    /// A baseline with, for noise, the amplitude aₖ per control of uniform noise ±aₖ.
+    /// A baseline; for `matched_noise` the amplitude aₖ per control of its uniform noise ±aₖ.
     Baseline(&'a Baseline, Option<&'a [f64]>),
 }
 
@@ -777,10 +777,25 @@ impl Experiment {
         let steps = (self.run.duration / dt).round() as usize;
         let (nx, nu) = (tr.world.dims().nx, tr.world.dims().nu);
         let bounds = tr.world.control_bounds().clone();
-        // Uniform noise ±aₖ on control k (mean |noise| = aₖ/2).
+        // Uniform noise ±aₖ on control k (mean |noise| = aₖ/2): a fraction of the world's
+        // control range, or the matched amplitude the caller found.
+        let fraction_amplitude: Vec<f64>;
         let noise_amplitude: Option<&[f64]> = match kind {
-            RunKind::Explore => None,
+            RunKind::Baseline(Baseline::Noise { fraction }, _) => {
+                fraction_amplitude = (0..nu)
+                    .map(|i| {
+                        let range = bounds.upper[i] - bounds.lower[i];
+                        if range.is_finite() {
+                            fraction * 0.5 * range
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                Some(&fraction_amplitude)
+            }
             RunKind::Baseline(_, a) => a,
+            RunKind::Explore => None,
         };
         let lyap_v =
             |p: &dyn EquilibriumPolicy, x: &Vector| p.lyapunov().map_or(f64::NAN, |l| l.value(x));
@@ -1099,20 +1114,8 @@ impl Experiment {
         let mut baselines = Vec::new();
         for (label, b) in &self.baselines {
             let run = match b {
-                Baseline::PolicyOnly => self.run_one(k, RunKind::Baseline(b, None), on_step)?,
-                Baseline::Noise { fraction } => {
-                    let bounds = self.world()?.0.control_bounds().clone();
-                    let a: Vec<f64> = (0..bounds.lower.len())
-                        .map(|i| {
-                            let range = bounds.upper[i] - bounds.lower[i];
-                            if range.is_finite() {
-                                fraction * 0.5 * range
-                            } else {
-                                0.0
-                            }
-                        })
-                        .collect();
-                    self.run_one(k, RunKind::Baseline(b, Some(&a)), on_step)?
+                Baseline::PolicyOnly | Baseline::Noise { .. } => {
+                    self.run_one(k, RunKind::Baseline(b, None), on_step)?
                 }
                 Baseline::MatchedNoise { total_effort } => {
                     self.matched_noise(k, b, *total_effort, &kl_e3, on_step)?
