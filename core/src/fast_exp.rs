@@ -16,10 +16,28 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 /// e^x (see the module docs for range and accuracy).
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
+    exp_with::<false>(x)
+}
+
+/// a·b + c, fused (one rounding) when `FUSED` — only inside the dispatched loops, whose
+/// instruction sets have FMA; elsewhere a fused multiply-add would be a libm call.
+#[inline(always)]
+fn mul_add<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FUSED {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// [`exp`], with fused multiply-adds when `FUSED` (same accuracy bound, half the operations).
+#[inline(always)]
+fn exp_with<const FUSED: bool>(x: f64) -> f64 {
+    let fma = mul_add::<FUSED>;
     let xc = x.clamp(-708.0, 709.0);
-    let t = xc * LOG2E + ROUND;
+    let t = fma(xc, LOG2E, ROUND);
     let k = t - ROUND;
-    let r = (xc - k * LN2_HI) - k * LN2_LO;
+    let r = fma(-k, LN2_LO, fma(-k, LN2_HI, xc));
     // Σ_{n≤13} rⁿ/n! by Estrin's scheme: pairs, then powers r², r⁴, r⁸ — a dependency chain
     // of depth 4 instead of Horner's 13, so the vectorised loop keeps several vectors in flight
     // (measured on 2000 kernel values: 3.5 µs → 2.2 µs with AVX-512) at the same accuracy.
@@ -27,18 +45,18 @@ pub fn exp(x: f64) -> f64 {
     let r4 = r2 * r2;
     let r8 = r4 * r4;
     let p01 = 1.0 + r;
-    let p23 = 0.5 + r * (1.0 / 6.0);
-    let p45 = 1.0 / 24.0 + r * (1.0 / 120.0);
-    let p67 = 1.0 / 720.0 + r * (1.0 / 5_040.0);
-    let p89 = 1.0 / 40_320.0 + r * (1.0 / 362_880.0);
-    let p1011 = 1.0 / 3_628_800.0 + r * (1.0 / 39_916_800.0);
-    let p1213 = 1.0 / 479_001_600.0 + r * (1.0 / 6_227_020_800.0);
-    let q0 = p01 + r2 * p23;
-    let q1 = p45 + r2 * p67;
-    let q2 = p89 + r2 * p1011;
-    let s0 = q0 + r4 * q1;
-    let s1 = q2 + r4 * p1213;
-    let p = s0 + r8 * s1;
+    let p23 = fma(r, 1.0 / 6.0, 0.5);
+    let p45 = fma(r, 1.0 / 120.0, 1.0 / 24.0);
+    let p67 = fma(r, 1.0 / 5_040.0, 1.0 / 720.0);
+    let p89 = fma(r, 1.0 / 362_880.0, 1.0 / 40_320.0);
+    let p1011 = fma(r, 1.0 / 39_916_800.0, 1.0 / 3_628_800.0);
+    let p1213 = fma(r, 1.0 / 6_227_020_800.0, 1.0 / 479_001_600.0);
+    let q0 = fma(r2, p23, p01);
+    let q1 = fma(r2, p67, p45);
+    let q2 = fma(r2, p1011, p89);
+    let s0 = fma(r4, q1, q0);
+    let s1 = fma(r4, p1213, q2);
+    let p = fma(r8, s1, s0);
     // t's low mantissa bits hold k (t = 1.5·2⁵² + k), so 2^k needs integer adds and shifts only.
     let kb = t.to_bits().wrapping_sub(ROUND.to_bits());
     let scale = f64::from_bits(kb.wrapping_add(1023) << 52);
@@ -49,13 +67,20 @@ pub fn exp(x: f64) -> f64 {
     }
 }
 
+/// Whether the dispatched clone being compiled has FMA (a constant per clone).
+macro_rules! fused {
+    () => {
+        multiversion::target::target_cfg_f!(any(target_feature = "fma", target_feature = "avx512f"))
+    };
+}
+
 /// Σᵢ e^{xᵢ − shift} over a slice, writing each term into `out` (same length).
 /// Compiled for several instruction sets (AVX-512, AVX2 + FMA, baseline) and dispatched at run
 /// time, so the loop uses the widest vectors the CPU has.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
 pub fn exp_sum_into(xs: &[f64], shift: f64, out: &mut [f64]) -> f64 {
     for (o, &x) in out.iter_mut().zip(xs) {
-        *o = exp(x - shift);
+        *o = exp_with::<{ fused!() }>(x - shift);
     }
     sum(out)
 }
@@ -64,7 +89,7 @@ pub fn exp_sum_into(xs: &[f64], shift: f64, out: &mut [f64]) -> f64 {
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
 pub fn scaled_exp_in_place(out: &mut [f64], scale: f64) {
     for o in out.iter_mut() {
-        *o = scale * exp(*o);
+        *o = scale * exp_with::<{ fused!() }>(*o);
     }
 }
 

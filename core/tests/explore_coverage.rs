@@ -45,6 +45,8 @@ struct Gap {
     v_end: f64,
     /// V fell at every step of the gap.
     monotone: bool,
+    /// μ(x) saturated at some step of the gap (V then falls more slowly than the LQR rate).
+    saturated: bool,
 }
 
 struct Run {
@@ -81,7 +83,7 @@ fn run(explore: bool) -> Run {
         bounds_ok: true,
     };
     let mut prev_mode = Mode::Equilibrium;
-    let mut gap: Option<(usize, f64, f64, bool)> = None;
+    let mut gap: Option<(usize, f64, f64, bool, bool)> = None;
     for i in 0..2000 {
         let t = i as f64 * 0.02;
         let mode = if explore {
@@ -97,18 +99,21 @@ fn run(explore: bool) -> Run {
         r.bounds_ok &= u.iter().all(|v| v.abs() <= 4.0);
         let v = ctl.policy().lyapunov().unwrap().value(&x);
         let exploring = mode == Mode::Exploring;
+        let saturated = u.iter().any(|v| v.abs() >= 4.0 * (1.0 - 1e-12));
         if prev_mode == Mode::Exploring && !exploring {
-            gap = Some((0, v, v, true)); // a gap on μ starts: (steps, V at start, last V, V fell every step)
+            // A gap on μ starts: (steps, V at start, last V, V fell every step, μ saturated).
+            gap = Some((0, v, v, true, saturated));
         } else if !exploring {
-            if let Some((n, v0, last, mono)) = gap {
-                gap = Some((n + 1, v0, v, mono && v < last));
+            if let Some((n, v0, last, mono, sat)) = gap {
+                gap = Some((n + 1, v0, v, mono && v < last, sat || saturated));
             }
-        } else if let Some((n, v0, last, mono)) = gap.take() {
+        } else if let Some((n, v0, last, mono, sat)) = gap.take() {
             r.gaps.push(Gap {
                 steps: n,
                 v_start: v0,
                 v_end: last,
                 monotone: mono,
+                saturated: sat,
             });
         }
         prev_mode = mode;
@@ -130,10 +135,15 @@ fn kl_e3_visits_both_modes_that_lqr_alone_never_reaches() {
             .count()
     };
     let (a, b) = (near(&kle3.visits, 0.5, 0.5), near(&kle3.visits, -0.5, -0.5));
-    let long: Vec<&Gap> = kle3.gaps.iter().filter(|g| g.steps >= 20).collect();
+    // Long unsaturated gaps: the LQR's own decay holds there.
+    let long: Vec<&Gap> = kle3
+        .gaps
+        .iter()
+        .filter(|g| g.steps >= 20 && !g.saturated)
+        .collect();
     let halved = long.iter().filter(|g| g.v_end <= 0.5 * g.v_start).count();
     eprintln!(
-        "KL(p‖visits): LQR {kl_lqr:.3}, KL-E3 {kl_e3:.3}; windows {}; steps near modes {a}, {b}; gaps {} ({} of ≥ 0.4 s, V halved in {halved})",
+        "KL(p‖visits): LQR {kl_lqr:.3}, KL-E3 {kl_e3:.3}; windows {}; steps near modes {a}, {b}; gaps {} ({} of ≥ 0.4 s unsaturated, V halved in {halved})",
         kle3.windows,
         kle3.gaps.len(),
         long.len()
@@ -154,7 +164,8 @@ fn kl_e3_visits_both_modes_that_lqr_alone_never_reaches() {
     );
     assert!(kle3.bounds_ok && lqr.bounds_ok, "controls within ±4");
     // Between windows the robot is on μ and heads back to equilibrium: V falls at every step of
-    // every gap, and in gaps of ≥ 0.4 s it at least halves.
+    // every gap, and in gaps of ≥ 0.4 s where μ does not saturate it at least halves (saturated,
+    // μ pushes at its limit and V falls more slowly than the LQR's rate).
     assert!(kle3.gaps.len() >= 10, "{} gaps", kle3.gaps.len());
     assert!(
         kle3.gaps.iter().all(|g| g.monotone),
@@ -163,7 +174,8 @@ fn kl_e3_visits_both_modes_that_lqr_alone_never_reaches() {
     );
     assert!(
         long.len() >= 5 && halved == long.len(),
-        "V halved in {halved} of {} long gaps",
-        long.len()
+        "V halved in {halved} of {} long gaps: {:?}",
+        long.len(),
+        long.iter().find(|g| g.v_end > 0.5 * g.v_start)
     );
 }

@@ -4,20 +4,25 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{bimodal, controller, double_integrator_2d, TwoPendulums};
 use kle3_core::explore::Kle3Settings;
 use kle3_core::{Integrator, IntegratorWorkspace, Plant, Vector};
 
 struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Counting is on for the thread that runs the controller only: the test harness's own
+    /// threads may allocate at any time (once seen as one stray allocation under load).
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
 
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if COUNTING.with(Cell::get) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: same contract as the caller's.
@@ -50,13 +55,13 @@ fn count_allocations<P: Plant + Clone + 'static>(plant: P, domain: &[&str]) -> u
     );
     for i in 0..400 {
         if i == 100 {
-            COUNTING.store(true, Ordering::SeqCst);
+            COUNTING.with(|c| c.set(true));
         }
         ctl.step(i as f64 * 0.01, &x, &mut bimodal, &mut u).unwrap();
         Integrator::Rk4.step(&plant, &x, &u, 0.01, &mut ws, &mut next);
         std::mem::swap(&mut x, &mut next);
     }
-    COUNTING.store(false, Ordering::SeqCst);
+    COUNTING.with(|c| c.set(false));
     ALLOCS.swap(0, Ordering::SeqCst)
 }
 

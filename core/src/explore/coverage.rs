@@ -6,16 +6,18 @@
 //!   e_jk = −½ ‖s̃_j − ṽ_k‖²,  ln Q_j = LSE_k e_jk (over remembered and predicted points),
 //!   ln q_j = ln Q_j − LSE_l ln Q_l,  D = Σ_j p_j (ln p_j − ln q_j),
 //!   ∂D/∂v_k = −L⁻ᵀ Σ_j c_jk (s̃_j − ṽ_k),  c_jk = (p_j − q_j) e^{e_jk − ln Q_j}
-//! (the 1/K of the time average cancels in the normalisation). Everything is in log space, so q
-//! never underflows into a division by zero. Distances come from one matrix product
-//! (‖s̃‖² + ‖ṽ‖² − 2 s̃·ṽ), kernels from [`crate::fast_exp::exp`].
-
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+//! (the 1/K of the time average cancels in the normalisation). Distances come from one matrix
+//! product (‖s̃‖² + ‖ṽ‖² − 2 s̃·ṽ), kernels from [`crate::fast_exp`] in one pass over the whole
+//! points × samples block (short per-sample columns would waste most of each vector).
+//! Since e_jk ≤ 0, Σ_k e^{e_jk} cannot overflow; the sums are taken unshifted, and a sample whose
+//! sum falls below [`TINY`] (every kernel vanishingly small or underflowed: the sample is more
+//! than ~26 σ from every point) gets the exact max-shifted log-sum-exp instead, so ln q stays
+//! exact and never −∞.
 
 use crate::explore::domain::SearchDomain;
 use crate::fast_exp::{exp, exp_sum, exp_sum_into, ln_in_place, sum};
 use crate::linalg::{check_pd, check_shape, Matrix, MatrixError, Vector};
+use crate::splitmix::SplitMix64;
 
 /// Why importance values were refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -48,43 +50,101 @@ pub struct Coverage {
     m_sq: Vec<f64>,
     mem_len: usize,
     mem_head: usize,
-    /// ln Σ_memory e^{e_jm}, per sample (−∞ without memory).
+    /// ln Σ_memory e^{e_jm}, per sample (−∞ without memory), and the unshifted sum itself.
     ln_mem: Vec<f64>,
+    mem_sum: Vec<f64>,
     /// Whitened predicted points (rows, H×d) and squared norms.
     v_w: Matrix,
     v_sq: Vec<f64>,
-    /// Kernel scratch: memory × N and H × N.
-    prod_m: Matrix,
-    prod_v: Matrix,
-    /// Cache of the last full evaluation: reference r_j, E_kj = e^{e_jk − r_j} (H×N),
-    /// acc_j = Σ_k E_kj + e^{ln_mem_j − r_j}, ln Q_j, q_j.
+    /// Packed column-major blocks, one column per sample: the memory's e_jm and their exps
+    /// (mem_len × N), the last full evaluation's e_jk (points × N), and a partial evaluation's
+    /// e_jk and exps (changed points × N).
+    e_mem: Vec<f64>,
+    t_mem: Vec<f64>,
+    e_nom: Vec<f64>,
+    e_part: Vec<f64>,
+    t_part: Vec<f64>,
+    /// Cache of the last full evaluation: reference r_j (0 unless the sample needed the shift),
+    /// E_kj = e^{e_jk − r_j} (packed points × N), acc_j = Σ_k E_kj + e^{ln_mem_j − r_j},
+    /// ln Q_j, q_j.
     r: Vec<f64>,
-    big_e: Matrix,
+    big_e: Vec<f64>,
     acc: Vec<f64>,
     ln_q: Vec<f64>,
     q: Vec<f64>,
     cached_points: usize,
-    /// Per-sample scratch (ln Q of a partial evaluation, gradient weights).
+    /// Per-sample scratch (ln Q of a partial evaluation).
     scratch: Vec<f64>,
-    /// Per-sample log-sum-exp shifts while the logarithms are taken in one batch.
-    shift: Vec<f64>,
-    /// Gradient scratch: c (N×H) and Gᵀ = S̃ c (d×H).
-    c_t: Matrix,
-    /// c_kj (max_points × N), Σ_j c_kj s̃_j (max_points × d) and s̃ᵀ (N × d) for the gradient's
-    /// matrix product.
-    c_kj: Matrix,
+    /// Gradient scratch: c_kj (packed points × N), csum_k = Σ_j c_kj, Σ_j c_kj s̃_j
+    /// (max_points × d) and s̃ᵀ (N × d) for the gradient's matrix product.
+    c_kj: Vec<f64>,
+    csum: Vec<f64>,
     g_kd: Matrix,
     s_wt: Matrix,
     tmp: Vector,
     tmp2: Vector,
-    rng: ChaCha8Rng,
+    rng: SplitMix64,
+    /// N·d uniform numbers of one resampling.
+    unit: Vec<f64>,
     p_floor: f64,
 }
 
-/// Σ_k e^{x_k − max} and max over a slice, branch-free inner loops.
+/// Below this an unshifted kernel sum is recomputed with the max shift: terms that underflow
+/// (< e^{−708}) are then at most 1e-100 of the sum, and nothing is lost.
+pub const TINY: f64 = 1e-200;
+
+/// max(floor, max xs).
 #[inline]
-fn lse_parts(xs: &[f64], floor: f64) -> f64 {
+fn max_of(xs: &[f64], floor: f64) -> f64 {
     xs.iter().fold(floor, |m, &x| m.max(x))
+}
+
+/// ln(e^{a} + Σ_parts Σ_x e^{x}) exactly (max-shifted); `a` may be −∞.
+fn exact_lse(a: f64, parts: [&[f64]; 2]) -> f64 {
+    let m = parts.iter().fold(a, |m, p| max_of(p, m));
+    if m == f64::NEG_INFINITY {
+        return m;
+    }
+    let mut s = exp(a - m);
+    for p in parts {
+        s += exp_sum(p, m);
+    }
+    m + s.ln()
+}
+
+/// The exps of a packed block (one pass) and each column's sum (columns of `rows` values).
+fn exp_columns(e: &[f64], rows: usize, terms: &mut [f64], sums: &mut [f64]) {
+    if rows == 0 {
+        sums.fill(0.0);
+        return;
+    }
+    exp_sum_into(e, 0.0, terms);
+    for (s, col) in sums.iter_mut().zip(terms.chunks_exact(rows)) {
+        *s = sum(col);
+    }
+}
+
+/// e = −½(‖s̃_j‖² + ‖w̃_k‖² − 2 s̃_j·w̃_k) into the packed block `out` (rows = points w, one
+/// column per sample).
+fn exponents(
+    w: nalgebra::DMatrixView<'_, f64>,
+    w_sq: &[f64],
+    s_w: &Matrix,
+    s_sq: &[f64],
+    out: &mut [f64],
+) {
+    let rows = w.nrows();
+    if rows == 0 {
+        return;
+    }
+    let n = s_w.ncols();
+    let mut block = nalgebra::DMatrixViewMut::from_slice(&mut out[..rows * n], rows, n);
+    block.gemm(1.0, &w, s_w, 0.0);
+    for (col, sj) in out.chunks_exact_mut(rows).zip(s_sq) {
+        for (e, wsq) in col.iter_mut().zip(w_sq) {
+            *e = -0.5 * (sj + wsq - 2.0 * *e);
+        }
+    }
 }
 
 impl Coverage {
@@ -123,25 +183,29 @@ impl Coverage {
             mem_len: 0,
             mem_head: 0,
             ln_mem: vec![f64::NEG_INFINITY; n],
+            mem_sum: vec![0.0; n],
             v_w: Matrix::zeros(max_points, d),
             v_sq: vec![0.0; max_points],
-            prod_m: Matrix::zeros(memory, n),
-            prod_v: Matrix::zeros(max_points, n),
+            e_mem: vec![0.0; memory * n],
+            t_mem: vec![0.0; memory * n],
+            e_nom: vec![0.0; max_points * n],
+            e_part: vec![0.0; max_points * n],
+            t_part: vec![0.0; max_points * n],
             r: vec![0.0; n],
-            big_e: Matrix::zeros(max_points, n),
+            big_e: vec![0.0; max_points * n],
             acc: vec![0.0; n],
             ln_q: vec![0.0; n],
             q: vec![0.0; n],
             cached_points: 0,
             scratch: vec![0.0; n],
-            shift: vec![0.0; n],
-            c_t: Matrix::zeros(n, max_points),
-            c_kj: Matrix::zeros(max_points, n),
+            c_kj: vec![0.0; max_points * n],
+            csum: vec![0.0; max_points],
             g_kd: Matrix::zeros(max_points, d),
             s_wt: Matrix::zeros(n, d),
             tmp: Vector::zeros(d),
             tmp2: Vector::zeros(d),
-            rng: ChaCha8Rng::seed_from_u64(seed),
+            rng: SplitMix64::new(seed),
+            unit: vec![0.0; n * d],
             p_floor,
         };
         c.resample(domain);
@@ -196,10 +260,13 @@ impl Coverage {
 
     /// Draws N new uniform samples in the domain box.
     pub fn resample(&mut self, domain: &SearchDomain) {
-        for j in 0..self.samples.len() {
-            for i in 0..self.d {
-                let (lo, hi) = (domain.lower()[i], domain.upper()[i]);
-                self.samples[j][i] = lo + (hi - lo) * self.rng.random::<f64>();
+        self.rng.fill_unit(&mut self.unit);
+        let d = self.d;
+        let (lo, hi) = (domain.lower().as_slice(), domain.upper().as_slice());
+        for (j, u) in self.unit.chunks_exact(d).enumerate() {
+            let s = self.samples[j].as_mut_slice();
+            for (((si, ui), l), h) in s.iter_mut().zip(u).zip(lo).zip(hi) {
+                *si = l + (h - l) * ui;
             }
             let mut col = std::mem::take(&mut self.s_w);
             self.s_sq[j] = self.whiten(&self.samples[j], |i, s| col[(i, j)] = s);
@@ -250,62 +317,61 @@ impl Coverage {
     /// Recomputes the memory part of ln Q_j (call once per planning cycle, after `remember` and
     /// `resample`).
     pub fn prepare(&mut self) {
-        let (n, m) = (self.samples.len(), self.mem_len);
+        let m = self.mem_len;
         if m == 0 {
             self.ln_mem.fill(f64::NEG_INFINITY);
+            self.mem_sum.fill(0.0);
             return;
         }
-        self.prod_m
-            .rows_mut(0, m)
-            .gemm(1.0, &self.m_w.rows(0, m), &self.s_w, 0.0);
-        let rows = self.prod_m.nrows();
-        let data = self.prod_m.as_mut_slice();
+        let n = self.samples.len();
+        exponents(
+            self.m_w.rows(0, m),
+            &self.m_sq[..m],
+            &self.s_w,
+            &self.s_sq,
+            &mut self.e_mem,
+        );
+        exp_columns(
+            &self.e_mem[..m * n],
+            m,
+            &mut self.t_mem[..m * n],
+            &mut self.mem_sum,
+        );
+        self.ln_mem.copy_from_slice(&self.mem_sum);
+        ln_in_place(&mut self.ln_mem);
         for j in 0..n {
-            let col = &mut data[j * rows..j * rows + m];
-            let sj = self.s_sq[j];
-            for (e, msq) in col.iter_mut().zip(&self.m_sq[..m]) {
-                *e = -0.5 * (sj + msq - 2.0 * *e);
+            if self.mem_sum[j] < TINY {
+                let col = &self.e_mem[j * m..(j + 1) * m];
+                self.ln_mem[j] = exact_lse(f64::NEG_INFINITY, [col, &[]]);
             }
-            let max = lse_parts(col, f64::NEG_INFINITY);
-            self.shift[j] = max;
-            self.ln_mem[j] = exp_sum(col, max);
-        }
-        ln_in_place(&mut self.ln_mem[..n]);
-        for (l, m) in self.ln_mem.iter_mut().zip(&self.shift) {
-            *l += m;
         }
     }
 
-    /// Whitens predicted points `v[from..]` and forms their e_jk (rows `from..`) in `prod_v`.
-    fn kernels(&mut self, v: &[Vector], from: usize) {
+    /// Whitens predicted points `v[from..]` and forms their e_jk into `out` (packed
+    /// (len − from) × N).
+    fn kernels(&mut self, v: &[Vector], from: usize, partial: bool) {
         let kp = v.len();
         for k in from..kp {
             let mut vw = std::mem::take(&mut self.v_w);
             self.v_sq[k] = self.whiten(&v[k], |i, s| vw[(k, i)] = s);
             self.v_w = vw;
         }
-        if from >= kp {
-            return;
-        }
-        self.prod_v.rows_mut(from, kp - from).gemm(
-            1.0,
-            &self.v_w.rows(from, kp - from),
+        let out = if partial {
+            &mut self.e_part
+        } else {
+            &mut self.e_nom
+        };
+        exponents(
+            self.v_w.rows(from, kp - from),
+            &self.v_sq[from..kp],
             &self.s_w,
-            0.0,
+            &self.s_sq,
+            out,
         );
-        let rows = self.prod_v.nrows();
-        let data = self.prod_v.as_mut_slice();
-        for j in 0..self.samples.len() {
-            let sj = self.s_sq[j];
-            let col = &mut data[j * rows + from..j * rows + kp];
-            for (e, vsq) in col.iter_mut().zip(&self.v_sq[from..kp]) {
-                *e = -0.5 * (sj + vsq - 2.0 * *e);
-            }
-        }
     }
 
     fn divergence(&self, ln_q_raw: &[f64]) -> (f64, f64) {
-        let max = lse_parts(ln_q_raw, f64::NEG_INFINITY);
+        let max = max_of(ln_q_raw, f64::NEG_INFINITY);
         let ln_s = max + exp_sum(ln_q_raw, max).ln();
         let kl = (0..ln_q_raw.len())
             .map(|j| self.p[j] * (self.ln_p[j] - (ln_q_raw[j] - ln_s)))
@@ -316,30 +382,36 @@ impl Coverage {
     /// D_KL(p ‖ q) for predicted points `v` (search-domain units; at most the `max_points` given
     /// at construction); caches what [`Self::gradient`] and [`Self::kl_from`] reuse.
     pub fn kl(&mut self, v: &[Vector]) -> f64 {
-        self.kernels(v, 0);
-        let kp = v.len();
-        let rows = self.prod_v.nrows();
-        for j in 0..self.samples.len() {
-            let e_col = &self.prod_v.as_slice()[j * rows..j * rows + kp];
-            let r = lse_parts(e_col, self.ln_mem[j]);
-            let big = &mut self.big_e.as_mut_slice()[j * rows..j * rows + kp];
-            let mut acc = if self.ln_mem[j] == f64::NEG_INFINITY {
-                0.0
-            } else {
-                exp(self.ln_mem[j] - r)
-            };
-            acc += exp_sum_into(e_col, r, big);
-            self.r[j] = r;
-            self.acc[j] = acc;
-            self.ln_q[j] = acc;
+        self.kernels(v, 0, false);
+        let (kp, n) = (v.len(), self.samples.len());
+        exp_columns(
+            &self.e_nom[..kp * n],
+            kp,
+            &mut self.big_e[..kp * n],
+            &mut self.acc,
+        );
+        for j in 0..n {
+            self.acc[j] += self.mem_sum[j];
+            self.r[j] = 0.0;
+            if self.acc[j] < TINY {
+                // Shifted by the largest exponent, so the largest term is 1.
+                let (e, big) = (
+                    &self.e_nom[j * kp..(j + 1) * kp],
+                    &mut self.big_e[j * kp..(j + 1) * kp],
+                );
+                let r = max_of(e, self.ln_mem[j]);
+                self.acc[j] = exp(self.ln_mem[j] - r) + exp_sum_into(e, r, big);
+                self.r[j] = r;
+            }
         }
+        self.ln_q.copy_from_slice(&self.acc);
         ln_in_place(&mut self.ln_q);
         for (l, r) in self.ln_q.iter_mut().zip(&self.r) {
             *l += r;
         }
         self.cached_points = kp;
         let (kl, ln_s) = self.divergence(&self.ln_q);
-        for j in 0..self.samples.len() {
+        for j in 0..n {
             self.q[j] = exp(self.ln_q[j] - ln_s);
         }
         kl
@@ -352,26 +424,31 @@ impl Coverage {
             v.len() == self.cached_points && from <= v.len(),
             "kl_from needs the point count of the cached kl"
         );
-        self.kernels(v, from);
-        let kp = v.len();
-        let rows = self.prod_v.nrows();
-        for j in 0..self.samples.len() {
-            // Prefix from the cache (relative to r_j), the rest fresh, rescaled to a common max.
-            let big = &self.big_e.as_slice()[j * rows..j * rows + from];
-            let mut prefix = if self.ln_mem[j] == f64::NEG_INFINITY {
-                0.0
+        self.kernels(v, from, true);
+        let (kp, n) = (v.len(), self.samples.len());
+        let rows = kp - from;
+        exp_columns(
+            &self.e_part[..rows * n],
+            rows,
+            &mut self.t_part[..rows * n],
+            &mut self.scratch,
+        );
+        for j in 0..n {
+            // The unchanged prefix from the cache, the rest fresh.
+            let total = if self.r[j] == 0.0 {
+                self.mem_sum[j] + sum(&self.big_e[j * kp..j * kp + from]) + self.scratch[j]
             } else {
-                exp(self.ln_mem[j] - self.r[j])
+                0.0
             };
-            prefix += sum(big);
-            let fresh = &self.prod_v.as_slice()[j * rows + from..j * rows + kp];
-            let m = lse_parts(fresh, self.r[j]);
-            self.scratch[j] = prefix * exp(self.r[j] - m) + exp_sum(fresh, m);
-            self.shift[j] = m;
+            self.scratch[j] = total;
         }
         ln_in_place(&mut self.scratch);
-        for (l, m) in self.scratch.iter_mut().zip(&self.shift) {
-            *l += m;
+        for j in 0..n {
+            if self.scratch[j] < TINY.ln() {
+                let prefix = &self.e_nom[j * kp..j * kp + from];
+                let fresh = &self.e_part[j * rows..(j + 1) * rows];
+                self.scratch[j] = exact_lse(self.ln_mem[j], [prefix, fresh]);
+            }
         }
         let (kl, _) = self.divergence(&self.scratch);
         kl
@@ -384,23 +461,24 @@ impl Coverage {
         let n = self.samples.len();
         // c_kj = (p_j − q_j) E_kj / acc_j (one contiguous pass over each sample's column of E),
         // csum_k = Σ_j c_kj, and G[k, :] = Σ_j c_kj s̃_jᵀ as one matrix product C·S̃ᵀ.
-        let rows = self.big_e.nrows();
-        let csum = &mut self.c_t.as_mut_slice()[..kp];
+        let csum = &mut self.csum[..kp];
         csum.fill(0.0);
+        if kp == 0 {
+            return;
+        }
         for j in 0..n {
             let w = (self.p[j] - self.q[j]) / self.acc[j];
-            let e = &self.big_e.as_slice()[j * rows..j * rows + kp];
-            let c = &mut self.c_kj.as_mut_slice()[j * rows..j * rows + kp];
+            let e = &self.big_e[j * kp..(j + 1) * kp];
+            let c = &mut self.c_kj[j * kp..(j + 1) * kp];
             for ((ck, ek), sk) in c.iter_mut().zip(e).zip(csum.iter_mut()) {
                 *ck = w * ek;
                 *sk += *ck;
             }
         }
-        self.g_kd
-            .rows_mut(0, kp)
-            .gemm(1.0, &self.c_kj.rows(0, kp), &self.s_wt, 0.0);
+        let c = nalgebra::DMatrixView::from_slice(&self.c_kj[..kp * n], kp, n);
+        self.g_kd.rows_mut(0, kp).gemm(1.0, &c, &self.s_wt, 0.0);
         for (k, g) in grad.iter_mut().enumerate().take(kp) {
-            let csum = self.c_t.as_slice()[k];
+            let csum = self.csum[k];
             // G̃ = Σ_j c_jk (s̃_j − ṽ_k); ∂D/∂v_k = −L⁻ᵀ G̃.
             for i in 0..self.d {
                 self.tmp[i] = self.g_kd[(k, i)] - csum * self.v_w[(k, i)];
