@@ -32,6 +32,7 @@ pub mod measures;
 pub mod plant;
 pub mod plugin;
 pub mod policy;
+pub mod small;
 pub mod splitmix;
 
 pub use cost::{QuadraticCost, TaskCost};

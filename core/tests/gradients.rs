@@ -3,8 +3,8 @@
 
 use kle3_core::linalg::diag;
 use kle3_core::{
-    central_difference, Bounds, EquilibriumPolicy, LqrPolicy, Matrix, QuadraticCost, TaskCost,
-    Vector,
+    central_difference, Bounds, EquilibriumPolicy, LqrPolicy, Lyapunov, Matrix, QuadraticCost,
+    TaskCost, Vector,
 };
 
 fn spd(n: usize, seed: f64) -> Matrix {
@@ -70,6 +70,50 @@ fn lqr_policy_jacobian_and_lyapunov_gradient_match_central_differences() {
         assert!(
             (&g - &g_fd).amax() < 1e-7 * g.amax().max(1.0),
             "∂V/∂x {g} vs {g_fd}"
+        );
+        // The adjoint's pullback μ_xᵀū without forming μ_x, against the formed Jacobian.
+        let ubar = Vector::from_vec(vec![0.7, -1.3]);
+        let start = Vector::from_vec(vec![0.1, 0.2, 0.3]);
+        let mut out = start.clone();
+        policy.add_jacobian_transpose_product(&x, &ubar, &mut Matrix::zeros(2, 3), &mut out);
+        let expected = &start + mu_x.transpose() * &ubar;
+        assert!(
+            (&out - &expected).amax() < 1e-14,
+            "μ_xᵀū {out} vs {expected}"
+        );
+    }
+    // One saturated axis and one free (found along a ray from x₀): only the free axis's gain
+    // row enters.
+    let mut mu_x = Matrix::zeros(2, 3);
+    let free_rows = |m: &Matrix| (0..2).filter(|&i| m.row(i).amax() > 0.0).count();
+    let x = (1..400)
+        .map(|i| &x0 + Vector::from_vec(vec![1.0, 0.3, -0.5]) * (0.01 * i as f64))
+        .find(|x| {
+            policy.jacobian(x, &mut mu_x);
+            free_rows(&mu_x) == 1
+        })
+        .expect("a state with exactly one saturated axis");
+    policy.jacobian(&x, &mut mu_x);
+    let ubar = Vector::from_vec(vec![1.0, 1.0]);
+    let mut out = Vector::zeros(3);
+    policy.add_jacobian_transpose_product(&x, &ubar, &mut Matrix::zeros(2, 3), &mut out);
+    assert!((&out - mu_x.transpose() * &ubar).amax() < 1e-14);
+}
+
+#[test]
+fn quadratic_lyapunov_difference_equals_the_difference_of_values() {
+    let x0 = Vector::from_vec(vec![0.3, -0.2, 0.1, 0.0]);
+    let v = kle3_core::QuadraticLyapunov::new(spd(4, 0.4), x0.clone());
+    for (a, b) in [
+        (vec![1.0, 2.0, -1.0, 0.5], vec![0.9, 2.1, -1.0, 0.4]),
+        (vec![0.3, -0.2, 0.1, 0.0], vec![5.0, -3.0, 2.0, 1.0]),
+        (vec![0.31, -0.2, 0.1, 0.0], vec![0.3, -0.2, 0.1, 0.0]),
+    ] {
+        let (a, b) = (Vector::from_vec(a), Vector::from_vec(b));
+        let (d, exact) = (v.difference(&a, &b), v.value(&a) - v.value(&b));
+        assert!(
+            (d - exact).abs() < 1e-13 * v.value(&a).max(v.value(&b)).max(1e-300),
+            "V(a) − V(b) = {d} vs {exact}"
         );
     }
 }

@@ -12,6 +12,7 @@ use crate::explore::coverage::Coverage;
 use crate::explore::rollout::{Problem, Traj};
 use crate::integrate::Integrator;
 use crate::linalg::{Matrix, Vector};
+use crate::small;
 
 /// Scratch of the backward pass; preallocated.
 pub(crate) struct Adjoint {
@@ -67,12 +68,13 @@ impl Adjoint {
         }
     }
 
-    /// Adds (Π_x + Π_u μ_x)ᵀ g into `out`, with μ_x at x already in `self.mu_x`.
-    fn add_domain_pullback(&mut self, p: &Problem, k: usize, out_x: &mut Vector) {
+    /// Adds (Π_x + Π_u μ_x(x))ᵀ g_k into `out`.
+    fn add_domain_pullback(&mut self, p: &Problem, k: usize, x: &Vector, out_x: &mut Vector) {
         self.ubar.fill(0.0);
         let (gv, ubar) = (&self.gv[k - 1], &mut self.ubar);
         p.domain.add_project_transpose(gv, out_x, ubar);
-        out_x.gemv_tr(1.0, &self.mu_x, &self.ubar, 1.0);
+        p.policy
+            .add_jacobian_transpose_product(x, &self.ubar, &mut self.mu_x, out_x);
     }
 
     /// Backward pass over the nominal trajectory `t` (simulated without a window, so u_k = μ(x_k)).
@@ -99,8 +101,7 @@ impl Adjoint {
         // ρ_H = m_x + pullback of g_H.
         let mut rho_h = std::mem::take(&mut self.rho[h]);
         p.cost.terminal_gradient(&t.xs[h], &mut rho_h);
-        p.policy.jacobian(&t.xs[h], &mut self.mu_x);
-        self.add_domain_pullback(p, h, &mut rho_h);
+        self.add_domain_pullback(p, h, &t.xs[h], &mut rho_h);
         self.rho[h] = rho_h;
         let mut ok = self.rho[h].iter().all(|v| v.is_finite());
 
@@ -114,8 +115,8 @@ impl Adjoint {
             match p.integrator {
                 _ if p.linear_step.is_some() => {
                     let ls = p.linear_step.as_ref().expect("checked");
-                    self.xbar.gemv_tr(1.0, &ls.phi_x, &w, 0.0);
-                    self.ubar.gemv_tr(1.0, &ls.phi_u, &w, 0.0);
+                    small::gemv_tr(ls.phi_x.as_slice(), w.as_slice(), self.xbar.as_mut_slice());
+                    small::gemv_tr(ls.phi_u.as_slice(), w.as_slice(), self.ubar.as_mut_slice());
                 }
                 Integrator::Rk4 => {
                     let [y2, y3, y4] = &t.stages[k];
@@ -147,14 +148,13 @@ impl Adjoint {
                 }
             }
             // g_k = h(x_k)ᵀ ρ_{k+1} (f_u at stage 1 is h(x_k) for a control-affine model).
-            self.g[k].gemv_tr(1.0, &self.fu, &w, 0.0);
+            small::gemv_tr(self.fu.as_slice(), w.as_slice(), self.g[k].as_mut_slice());
             self.rho[k + 1] = w;
             // Direct terms at x_k, with u_k = μ(x_k).
             p.cost
                 .running_gradient(x, &t.mus[k], &mut self.lx, &mut self.lu);
             self.xbar.axpy(dt, &self.lx, 1.0);
             self.ubar.axpy(dt, &self.lu, 1.0);
-            p.policy.jacobian(x, &mut self.mu_x);
             let mut rho_k = std::mem::take(&mut self.rho[k]);
             rho_k.copy_from(&self.xbar);
             // ρ_k = x̄ + Π_xᵀg_k + μ_xᵀ(ū + Π_uᵀg_k): the pullback of g_k joins ū, so one
@@ -163,7 +163,8 @@ impl Adjoint {
                 p.domain
                     .add_project_transpose(&self.gv[k - 1], &mut rho_k, &mut self.ubar);
             }
-            rho_k.gemv_tr(1.0, &self.mu_x, &self.ubar, 1.0);
+            p.policy
+                .add_jacobian_transpose_product(x, &self.ubar, &mut self.mu_x, &mut rho_k);
             ok &= rho_k.iter().all(|v| v.is_finite()) && self.g[k].iter().all(|v| v.is_finite());
             self.rho[k] = rho_k;
         }

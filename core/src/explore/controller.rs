@@ -757,7 +757,7 @@ impl Kle3Controller {
         let g = &mut self.guard;
         if g.in_window && g.tau == self.win.tau {
             // What the last step added: measured V against the model's V under μ.
-            g.excess += v.value(x) - v.value(&g.pred_mu);
+            g.excess += v.difference(x, &g.pred_mu);
         } else {
             g.in_window = true;
             g.tau = self.win.tau;
@@ -767,7 +767,7 @@ impl Kle3Controller {
         self.p.advance(x, u, &mut g.pred_u, &mut g.k, &mut g.stages);
         self.p
             .advance(x, &g.mu, &mut g.pred_mu, &mut g.k, &mut g.stages);
-        let next = v.value(&g.pred_u) - v.value(&g.pred_mu);
+        let next = v.difference(&g.pred_u, &g.pred_mu);
         let bound = self.win.beta * self.win.lambda;
         if g.excess + next > bound * (1.0 + 1e-12) {
             u.copy_from(&g.mu);

@@ -113,6 +113,7 @@ fn exact_lse(a: f64, parts: [&[f64]; 2]) -> f64 {
 }
 
 /// The exps of a packed block (one pass) and each column's sum (columns of `rows` values).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
 fn exp_columns(e: &[f64], rows: usize, terms: &mut [f64], sums: &mut [f64]) {
     if rows == 0 {
         sums.fill(0.0);
@@ -124,24 +125,94 @@ fn exp_columns(e: &[f64], rows: usize, terms: &mut [f64], sums: &mut [f64]) {
     }
 }
 
-/// e = −½(‖s̃_j‖² + ‖w̃_k‖² − 2 s̃_j·w̃_k) into the packed block `out` (rows = points w, one
-/// column per sample).
+/// Up to this many dimensions the exponents are formed directly from the differences (fewer
+/// operations than a matrix product with its packing, and no cancellation); above it, by one
+/// matrix product.
+const DIRECT_DIMS: usize = 8;
+
+/// e_jk = −½ Σᵢ (s̃_ji − w̃_ki)², w̃ column-major with column stride `stride` (rows
+/// `from..from + rows`), s̃ column-major d×N, into the packed block `out`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
+fn direct_exponents(
+    ws: &[f64],
+    stride: usize,
+    from: usize,
+    rows: usize,
+    ss: &[f64],
+    d: usize,
+    out: &mut [f64],
+) {
+    for (col, s) in out.chunks_exact_mut(rows).zip(ss.chunks_exact(d)) {
+        // −½ Σᵢ (s̃_ji − w̃_ki)²: the first dimension assigns, the others accumulate.
+        let w0 = &ws[from..from + rows];
+        for (e, wk) in col.iter_mut().zip(w0) {
+            *e = -0.5 * (s[0] - wk) * (s[0] - wk);
+        }
+        for (i, si) in s.iter().enumerate().skip(1) {
+            let wi = &ws[i * stride + from..i * stride + from + rows];
+            for (e, wk) in col.iter_mut().zip(wi) {
+                *e -= 0.5 * (si - wk) * (si - wk);
+            }
+        }
+    }
+}
+
+/// csum_k = Σ_j w_j E_kj and G[k, i] = Σ_j w_j E_kj s̃_ji (G column-major, column stride
+/// `stride`) for the packed block E (kp × N) and whitened samples s̃ (column-major d×N).
+#[allow(clippy::too_many_arguments)]
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
+fn direct_moments(
+    e: &[f64],
+    kp: usize,
+    w: &[f64],
+    s: &[f64],
+    d: usize,
+    csum: &mut [f64],
+    g: &mut [f64],
+    stride: usize,
+) {
+    csum.fill(0.0);
+    for i in 0..d {
+        g[i * stride..i * stride + kp].fill(0.0);
+    }
+    for ((ecol, wj), sj) in e.chunks_exact(kp).zip(w).zip(s.chunks_exact(d)) {
+        for (c, ek) in csum.iter_mut().zip(ecol) {
+            *c += wj * ek;
+        }
+        for (i, sji) in sj.iter().enumerate() {
+            let a = wj * sji;
+            for (gk, ek) in g[i * stride..i * stride + kp].iter_mut().zip(ecol) {
+                *gk += a * ek;
+            }
+        }
+    }
+}
+
+/// e_jk = −½‖s̃_j − w̃_k‖² for points w̃_k = rows `from..from + rows` of `w` (points × d) into
+/// the packed block `out` (one column of `rows` values per sample); ‖w̃_k‖² in `w_sq[from..]`.
 fn exponents(
-    w: nalgebra::DMatrixView<'_, f64>,
+    w: &Matrix,
+    from: usize,
+    rows: usize,
     w_sq: &[f64],
     s_w: &Matrix,
     s_sq: &[f64],
     out: &mut [f64],
 ) {
-    let rows = w.nrows();
     if rows == 0 {
         return;
     }
-    let n = s_w.ncols();
-    let mut block = nalgebra::DMatrixViewMut::from_slice(&mut out[..rows * n], rows, n);
-    block.gemm(1.0, &w, s_w, 0.0);
+    let (d, n, stride) = (s_w.nrows(), s_w.ncols(), w.nrows());
+    let out = &mut out[..rows * n];
+    if d <= DIRECT_DIMS {
+        direct_exponents(w.as_slice(), stride, from, rows, s_w.as_slice(), d, out);
+        return;
+    }
+    // ‖s̃‖² + ‖w̃‖² − 2 s̃·w̃, the products as one matrix product.
+    let mut block = nalgebra::DMatrixViewMut::from_slice(out, rows, n);
+    block.gemm(1.0, &w.rows(from, rows), s_w, 0.0);
     for (col, sj) in out.chunks_exact_mut(rows).zip(s_sq) {
-        for (e, wsq) in col.iter_mut().zip(w_sq) {
+        for (e, wsq) in col.iter_mut().zip(&w_sq[from..from + rows]) {
             *e = -0.5 * (sj + wsq - 2.0 * *e);
         }
     }
@@ -325,8 +396,10 @@ impl Coverage {
         }
         let n = self.samples.len();
         exponents(
-            self.m_w.rows(0, m),
-            &self.m_sq[..m],
+            &self.m_w,
+            0,
+            m,
+            &self.m_sq,
             &self.s_w,
             &self.s_sq,
             &mut self.e_mem,
@@ -362,8 +435,10 @@ impl Coverage {
             &mut self.e_nom
         };
         exponents(
-            self.v_w.rows(from, kp - from),
-            &self.v_sq[from..kp],
+            &self.v_w,
+            from,
+            kp - from,
+            &self.v_sq,
             &self.s_w,
             &self.s_sq,
             out,
@@ -461,22 +536,40 @@ impl Coverage {
         let n = self.samples.len();
         // c_kj = (p_j − q_j) E_kj / acc_j (one contiguous pass over each sample's column of E),
         // csum_k = Σ_j c_kj, and G[k, :] = Σ_j c_kj s̃_jᵀ as one matrix product C·S̃ᵀ.
-        let csum = &mut self.csum[..kp];
-        csum.fill(0.0);
         if kp == 0 {
             return;
         }
         for j in 0..n {
-            let w = (self.p[j] - self.q[j]) / self.acc[j];
-            let e = &self.big_e[j * kp..(j + 1) * kp];
-            let c = &mut self.c_kj[j * kp..(j + 1) * kp];
-            for ((ck, ek), sk) in c.iter_mut().zip(e).zip(csum.iter_mut()) {
-                *ck = w * ek;
-                *sk += *ck;
-            }
+            self.scratch[j] = (self.p[j] - self.q[j]) / self.acc[j];
         }
-        let c = nalgebra::DMatrixView::from_slice(&self.c_kj[..kp * n], kp, n);
-        self.g_kd.rows_mut(0, kp).gemm(1.0, &c, &self.s_wt, 0.0);
+        let stride = self.g_kd.nrows();
+        if self.d <= DIRECT_DIMS {
+            // Few dimensions: csum and G accumulated directly, d + 1 passes per sample.
+            direct_moments(
+                &self.big_e[..kp * n],
+                kp,
+                &self.scratch,
+                self.s_w.as_slice(),
+                self.d,
+                &mut self.csum[..kp],
+                self.g_kd.as_mut_slice(),
+                stride,
+            );
+        } else {
+            let csum = &mut self.csum[..kp];
+            csum.fill(0.0);
+            for j in 0..n {
+                let w = self.scratch[j];
+                let e = &self.big_e[j * kp..(j + 1) * kp];
+                let c = &mut self.c_kj[j * kp..(j + 1) * kp];
+                for ((ck, ek), sk) in c.iter_mut().zip(e).zip(csum.iter_mut()) {
+                    *ck = w * ek;
+                    *sk += *ck;
+                }
+            }
+            let c = nalgebra::DMatrixView::from_slice(&self.c_kj[..kp * n], kp, n);
+            self.g_kd.rows_mut(0, kp).gemm(1.0, &c, &self.s_wt, 0.0);
+        }
         for (k, g) in grad.iter_mut().enumerate().take(kp) {
             let csum = self.csum[k];
             // G̃ = Σ_j c_jk (s̃_j − ṽ_k); ∂D/∂v_k = −L⁻ᵀ G̃.

@@ -12,6 +12,7 @@ use crate::integrate::{Integrator, IntegratorWorkspace};
 use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Plant};
 use crate::policy::EquilibriumPolicy;
+use crate::small::gemv_acc;
 
 /// One integrator step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
 /// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
@@ -84,8 +85,8 @@ impl Problem {
         let dt = self.dt;
         if let Some(ls) = &self.linear_step {
             next.copy_from(&ls.phi_0);
-            next.gemv(1.0, &ls.phi_x, x, 1.0);
-            next.gemv(1.0, &ls.phi_u, u, 1.0);
+            gemv_acc(ls.phi_x.as_slice(), x.as_slice(), next.as_mut_slice());
+            gemv_acc(ls.phi_u.as_slice(), u.as_slice(), next.as_mut_slice());
             return;
         }
         let [k1, k2, k3, k4] = k;
@@ -148,6 +149,7 @@ pub(crate) struct Traj {
     k: [Vector; 4],
     side_stages: [Vector; 3],
     x_mu: Vector,
+    du: Vector,
 }
 
 impl Traj {
@@ -166,6 +168,7 @@ impl Traj {
             k: [z(), z(), z(), z()],
             side_stages: [z(), z(), z()],
             x_mu: z(),
+            du: Vector::zeros(nu),
         }
     }
 
@@ -235,14 +238,27 @@ impl Traj {
             // it bounds V(x(t)) − V_μ(x(t)) by β·λ exactly for the model's own integrator.
             if in_window {
                 if let Some(v) = lyap {
-                    p.advance(
-                        x,
-                        &self.mus[k],
-                        &mut self.x_mu,
-                        &mut self.k,
-                        &mut self.side_stages,
-                    );
-                    let rate = (v.value(next) - v.value(&self.x_mu)) / dt;
+                    match &p.linear_step {
+                        // Linear: Φ(x, μ) = Φ(x, u) − Φ_u (u − μ).
+                        Some(ls) => {
+                            self.du.copy_from(&self.mus[k]);
+                            self.du -= &*u;
+                            self.x_mu.copy_from(next);
+                            gemv_acc(
+                                ls.phi_u.as_slice(),
+                                self.du.as_slice(),
+                                self.x_mu.as_mut_slice(),
+                            );
+                        }
+                        None => p.advance(
+                            x,
+                            &self.mus[k],
+                            &mut self.x_mu,
+                            &mut self.k,
+                            &mut self.side_stages,
+                        ),
+                    }
+                    let rate = v.difference(next, &self.x_mu) / dt;
                     self.beta = self.beta.max(rate);
                 }
             }

@@ -4,6 +4,7 @@ use crate::linalg::{Matrix, Vector};
 use crate::linear::Linearized;
 use crate::plant::{check_len, Bounds, DimensionError, Plant};
 use crate::policy::{EquilibriumPolicy, Lyapunov, QuadraticLyapunov};
+use crate::small;
 
 use super::care::solve_care;
 use super::dare::solve_dare;
@@ -31,6 +32,8 @@ pub struct LqrPolicy {
     /// u₀ + K x₀, so that μ(x) = c − K x needs no temporary.
     offset: Vector,
     bounds: Bounds,
+    /// K row-major (nu × nx): row i contiguous, for the per-axis products of the hot path.
+    k_rows: Vec<f64>,
 }
 
 impl LqrPolicy {
@@ -106,7 +109,9 @@ impl LqrPolicy {
         }
         let offset = u0 + &solution.k * x0;
         let lyapunov = QuadraticLyapunov::new(solution.p.clone(), x0.clone());
+        let k_rows = solution.k.transpose().as_slice().to_vec();
         Ok(Self {
+            k_rows,
             kind,
             solution,
             lyapunov,
@@ -146,6 +151,17 @@ impl LqrPolicy {
     }
 }
 
+impl LqrPolicy {
+    /// Whether axis i (gain row `row`) of μ saturates at x.
+    #[inline]
+    fn saturated(&self, i: usize, row: &[f64], xs: &[f64]) -> bool {
+        let mut kx = [0.0];
+        small::gemv_tr(row, xs, &mut kx);
+        let ui = self.offset[i] - kx[0];
+        ui < self.bounds.lower[i] || ui > self.bounds.upper[i]
+    }
+}
+
 impl EquilibriumPolicy for LqrPolicy {
     fn nx(&self) -> usize {
         self.solution.k.ncols()
@@ -154,41 +170,42 @@ impl EquilibriumPolicy for LqrPolicy {
         self.solution.k.nrows()
     }
     fn control(&self, x: &Vector, u: &mut Vector) {
-        // u = clamp(offset − K x), K column-major: accumulate column by column.
-        let k = &self.solution.k;
-        let m = k.nrows();
-        let ks = k.as_slice();
-        let us = u.as_mut_slice();
-        us.copy_from_slice(self.offset.as_slice());
-        for (j, xj) in x.as_slice().iter().enumerate() {
-            for (ui, kij) in us.iter_mut().zip(&ks[j * m..(j + 1) * m]) {
-                *ui -= kij * xj;
-            }
+        // u = clamp(offset − K x): the rows of K are the columns of Kᵀ, stored contiguously.
+        small::gemv_tr(&self.k_rows, x.as_slice(), u.as_mut_slice());
+        for (ui, c) in u.as_mut_slice().iter_mut().zip(self.offset.as_slice()) {
+            *ui = c - *ui;
         }
         self.bounds.clamp(u);
     }
     fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
-        // K and μ_x are column-major m×n: entry (i, j) at j·m + i.
-        let k = &self.solution.k;
-        let m = k.nrows();
-        let (ks, xs) = (k.as_slice(), x.as_slice());
+        // μ_x is column-major nu×nx: entry (i, j) at j·nu + i.
+        let (xs, m) = (x.as_slice(), self.k_rows.len() / x.len().max(1));
         let out = mu_x.as_mut_slice();
-        for i in 0..m {
-            // Unsaturated value of axis i; saturated axes do not respond to x.
-            let ui = self.offset[i]
-                - ks[i..]
-                    .iter()
-                    .step_by(m)
-                    .zip(xs)
-                    .map(|(kij, xj)| kij * xj)
-                    .sum::<f64>();
-            let saturated = ui < self.bounds.lower[i] || ui > self.bounds.upper[i];
-            for (o, kij) in out[i..]
-                .iter_mut()
-                .step_by(m)
-                .zip(ks[i..].iter().step_by(m))
-            {
-                *o = if saturated { 0.0 } else { -kij };
+        for (i, row) in self.k_rows.chunks_exact(xs.len()).enumerate() {
+            // Saturated axes do not respond to x.
+            let free = !self.saturated(i, row, xs);
+            for (o, kij) in out[i..].iter_mut().step_by(m).zip(row) {
+                *o = if free { -kij } else { 0.0 };
+            }
+        }
+    }
+    fn add_jacobian_transpose_product(
+        &self,
+        x: &Vector,
+        ubar: &Vector,
+        _mu_x: &mut Matrix,
+        out: &mut Vector,
+    ) {
+        // μ_xᵀū = −Σ over unsaturated axes i of ūᵢ Kᵢ (Kᵢ the i-th row).
+        let xs = x.as_slice();
+        for (i, (row, ub)) in self
+            .k_rows
+            .chunks_exact(xs.len())
+            .zip(ubar.as_slice())
+            .enumerate()
+        {
+            if *ub != 0.0 && !self.saturated(i, row, xs) {
+                small::axpy(-ub, row, out.as_mut_slice());
             }
         }
     }
