@@ -64,6 +64,35 @@ fn gemv_acc_dyn(cols: &[f64], z: &[f64], y: &mut [f64]) {
     }
 }
 
+/// y = c + A a + B b for (A, a) = `a`, (B, b) = `b` (A: n × a.len(), B: n × b.len(), both
+/// column-major) and c, y of length n: an affine map of two stacked arguments in one pass.
+pub fn gemv_acc2(c: &[f64], a: (&[f64], &[f64]), b: (&[f64], &[f64]), y: &mut [f64]) {
+    let n = y.len();
+    debug_assert_eq!(a.0.len(), n * a.1.len());
+    debug_assert_eq!(b.0.len(), n * b.1.len());
+    let dynamic = |y: &mut [f64]| {
+        y.copy_from_slice(c);
+        gemv_acc_dyn(a.0, a.1, y);
+        gemv_acc_dyn(b.0, b.1, y);
+    };
+    with_fixed_len!(n, gemv_acc2_n, dynamic(y), (c, a, b, y))
+}
+
+#[inline(always)]
+fn gemv_acc2_n<const N: usize>(c: &[f64], a: (&[f64], &[f64]), b: (&[f64], &[f64]), y: &mut [f64]) {
+    let y: &mut [f64; N] = y.try_into().expect("length N");
+    let mut acc: [f64; N] = c.try_into().expect("length N");
+    for (cols, z) in [a, b] {
+        for (col, zj) in cols.chunks_exact(N).zip(z) {
+            let col: &[f64; N] = col.try_into().expect("length N");
+            for i in 0..N {
+                acc[i] += col[i] * zj;
+            }
+        }
+    }
+    *y = acc;
+}
+
 /// out_j = A[:, j] · w for A = `cols` (n × out.len(), column-major), w of length n: out = Aᵀw.
 pub fn gemv_tr(cols: &[f64], w: &[f64], out: &mut [f64]) {
     let n = w.len();
@@ -191,6 +220,17 @@ mod tests {
                     (&out - a.transpose() * &w).amax() < tol,
                     "gemv_tr n={n} k={k}"
                 );
+                let b = data(n, 2, 0.6);
+                let zb = data(2, 1, 0.2).column(0).into_owned();
+                let mut y = Vector::zeros(n);
+                gemv_acc2(
+                    y0.as_slice(),
+                    (a.as_slice(), z.as_slice()),
+                    (b.as_slice(), zb.as_slice()),
+                    y.as_mut_slice(),
+                );
+                let exact = &y0 + &a * &z + &b * &zb;
+                assert!((&y - exact).amax() < tol, "gemv_acc2 n={n} k={k}");
                 let mut y = y0.clone();
                 axpy(-0.3, w.as_slice(), y.as_mut_slice());
                 assert!((&y - (&y0 - &w * 0.3)).amax() < tol, "axpy n={n}");

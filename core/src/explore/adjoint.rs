@@ -110,14 +110,15 @@ impl Adjoint {
             let u = &t.us[k];
             // Reverse mode through one integrator step with w = ρ_{k+1}.
             let w = std::mem::take(&mut self.rho[k + 1]);
-            self.xbar.copy_from(&w);
-            self.ubar.fill(0.0);
+            if let Some(ls) = &p.linear_step {
+                small::gemv_tr(ls.phi_x.as_slice(), w.as_slice(), self.xbar.as_mut_slice());
+                small::gemv_tr(ls.phi_u.as_slice(), w.as_slice(), self.ubar.as_mut_slice());
+            } else {
+                self.xbar.copy_from(&w);
+                self.ubar.fill(0.0);
+            }
             match p.integrator {
-                _ if p.linear_step.is_some() => {
-                    let ls = p.linear_step.as_ref().expect("checked");
-                    small::gemv_tr(ls.phi_x.as_slice(), w.as_slice(), self.xbar.as_mut_slice());
-                    small::gemv_tr(ls.phi_u.as_slice(), w.as_slice(), self.ubar.as_mut_slice());
-                }
+                _ if p.linear_step.is_some() => {}
                 Integrator::Rk4 => {
                     let [y2, y3, y4] = &t.stages[k];
                     for (kb, c) in self
@@ -153,10 +154,10 @@ impl Adjoint {
             // Direct terms at x_k, with u_k = μ(x_k).
             p.cost
                 .running_gradient(x, &t.mus[k], &mut self.lx, &mut self.lu);
-            self.xbar.axpy(dt, &self.lx, 1.0);
-            self.ubar.axpy(dt, &self.lu, 1.0);
             let mut rho_k = std::mem::take(&mut self.rho[k]);
             rho_k.copy_from(&self.xbar);
+            small::axpy(dt, self.lx.as_slice(), rho_k.as_mut_slice());
+            small::axpy(dt, self.lu.as_slice(), self.ubar.as_mut_slice());
             // ρ_k = x̄ + Π_xᵀg_k + μ_xᵀ(ū + Π_uᵀg_k): the pullback of g_k joins ū, so one
             // product with μ_xᵀ serves both.
             if k >= 1 {

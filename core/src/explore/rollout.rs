@@ -12,7 +12,7 @@ use crate::integrate::{Integrator, IntegratorWorkspace};
 use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Plant};
 use crate::policy::EquilibriumPolicy;
-use crate::small::gemv_acc;
+use crate::small::{gemv_acc, gemv_acc2};
 
 /// One integrator step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
 /// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
@@ -20,9 +20,23 @@ pub(crate) struct LinearStep {
     pub phi_x: Matrix,
     pub phi_u: Matrix,
     pub phi_0: Vector,
+    /// [Φ_x Φ_u] column-major.
+    phi_xu: Vec<f64>,
 }
 
 impl LinearStep {
+    /// x⁺ = φ₀ + Φ_x x + Φ_u u into `next`: one pass over the columns of [Φ_x Φ_u].
+    pub fn apply(&self, x: &Vector, u: &Vector, next: &mut Vector) {
+        let nx = x.len();
+        let (cx, cu) = self.phi_xu.split_at(nx * nx);
+        gemv_acc2(
+            self.phi_0.as_slice(),
+            (cx, x.as_slice()),
+            (cu, u.as_slice()),
+            next.as_mut_slice(),
+        );
+    }
+
     pub fn new(model: &dyn Plant, integrator: Integrator, dt: f64) -> Self {
         let d = model.dims();
         let (nx, nu) = (d.nx, d.nu);
@@ -45,10 +59,12 @@ impl LinearStep {
             integrator.step(model, &zx, &e, dt, &mut ws, &mut col);
             phi_u.set_column(i, &(&col - &phi_0));
         }
+        let phi_xu = phi_x.iter().chain(phi_u.iter()).copied().collect();
         Self {
             phi_x,
             phi_u,
             phi_0,
+            phi_xu,
         }
     }
 }
@@ -84,9 +100,7 @@ impl Problem {
     ) {
         let dt = self.dt;
         if let Some(ls) = &self.linear_step {
-            next.copy_from(&ls.phi_0);
-            gemv_acc(ls.phi_x.as_slice(), x.as_slice(), next.as_mut_slice());
-            gemv_acc(ls.phi_u.as_slice(), u.as_slice(), next.as_mut_slice());
+            ls.apply(x, u, next);
             return;
         }
         let [k1, k2, k3, k4] = k;
