@@ -10,7 +10,7 @@
 //! product (‖s̃‖² + ‖ṽ‖² − 2 s̃·ṽ), kernels from [`crate::fast_exp`] in one pass over the whole
 //! points × samples block (short per-sample columns would waste most of each vector).
 //! Since e_jk ≤ 0, Σ_k e^{e_jk} cannot overflow; the sums are taken unshifted, and a sample whose
-//! sum falls below [`TINY`] (every kernel vanishingly small or underflowed: the sample is more
+//! sum falls below 1e-200 (every kernel vanishingly small or underflowed: the sample is more
 //! than ~26 σ from every point) gets the exact max-shifted log-sum-exp instead, so ln q stays
 //! exact and never −∞.
 
@@ -91,7 +91,7 @@ pub struct Coverage {
 
 /// Below this an unshifted kernel sum is recomputed with the max shift: terms that underflow
 /// (< e^{−708}) are then at most 1e-100 of the sum, and nothing is lost.
-pub const TINY: f64 = 1e-200;
+const TINY: f64 = 1e-200;
 
 /// max(floor, max xs).
 #[inline]

@@ -53,7 +53,8 @@ pub struct Kle3Settings {
     pub samples: usize,
     /// Keep the first set of samples for every cycle instead of redrawing. Default false.
     pub fixed_samples: bool,
-    /// Seed of the sample generator. Default 0.
+    /// Seed of the sample generator (SplitMix64, [`crate::splitmix`]): the same seed gives the
+    /// same samples on every machine. Default 0.
     pub seed: u64,
     /// Relative floor added to p̃ before normalising (ε·max p̃). Default 1e-6.
     pub p_floor: f64,
