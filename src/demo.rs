@@ -19,11 +19,11 @@ use kle3_robots::{CartDoublePendulum, CartDoublePendulumParams};
 /// Settings of the demo. Defaults give the shipped run.
 #[derive(Debug, Clone)]
 pub struct DemoSettings {
-    /// Simulated duration [s]. Default 10.
+    /// Simulated duration \[s\]. Default 10.
     pub duration: f64,
-    /// Control and integration step [s]. Default 0.002 (500 Hz).
+    /// Control and integration step \[s\]. Default 0.002 (500 Hz).
     pub dt: f64,
-    /// Initial link angles (θ₁, θ₂) from upright [rad]. Default (0.15, −0.1).
+    /// Initial link angles (θ₁, θ₂) from upright \[rad\]. Default (0.15, −0.1).
     pub initial_angles: [f64; 2],
     /// LQR weight on the cart position. Default 1.
     pub q_cart: f64,
@@ -67,17 +67,17 @@ pub enum DemoError {
 pub struct DemoReport {
     /// Steps simulated.
     pub steps: usize,
-    /// Largest |θ₁|, |θ₂| over the run [rad].
+    /// Largest |θ₁|, |θ₂| over the run \[rad\].
     pub max_angle: f64,
-    /// |θ₁| + |θ₂| at the end [rad].
+    /// |θ₁| + |θ₂| at the end \[rad\].
     pub final_angle: f64,
     /// V(x) at the start and at the end.
     pub v_start: f64,
     /// V(x) at the end.
     pub v_end: f64,
-    /// Largest |u| applied [N].
+    /// Largest |u| applied \[N\].
     pub max_force: f64,
-    /// Wall-clock time of the simulation loop [s].
+    /// Wall-clock time of the simulation loop \[s\].
     pub wall_seconds: f64,
     /// Closed-loop spectral abscissa of the linearised design [1/s].
     pub closed_loop_abscissa: f64,

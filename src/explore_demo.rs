@@ -26,7 +26,7 @@ pub fn bimodal(s: &[Vector], out: &mut [f64]) {
 
 const BINS: usize = 10;
 
-/// KL(p ‖ visited) over a 10×10 grid of [−1, 1]² (1e-3 floor per cell) [nats].
+/// KL(p ‖ visited) over a 10×10 grid of [−1, 1]² (1e-3 floor per cell) \[nats\].
 pub fn histogram_kl(visits: &[(f64, f64)]) -> f64 {
     let cell = |p: f64| {
         (((p + 1.0) / 2.0 * BINS as f64).floor() as isize).clamp(0, BINS as isize - 1) as usize
@@ -55,7 +55,7 @@ pub fn histogram_kl(visits: &[(f64, f64)]) -> f64 {
 /// What one run measured.
 #[derive(Debug, Clone)]
 pub struct RunSummary {
-    /// KL(p ‖ visited-position histogram) [nats].
+    /// KL(p ‖ visited-position histogram) \[nats\].
     pub kl: f64,
     /// Exploration windows planned.
     pub windows: usize,
@@ -63,9 +63,9 @@ pub struct RunSummary {
     pub max_bound: f64,
     /// Steps spent within 0.25 m of each bump.
     pub near_modes: [usize; 2],
-    /// Largest |x|, |y| reached [m].
+    /// Largest |x|, |y| reached \[m\].
     pub max_excursion: f64,
-    /// Median planning-cycle time [µs].
+    /// Median planning-cycle time \[µs\].
     pub median_cycle_us: f64,
 }
 

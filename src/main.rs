@@ -32,13 +32,13 @@ enum Command {
     /// Balance the nonlinear cart double pendulum with LQR from a perturbed start (500 Hz, RK4)
     /// and write its trajectory.
     Demo {
-        /// Simulated duration [s].
+        /// Simulated duration \[s\].
         #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         duration: f64,
-        /// Initial angle of link 1 from upright [rad].
+        /// Initial angle of link 1 from upright \[rad\].
         #[arg(long, default_value_t = 0.15, allow_negative_numbers = true)]
         theta1: f64,
-        /// Initial angle of link 2 from upright [rad].
+        /// Initial angle of link 2 from upright \[rad\].
         #[arg(long, default_value_t = -0.1, allow_negative_numbers = true)]
         theta2: f64,
         /// LQR weight on the cart position (the paper's 0 has no stabilising solution).

@@ -5,7 +5,7 @@
 //! `#[repr(C)]` data and `extern "C"` functions: a header (ABI version, kle3-core version, rustc
 //! version, plugin name) and tables of entries, each a name, a parameter description, a factory
 //! taking JSON parameters and returning an opaque object, and a vtable over that object. The
-//! [`export_plugin!`] macro generates all of it from ordinary Rust types implementing
+//! [`export_plugin!`](crate::export_plugin) macro generates all of it from ordinary Rust types implementing
 //! a role trait ([`Plant`], [`PluginMeasure`], [`EquilibriumPolicy`], [`TaskCost`], [`Learner`])
 //! plus [`FromParams`]; every call is wrapped in `catch_unwind`, so a
 //! panic in a plugin becomes an error (a factory) or NaN (a dynamics call), never an unwind

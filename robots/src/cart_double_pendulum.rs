@@ -1,9 +1,9 @@
 //! The cart double pendulum in closed form (Lagrangian, uniform rods, absolute angles from
 //! upright, as in Zhong & Röck 2001), with exact Jacobians.
 //!
-//! State x = (s, θ₁, θ₂, ṡ, θ̇₁, θ̇₂): cart position s [m], link angles θ₁, θ₂ [rad] measured from
+//! State x = (s, θ₁, θ₂, ṡ, θ̇₁, θ̇₂): cart position s \[m\], link angles θ₁, θ₂ \[rad\] measured from
 //! the upward vertical (positive towards +s), and their rates. Control u = horizontal force on the
-//! cart [N]. Equations of motion M(q) q̈ + c(q, q̇) = (u, 0, 0) with
+//! cart \[N\]. Equations of motion M(q) q̈ + c(q, q̇) = (u, 0, 0) with
 //!
 //! M = [[m₀+m₁+m₂, a₁cosθ₁, a₂cosθ₂], [a₁cosθ₁, J₁, b cos(θ₁−θ₂)], [a₂cosθ₂, b cos(θ₁−θ₂), J₂]],
 //! a₁ = m₁l₁ + m₂L₁, a₂ = m₂l₂, b = m₂L₁l₂, J₁ = m₁l₁² + m₂L₁² + I₁, J₂ = m₂l₂² + I₂,
@@ -19,11 +19,11 @@ use nalgebra::{Matrix3, Vector3};
 #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CartDoublePendulumParams {
-    /// Cart mass m₀ [kg].
+    /// Cart mass m₀ \[kg\].
     pub cart_mass: f64,
-    /// Link masses (m₁, m₂) [kg].
+    /// Link masses (m₁, m₂) \[kg\].
     pub link_masses: [f64; 2],
-    /// Link lengths (L₁, L₂) [m]; uniform rods, centre of mass at mid-length.
+    /// Link lengths (L₁, L₂) \[m\]; uniform rods, centre of mass at mid-length.
     pub link_lengths: [f64; 2],
     /// Gravitational acceleration g [m/s²].
     pub gravity: f64,
@@ -31,7 +31,7 @@ pub struct CartDoublePendulumParams {
     pub cart_damping: f64,
     /// Viscous damping of joint 1 (absolute θ₁) and joint 2 (relative θ₂ − θ₁) [N·m·s/rad].
     pub joint_damping: [f64; 2],
-    /// Symmetric force limit |u| ≤ force_limit [N].
+    /// Symmetric force limit |u| ≤ force_limit \[N\].
     pub force_limit: f64,
 }
 
@@ -180,7 +180,7 @@ impl CartDoublePendulum {
         )
     }
 
-    /// Total mechanical energy T + V [J] (V = 0 with both links horizontal at cart height).
+    /// Total mechanical energy T + V \[J\] (V = 0 with both links horizontal at cart height).
     pub fn energy(&self, x: &Vector) -> f64 {
         let qd = Vector3::new(x[3], x[4], x[5]);
         let kinetic = 0.5 * qd.dot(&(self.mass_matrix(x) * qd));

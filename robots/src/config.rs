@@ -46,15 +46,15 @@ pub struct RobotConfig {
     pub contacts: Vec<ContactConfig>,
 }
 
-/// A contact sphere: on link `link` (a moving link), centred at `position` (link frame) [m].
+/// A contact sphere: on link `link` (a moving link), centred at `position` (link frame) \[m\].
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactConfig {
     /// The link.
     pub link: String,
-    /// Centre in the link frame [m].
+    /// Centre in the link frame \[m\].
     pub position: [f64; 3],
-    /// Radius [m].
+    /// Radius \[m\].
     pub radius: f64,
 }
 

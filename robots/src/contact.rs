@@ -25,7 +25,7 @@ pub struct ContactParams {
     pub damping: f64,
     /// Coulomb friction coefficient μ. Default 0.4 (the half-cheetah's).
     pub friction: f64,
-    /// Width w of the smooth penetration [m]. Default 1e-3.
+    /// Width w of the smooth penetration \[m\]. Default 1e-3.
     pub smoothing: f64,
     /// Velocity ε below which friction is viscous [m/s]. Default 1e-2.
     pub velocity_smoothing: f64,
@@ -51,9 +51,9 @@ impl Default for ContactParams {
 pub struct ContactPoint {
     /// Body index.
     pub body: usize,
-    /// Centre in the body frame [m].
+    /// Centre in the body frame \[m\].
     pub position: Vector3<f64>,
-    /// Radius [m].
+    /// Radius \[m\].
     pub radius: f64,
 }
 

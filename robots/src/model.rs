@@ -8,9 +8,9 @@ use crate::spatial::{Inertia, Xform};
 /// A 1-dof joint's kind, with its unit axis in the joint frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JointKind {
-    /// Rotation about the axis [rad]; `continuous` in URDF when unlimited.
+    /// Rotation about the axis \[rad\]; `continuous` in URDF when unlimited.
     Revolute(Vector3<f64>),
-    /// Translation along the axis [m].
+    /// Translation along the axis \[m\].
     Prismatic(Vector3<f64>),
 }
 
@@ -80,7 +80,7 @@ impl Model {
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.bodies.iter().position(|b| b.joint_name == name)
     }
-    /// Total mass of the moving bodies [kg].
+    /// Total mass of the moving bodies \[kg\].
     pub fn moving_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.inertia.mass).sum()
     }

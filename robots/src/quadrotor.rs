@@ -41,7 +41,7 @@ pub struct ThrusterConfig {
 pub struct Thruster {
     /// The URDF link at the rotor (its origin places the thrust).
     pub link: String,
-    /// Thrust per unit u [N].
+    /// Thrust per unit u \[N\].
     pub thrust_coefficient: f64,
     /// Drag torque per unit u [N·m].
     #[serde(default)]
@@ -90,7 +90,7 @@ const STATE_NAMES: [&str; 22] = [
 ];
 
 impl Quadrotor {
-    /// From mass [kg], inertia about the centre of mass J [kg·m²], gravity, the wrench matrix W
+    /// From mass \[kg\], inertia about the centre of mass J [kg·m²], gravity, the wrench matrix W
     /// (6×nu) and bounds on u.
     pub fn new(
         mass: f64,
@@ -200,7 +200,7 @@ impl Quadrotor {
         ))
     }
 
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub fn mass(&self) -> f64 {
         self.mass
     }

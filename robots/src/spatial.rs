@@ -9,7 +9,7 @@ pub fn c<T: RealField + Copy>(x: f64) -> T {
     nalgebra::convert(x)
 }
 
-/// The skew matrix [v]× with [v]× w = v × w.
+/// The skew matrix \[v\]× with \[v\]× w = v × w.
 #[inline]
 pub fn skew<T: RealField + Copy>(v: &Vector3<T>) -> Matrix3<T> {
     Matrix3::new(
@@ -39,7 +39,7 @@ pub fn axis_angle<T: RealField + Copy>(a: &Vector3<T>, q: T) -> Matrix3<T> {
 }
 
 /// A Plücker coordinate transform B ← A: E rotates A coordinates into B coordinates, r is B's
-/// origin in A coordinates. As a 6×6 matrix, X = [[E, 0], [−E[r]×, E]].
+/// origin in A coordinates. As a 6×6 matrix, X = [[E, 0], [−E\[r\]×, E]].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Xform<T: RealField + Copy> {
     /// Rotation A → B coordinates (3×3).
@@ -146,7 +146,7 @@ pub fn cross_force<T: RealField + Copy>(m: &Vector6<T>, f: &Vector6<T>) -> Vecto
     Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
 }
 
-/// A rigid body's spatial inertia in its own frame: mass m [kg], centre of mass c [m] and
+/// A rigid body's spatial inertia in its own frame: mass m \[kg\], centre of mass c \[m\] and
 /// rotational inertia about the centre of mass I_c [kg·m²].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inertia {

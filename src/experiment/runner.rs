@@ -55,7 +55,7 @@ pub struct CoverageSpec {
 pub struct RunSpec {
     /// Experiment name (output folder prefix). Default: the file's stem.
     pub name: Option<String>,
-    /// Simulated duration [s]. Default 10.
+    /// Simulated duration \[s\]. Default 10.
     pub duration: f64,
     /// Seed of trial 0 (trial k uses seed + k). Default 0.
     pub seed: u64,
@@ -213,7 +213,7 @@ pub enum RunError {
 /// Per-step record.
 #[derive(Debug, Clone)]
 pub struct StepRecord {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// State.
     pub x: Vec<f64>,
@@ -270,7 +270,7 @@ pub struct TrialResult {
 pub struct Report {
     /// Per trial.
     pub trials: Vec<TrialResult>,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_seconds: f64,
 }
 
@@ -1258,7 +1258,7 @@ impl Experiment {
 
     /// Times `n` full planning cycles of trial 0's controller at the initial state (each call
     /// plans: no window is pending), with the experiment's importance measure; returns the
-    /// per-cycle times [µs], sorted.
+    /// per-cycle times \[µs\], sorted.
     pub fn bench_cycles(&self, n: usize) -> Result<Vec<f64>, RunError> {
         let mut tr = self.build_trial(0)?;
         let x = tr.x0.clone();
@@ -1292,7 +1292,7 @@ impl Experiment {
         &self.file
     }
 
-    /// The default output folder: runs/<name>-<unix seconds>.
+    /// The default output folder: `runs/<name>-<unix seconds>`.
     pub fn default_out(&self) -> PathBuf {
         let name = self.run.name.clone().unwrap_or_else(|| {
             self.file
@@ -1306,7 +1306,7 @@ impl Experiment {
         PathBuf::from("runs").join(format!("{name}-{secs}"))
     }
 
-    /// Writes config.toml, trajectory.csv (trial 0's KL-E3 run), baseline_<label>.csv (trial 0's
+    /// Writes config.toml, trajectory.csv (trial 0's KL-E3 run), `baseline_<label>.csv` (trial 0's
     /// run of each baseline), dataset.csv, summary.json and the SVG plots.
     pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<(), RunError> {
         let io = |p: &Path| {

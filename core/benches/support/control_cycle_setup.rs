@@ -77,7 +77,7 @@ fn controller(
     .unwrap()
 }
 
-/// One benchmark size: n, m, dt [s], horizon [s], samples N, remembered points, domain dims.
+/// One benchmark size: n, m, dt \[s\], horizon \[s\], samples N, remembered points, domain dims.
 pub struct Size {
     pub name: &'static str,
     pub n: usize,

@@ -94,9 +94,9 @@ impl std::fmt::Display for Fallback {
 /// A committed exploratory window.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Window {
-    /// Start time τ [s].
+    /// Start time τ \[s\].
     pub tau: f64,
-    /// Duration λ [s] (a whole number of steps).
+    /// Duration λ \[s\] (a whole number of steps).
     pub lambda: f64,
     /// δμ⋆(τ) = μ⋆(τ) − μ(x(τ)) (length nu).
     pub delta: Vector,
@@ -112,7 +112,7 @@ pub struct Window {
 /// values are repeated and `planned` is false.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct CycleDiagnostics {
-    /// Time of the cycle [s].
+    /// Time of the cycle \[s\].
     pub t: f64,
     /// What is applied this cycle.
     pub mode: Mode,
@@ -128,9 +128,9 @@ pub struct CycleDiagnostics {
     pub kl_weight: f64,
     /// Mode insertion gradient at τ, ρᵀ(f(x, μ⋆) − f(x, μ)) [cost per second]. ≤ 0.
     pub mig_tau: f64,
-    /// τ [s] (NaN if no window).
+    /// τ \[s\] (NaN if no window).
     pub tau: f64,
-    /// λ [s] (0 if no window).
+    /// λ \[s\] (0 if no window).
     pub lambda: f64,
     /// ‖δμ⋆(τ)‖ (units of u).
     pub delta_norm: f64,

@@ -41,11 +41,11 @@ pub enum QpMethod {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Kle3Settings {
-    /// Control period and planning step dt [s] (the model is integrated with this step). Default 0.01.
+    /// Control period and planning step dt \[s\] (the model is integrated with this step). Default 0.01.
     pub dt: f64,
-    /// Planning horizon T [s]; H = round(T/dt) steps. Default 0.2.
+    /// Planning horizon T \[s\]; H = round(T/dt) steps. Default 0.2.
     pub horizon: f64,
-    /// Memory window t_r [s] of past visited points used in q; round(t_r/dt) points. Default 0.2.
+    /// Memory window t_r \[s\] of past visited points used in q; round(t_r/dt) points. Default 0.2.
     pub memory: f64,
     /// Integrator of the planning rollout (`euler` or `rk4`). Default rk4.
     pub integrator: Integrator,
@@ -74,9 +74,9 @@ pub struct Kle3Settings {
     pub tau_penalty: f64,
     /// Power of the time penalty. Default 1.
     pub tau_penalty_power: f64,
-    /// First window length λ₀ tried by the line search [s]. Default 0.05.
+    /// First window length λ₀ tried by the line search \[s\]. Default 0.05.
     pub lambda0: f64,
-    /// Largest window length λ_max [s]. Default 0.1.
+    /// Largest window length λ_max \[s\]. Default 0.1.
     pub lambda_max: f64,
     /// Line-search shrink factor ω ∈ (0, 1). Default 0.5.
     pub omega: f64,

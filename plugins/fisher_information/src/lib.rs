@@ -76,7 +76,7 @@ impl FourierModel {
     pub fn predict(&self, s: f64) -> f64 {
         self.theta.dot(&self.features(s))
     }
-    /// φ(s)ᵀ I⁻¹ φ(s): the posterior variance of θᵀφ(s) [y²].
+    /// φ(s)ᵀ I⁻¹ φ(s): the posterior variance of θᵀφ(s) \[y²\].
     pub fn variance(&self, s: f64) -> f64 {
         let f = self.features(s);
         f.dot(&(&self.info_inv * &f))

@@ -1,6 +1,6 @@
 //! A kle3 robot plugin: the planar quadrotor (a new plant written in plain Rust).
 //!
-//! State (x, z, θ, ẋ, ż, θ̇) [m, m, rad, m/s, m/s, rad/s], controls (f₁, f₂) [N] the two rotor
+//! State (x, z, θ, ẋ, ż, θ̇) [m, m, rad, m/s, m/s, rad/s], controls (f₁, f₂) \[N\] the two rotor
 //! thrusts at ±arm from the centre: ẍ = −(f₁+f₂) sinθ/m, z̈ = (f₁+f₂) cosθ/m − g,
 //! θ̈ = arm (f₁ − f₂)/I. Hover: f₁ = f₂ = m g/2.
 
@@ -12,15 +12,15 @@ use serde::Deserialize;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
-    /// Mass [kg]. Default 0.5.
+    /// Mass \[kg\]. Default 0.5.
     pub mass: f64,
     /// Rotational inertia [kg·m²]. Default 0.005.
     pub inertia: f64,
-    /// Arm length [m]. Default 0.15.
+    /// Arm length \[m\]. Default 0.15.
     pub arm: f64,
     /// Gravity [m/s²]. Default 9.81.
     pub gravity: f64,
-    /// Largest thrust per rotor [N]. Default 5.
+    /// Largest thrust per rotor \[N\]. Default 5.
     pub max_thrust: f64,
 }
 
@@ -194,11 +194,11 @@ impl kle3_core::Lyapunov for LinearFeedback {
 }
 
 /// A task-cost plugin: hold an altitude while exploring. ℓ(x, u) = ½ w (z − z_ref)²,
-/// m(x) = ½ w_f (z − z_ref)², z = x[1] [m]; w [1/(m²·s)], w_f [1/m²].
+/// m(x) = ½ w_f (z − z_ref)², z = x\[1\] \[m\]; w [1/(m²·s)], w_f [1/m²].
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AltitudeHold {
-    /// Reference height z_ref [m].
+    /// Reference height z_ref \[m\].
     pub z_ref: f64,
     /// Running weight w ≥ 0.
     pub w: f64,
