@@ -43,9 +43,7 @@ pub fn aba<T: RealField + Copy>(
             let ui = data.u_vec[i];
             let ia = data.ia[i] - ui * ui.transpose() / data.d[i];
             let pa = data.f[i] + ia * data.c[i] + ui * (data.u[i] / data.d[i]);
-            let x = data.x_up[i].matrix();
-            let add = x.transpose() * ia * x;
-            data.ia[p] += add;
+            data.ia[p] += data.x_up[i].tr_inertia(&ia);
             let fp = data.x_up[i].tr_force(&pa);
             data.f[p] += fp;
         }

@@ -16,8 +16,7 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
     }
     for i in (0..n).rev() {
         if let Some(p) = model.bodies[i].parent {
-            let x = data.x_up[i].matrix();
-            let add = x.transpose() * data.ia[i] * x;
+            let add = data.x_up[i].tr_inertia(&data.ia[i]);
             data.ia[p] += add;
         }
     }

@@ -122,8 +122,7 @@ pub fn rnea_derivatives(
         ws.a[i] = x.inv_motion(&data.a[i]);
         ws.f[i] = x.tr_force(&data.f[i]);
         // World inertia Xᵀ I X, its momentum and its rate İ = v ×* I − I v×.
-        let xm = x.matrix();
-        let iw = xm.transpose() * data.inertia[i] * xm;
+        let iw = x.tr_inertia(&data.inertia[i]);
         let c = crm(&ws.v[i]);
         ws.dy[i] = -(c.transpose() * iw) - iw * c;
         ws.h[i] = iw * ws.v[i];

@@ -103,6 +103,27 @@ impl<T: RealField + Copy> Xform<T> {
             r: inner.r + inner.e.tr_mul(&self.r),
         }
     }
+    /// Xᵀ I X (B → A) for a symmetric spatial inertia I (6×6, rigid or articulated) — the
+    /// inertia of the B body expressed in A coordinates — without forming X (Featherstone §2.13):
+    /// with I' = blkdiag(Eᵀ, Eᵀ) I blkdiag(E, E) = [[A, B], [Bᵀ, C]] and D = B + [r]×C,
+    /// Xᵀ I X = [[A + [r]×Bᵀ − D[r]×, D], [Dᵀ, C]]. About 250 multiply-adds instead of the 432 of
+    /// two 6×6 products.
+    pub fn tr_inertia(&self, i: &Matrix6<T>) -> Matrix6<T> {
+        let e = &self.e;
+        let blk = |r: usize, c: usize| i.fixed_view::<3, 3>(r, c).into_owned();
+        let a = e.tr_mul(&(blk(0, 0) * e));
+        let b = e.tr_mul(&(blk(0, 3) * e));
+        let cc = e.tr_mul(&(blk(3, 3) * e));
+        let rx = skew(&self.r);
+        let d = b + rx * cc;
+        let tl = a + rx * b.transpose() - d * rx;
+        let mut out = Matrix6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&tl);
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&d);
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&d.transpose());
+        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&cc);
+        out
+    }
     /// The 6×6 matrix.
     pub fn matrix(&self) -> Matrix6<T> {
         let mut x = Matrix6::zeros();
@@ -205,5 +226,32 @@ impl Inertia {
         out.fixed_view_mut::<3, 3>(3, 3)
             .copy_from(&(Matrix3::identity() * self.mass));
         out.map(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tr_inertia_equals_the_product_with_the_transform_matrix() {
+        for k in 0..20 {
+            let t = k as f64;
+            let axis = Vector3::new(t.sin(), (1.3 * t).cos(), 0.4 + 0.1 * t).normalize();
+            let x = Xform {
+                e: axis_angle(&axis, 0.7 * t - 3.0),
+                r: Vector3::new(0.3 * t.cos(), -0.2 * t, 0.5 * (2.0 * t).sin()),
+            };
+            let a = Matrix6::from_fn(|i, j| ((i * 7 + j * 3) as f64 + t).sin());
+            let i = a * a.transpose() + Matrix6::identity();
+            let xm = x.matrix();
+            let exact = xm.transpose() * i * xm;
+            let fast = x.tr_inertia(&i);
+            assert!(
+                (fast - exact).amax() < 1e-12 * exact.amax(),
+                "case {k}: {}",
+                (fast - exact).amax()
+            );
+        }
     }
 }
