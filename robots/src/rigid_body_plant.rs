@@ -49,6 +49,25 @@ pub struct RigidBodyPlant {
     contacts: Vec<ContactPoint>,
     contact: ContactParams,
     ws: Mutex<IntegratorWorkspace>,
+    /// Scratch of [`Plant::jacobians`] and of the contact forces in [`Plant::dynamics`], so that
+    /// neither allocates after construction.
+    scratch: Mutex<JacobianScratch>,
+    contact_forces: Mutex<Vec<nalgebra::Vector6<f64>>>,
+}
+
+/// Preallocated matrices of one Jacobian evaluation.
+#[derive(Debug)]
+struct JacobianScratch {
+    /// ẋ at the linearisation point (2n).
+    xdot: Vector,
+    /// M(q), factored in place by Cholesky (n×n).
+    m: DMatrix<f64>,
+    /// −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b], then M⁻¹ times it (n×2n).
+    rhs: DMatrix<f64>,
+    /// M⁻¹B (n×nu).
+    mb: DMatrix<f64>,
+    /// The state during substeps of [`Plant::step`] (2n).
+    cur: Vector,
 }
 
 impl RigidBodyPlant {
@@ -85,6 +104,14 @@ impl RigidBodyPlant {
             contacts: Vec::new(),
             contact: ContactParams::default(),
             ws: Mutex::new(IntegratorWorkspace::new(2 * n)),
+            scratch: Mutex::new(JacobianScratch {
+                xdot: Vector::zeros(2 * n),
+                m: DMatrix::zeros(n, n),
+                rhs: DMatrix::zeros(n, 2 * n),
+                mb: DMatrix::zeros(n, nu),
+                cur: Vector::zeros(2 * n),
+            }),
+            contact_forces: Mutex::new(vec![nalgebra::Vector6::zeros(); n]),
             model,
             dims,
             bounds,
@@ -224,7 +251,10 @@ impl Plant for RigidBodyPlant {
         if self.contacts.is_empty() {
             aba(&self.model, &mut d, q, v, tau, None);
         } else {
-            let mut fe = vec![nalgebra::Vector6::zeros(); n];
+            let mut fe = self
+                .contact_forces
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
             self.external(&mut d, q, v, &mut fe);
             aba(&self.model, &mut d, q, v, tau, Some(&fe));
         }
@@ -242,11 +272,15 @@ impl Plant for RigidBodyPlant {
         };
         let mut ws = self.ws.lock().unwrap_or_else(|e| e.into_inner());
         let h = dt / subs as f64;
-        next.copy_from(x);
-        let mut cur = x.clone();
+        if subs == 1 {
+            Integrator::Rk4.step(self, x, u, h, &mut ws, next);
+            return;
+        }
+        let mut s = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        s.cur.copy_from(x);
         for _ in 0..subs {
-            Integrator::Rk4.step(self, &cur, u, h, &mut ws, next);
-            cur.copy_from(next);
+            Integrator::Rk4.step(self, &s.cur, u, h, &mut ws, next);
+            s.cur.copy_from(next);
         }
     }
 
@@ -258,19 +292,24 @@ impl Plant for RigidBodyPlant {
     fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
         let n = self.model.nq();
         let (q, v) = (&x.as_slice()[..n], &x.as_slice()[n..]);
-        let mut xdot = Vector::zeros(2 * n);
-        self.dynamics(x, u, &mut xdot);
-        let qdd = &xdot.as_slice()[n..];
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let s = &mut *guard;
+        self.dynamics(x, u, &mut s.xdot);
+        let qdd = &s.xdot.as_slice()[n..];
         let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
         crba(&self.model, &mut d, q);
-        let Some(chol) = d.m.clone().cholesky() else {
+        // Cholesky in the scratch matrix's own storage (taken out and given back).
+        let mut m = std::mem::replace(&mut s.m, DMatrix::zeros(0, 0));
+        m.copy_from(&d.m);
+        drop(d);
+        let Some(chol) = m.cholesky() else {
+            s.m = DMatrix::zeros(n, n);
             fx.fill(f64::NAN);
             fu.fill(f64::NAN);
             return;
         };
-        drop(d);
         // rhs = −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b]  (n × 2n)
-        let mut rhs = DMatrix::zeros(n, 2 * n);
+        let rhs = &mut s.rhs;
         if self.contacts.is_empty() {
             let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
             let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
@@ -282,13 +321,13 @@ impl Plant for RigidBodyPlant {
                 }
             }
         } else {
-            self.dual_rnea_derivatives(q, v, qdd, &mut rhs);
+            self.dual_rnea_derivatives(q, v, qdd, rhs);
         }
         for j in 0..n {
             rhs[(j, j)] -= self.model.bodies[j].stiffness;
             rhs[(j, n + j)] -= self.model.bodies[j].damping;
         }
-        chol.solve_mut(&mut rhs);
+        chol.solve_mut(rhs);
         fx.fill(0.0);
         for i in 0..n {
             fx[(i, n + i)] = 1.0;
@@ -296,12 +335,14 @@ impl Plant for RigidBodyPlant {
                 fx[(n + i, j)] = rhs[(i, j)];
             }
         }
-        let mb = chol.solve(&self.b);
+        s.mb.copy_from(&self.b);
+        chol.solve_mut(&mut s.mb);
         fu.fill(0.0);
         for i in 0..n {
             for k in 0..self.b.ncols() {
-                fu[(n + i, k)] = mb[(i, k)];
+                fu[(n + i, k)] = s.mb[(i, k)];
             }
         }
+        s.m = chol.unpack();
     }
 }

@@ -1,0 +1,121 @@
+//! The controller planning with a nonlinear URDF model (RK4 through ABA, exact Jacobians from the
+//! RNEA derivatives) allocates nothing per cycle after warm-up, like the linear and closed-form
+//! models of kle3-core's test; the URDF world's own steps do not allocate either.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use kle3_core::explore::{Kle3Controller, Kle3Settings, SearchDomain};
+use kle3_core::{Integrator, LqrPolicy, Matrix, Plant, QuadraticCost, Vector};
+use kle3_robots::{urdf_dir, RigidBodyPlant};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Counting is on for this test's thread only (the harness's threads may allocate).
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+// SAFETY: forwards to the system allocator unchanged; only counts calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn cart() -> RigidBodyPlant {
+    let root = urdf_dir();
+    RigidBodyPlant::from_files(
+        &root.join("cart_double_pendulum.urdf"),
+        Some(&root.join("cart_double_pendulum.toml")),
+    )
+    .unwrap()
+}
+
+#[test]
+fn urdf_planning_model_cycles_do_not_allocate_after_warm_up() {
+    let (world, model) = (cart(), cart());
+    let d = model.dims().clone();
+    let (nx, nu) = (d.nx, d.nu);
+    let q = Matrix::from_diagonal(&Vector::from_vec(vec![1.0, 50.0, 50.0, 50.0, 700.0, 700.0]));
+    let policy = LqrPolicy::about(
+        &model,
+        &Vector::zeros(nx),
+        &Vector::zeros(nu),
+        &q,
+        &(Matrix::identity(nu, nu) * 0.01),
+    )
+    .unwrap();
+    let cost = QuadraticCost::new(
+        Matrix::zeros(nx, nx),
+        Matrix::zeros(nu, nu),
+        Matrix::zeros(nx, nx),
+        Vector::zeros(nx),
+        Vector::zeros(nu),
+    )
+    .unwrap();
+    let domain = SearchDomain::new(&d, &[("cart_slider", -1.0, 1.0)]).unwrap();
+    let settings = Kle3Settings {
+        dt: 0.01,
+        horizon: 0.2,
+        samples: 20,
+        kl_weight: 10.0,
+        integrator: Integrator::Rk4,
+        ..Default::default()
+    };
+    let mut ctl = Kle3Controller::new(
+        Box::new(model),
+        Box::new(policy),
+        Box::new(cost),
+        domain,
+        &(Matrix::identity(1, 1) * 0.1),
+        &(Matrix::identity(nu, nu) * 20.0),
+        settings,
+    )
+    .unwrap();
+    let mut importance = |s: &[Vector], out: &mut [f64]| {
+        for (o, si) in out.iter_mut().zip(s) {
+            *o = (-(si[0] - 0.5).powi(2) * 4.0).exp();
+        }
+    };
+    let (mut x, mut next, mut u) = (
+        Vector::from_vec(vec![0.0, 0.02, -0.03, 0.0, 0.0, 0.0]),
+        Vector::zeros(nx),
+        Vector::zeros(nu),
+    );
+    let mut windows = 0;
+    for i in 0..200 {
+        if i == 50 {
+            COUNTING.with(|c| c.set(true));
+        }
+        let diag = ctl
+            .step(i as f64 * 0.01, &x, &mut importance, &mut u)
+            .unwrap();
+        windows += usize::from(diag.planned && diag.lambda > 0.0);
+        world.step(&x, &u, 0.01, &mut next);
+        std::mem::swap(&mut x, &mut next);
+    }
+    COUNTING.with(|c| c.set(false));
+    let n = ALLOCS.swap(0, Ordering::SeqCst);
+    assert!(windows > 0, "the controller explored");
+    assert!(
+        x.iter().all(|v| v.is_finite()) && x[1].abs() < 0.5,
+        "upright: {x}"
+    );
+    assert_eq!(
+        n, 0,
+        "{n} allocations in 150 cycles with the URDF planning model"
+    );
+}
