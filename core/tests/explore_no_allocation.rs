@@ -3,39 +3,11 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use common::{bimodal, controller, double_integrator_2d, TwoPendulums};
 use kle3_core::explore::Kle3Settings;
 use kle3_core::{Integrator, IntegratorWorkspace, Plant, Vector};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    /// Counting is on for the thread that runs the controller only: the test harness's own
-    /// threads may allocate at any time (once seen as one stray allocation under load).
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+include!("support/counting_allocator.rs");
 
 fn count_allocations<P: Plant + Clone + 'static>(plant: P, domain: &[&str]) -> usize {
     let settings = Kle3Settings {
@@ -55,14 +27,13 @@ fn count_allocations<P: Plant + Clone + 'static>(plant: P, domain: &[&str]) -> u
     );
     for i in 0..400 {
         if i == 100 {
-            COUNTING.with(|c| c.set(true));
+            start_counting();
         }
         ctl.step(i as f64 * 0.01, &x, &mut bimodal, &mut u).unwrap();
         Integrator::Rk4.step(&plant, &x, &u, 0.01, &mut ws, &mut next);
         std::mem::swap(&mut x, &mut next);
     }
-    COUNTING.with(|c| c.set(false));
-    ALLOCS.swap(0, Ordering::SeqCst)
+    stop_counting()
 }
 
 #[test]

@@ -2,38 +2,11 @@
 //! RNEA derivatives) allocates nothing per cycle after warm-up, like the linear and closed-form
 //! models of kle3-core's test; the URDF world's own steps do not allocate either.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use kle3_core::explore::{Kle3Controller, Kle3Settings, SearchDomain};
 use kle3_core::{Integrator, LqrPolicy, Matrix, Plant, QuadraticCost, Vector};
 use kle3_robots::{urdf_dir, RigidBodyPlant};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    /// Counting is on for this test's thread only (the harness's threads may allocate).
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+include!("../../core/tests/support/counting_allocator.rs");
 
 fn cart() -> RigidBodyPlant {
     let root = urdf_dir();
@@ -98,7 +71,7 @@ fn urdf_planning_model_cycles_do_not_allocate_after_warm_up() {
     let mut windows = 0;
     for i in 0..200 {
         if i == 50 {
-            COUNTING.with(|c| c.set(true));
+            start_counting();
         }
         let diag = ctl
             .step(i as f64 * 0.01, &x, &mut importance, &mut u)
@@ -107,8 +80,7 @@ fn urdf_planning_model_cycles_do_not_allocate_after_warm_up() {
         world.step(&x, &u, 0.01, &mut next);
         std::mem::swap(&mut x, &mut next);
     }
-    COUNTING.with(|c| c.set(false));
-    let n = ALLOCS.swap(0, Ordering::SeqCst);
+    let n = stop_counting();
     assert!(windows > 0, "the controller explored");
     assert!(
         x.iter().all(|v| v.is_finite()) && x[1].abs() < 0.5,
