@@ -85,6 +85,14 @@ pub fn exp_sum_into(xs: &[f64], shift: f64, out: &mut [f64]) -> f64 {
     sum(out)
 }
 
+/// `xs[i] = e^{xs[i]}` in place (dispatched like [`exp_sum_into`]).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
+pub fn exp_in_place(xs: &mut [f64]) {
+    for x in xs.iter_mut() {
+        *x = exp_with::<{ fused!() }>(*x);
+    }
+}
+
 /// `out[i] = scale · e^{out[i]}` in place (dispatched like [`exp_sum_into`]).
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
 pub fn scaled_exp_in_place(out: &mut [f64], scale: f64) {

@@ -212,3 +212,19 @@ fn coverage_gradient_matches_central_differences() {
         );
     }
 }
+
+#[test]
+fn kl_from_leaves_the_cache_that_the_gradient_reads_untouched() {
+    // kl_from evaluates other points; the gradient still belongs to the last full kl.
+    for (i, c) in CASES.iter().enumerate() {
+        let (mut cov, _, _, v) = setup(c, 41 + i as u64);
+        cov.kl(&v);
+        let mut before = vec![Vector::zeros(c.d); c.points];
+        cov.gradient(&v, &mut before);
+        let w: Vec<Vector> = v.iter().map(|x| x.add_scalar(0.1)).collect();
+        cov.kl_from(&w, 1.min(c.points));
+        let mut after = vec![Vector::zeros(c.d); c.points];
+        cov.gradient(&v, &mut after);
+        assert_eq!(before, after, "case {i}");
+    }
+}

@@ -15,7 +15,7 @@
 //! exact and never −∞.
 
 use crate::explore::domain::SearchDomain;
-use crate::fast_exp::{exp, exp_sum, exp_sum_into, ln_in_place, sum};
+use crate::fast_exp::{exp, exp_in_place, exp_sum, exp_sum_into, ln_in_place, sum};
 use crate::linalg::{check_pd, check_shape, Matrix, MatrixError, Vector};
 use crate::splitmix::SplitMix64;
 
@@ -53,17 +53,19 @@ pub struct Coverage {
     /// ln Σ_memory e^{e_jm}, per sample (−∞ without memory), and the unshifted sum itself.
     ln_mem: Vec<f64>,
     mem_sum: Vec<f64>,
-    /// Whitened predicted points (rows, H×d) and squared norms.
+    /// Whitened predicted points of the last full evaluation (rows, H×d) and squared norms.
     v_w: Matrix,
     v_sq: Vec<f64>,
-    /// Packed column-major blocks, one column per sample: the memory's e_jm and their exps
-    /// (mem_len × N), the last full evaluation's e_jk (points × N), and a partial evaluation's
-    /// e_jk and exps (changed points × N).
-    e_mem: Vec<f64>,
+    /// The same for a partial evaluation's changed points (rows `from..`).
+    v_w_part: Matrix,
+    v_sq_part: Vec<f64>,
+    /// Packed column-major blocks of kernel terms e^{e_jk}, one column per sample: the memory's
+    /// (mem_len × N) and a partial evaluation's (changed points × N). Each is formed in place:
+    /// exponents first, then their exps in one pass.
     t_mem: Vec<f64>,
-    e_nom: Vec<f64>,
-    e_part: Vec<f64>,
     t_part: Vec<f64>,
+    /// One column of exponents, recomputed for a sample that needs the shifted sum.
+    e_col: Vec<f64>,
     /// Cache of the last full evaluation: reference r_j (0 unless the sample needed the shift),
     /// E_kj = e^{e_jk − r_j} (packed points × N), acc_j = Σ_k E_kj + e^{ln_mem_j − r_j},
     /// ln Q_j, q_j.
@@ -93,6 +95,26 @@ pub struct Coverage {
 /// (< e^{−708}) are then at most 1e-100 of the sum, and nothing is lost.
 const TINY: f64 = 1e-200;
 
+/// L⁻¹v (d values, L⁻¹ lower triangular, or its diagonal alone) into `put(i, ·)`; returns ‖L⁻¹v‖².
+fn whiten(
+    d: usize,
+    l_inv: &Matrix,
+    l_inv_diag: Option<&Vector>,
+    v: &Vector,
+    mut put: impl FnMut(usize, f64),
+) -> f64 {
+    let mut sq = 0.0;
+    for i in 0..d {
+        let s = match l_inv_diag {
+            Some(diag) => diag[i] * v[i],
+            None => (0..=i).map(|j| l_inv[(i, j)] * v[j]).sum(),
+        };
+        put(i, s);
+        sq += s * s;
+    }
+    sq
+}
+
 /// max(floor, max xs).
 #[inline]
 fn max_of(xs: &[f64], floor: f64) -> f64 {
@@ -112,16 +134,35 @@ fn exact_lse(a: f64, parts: [&[f64]; 2]) -> f64 {
     m + s.ln()
 }
 
-/// The exps of a packed block (one pass) and each column's sum (columns of `rows` values).
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
-fn exp_columns(e: &[f64], rows: usize, terms: &mut [f64], sums: &mut [f64]) {
+/// The exps of a packed block of exponents in place (one pass) and each column's sum (columns
+/// of `rows` values).
+fn exp_columns_in_place(block: &mut [f64], rows: usize, sums: &mut [f64]) {
     if rows == 0 {
         sums.fill(0.0);
         return;
     }
-    exp_sum_into(e, 0.0, terms);
-    for (s, col) in sums.iter_mut().zip(terms.chunks_exact(rows)) {
+    exp_in_place(block);
+    column_sums(block, rows, sums);
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
+fn column_sums(block: &[f64], rows: usize, sums: &mut [f64]) {
+    for (s, col) in sums.iter_mut().zip(block.chunks_exact(rows)) {
         *s = sum(col);
+    }
+}
+
+/// e_jk = −½‖s̃_j − w̃_k‖² for points w̃_k = rows `from..from + out.len()` of `w`, straight from
+/// the differences — for the rare sample whose sum needs the shift.
+fn exponent_column(s: &[f64], w: &Matrix, from: usize, out: &mut [f64]) {
+    let (ws, stride) = (w.as_slice(), w.nrows());
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut acc = 0.0;
+        for (i, si) in s.iter().enumerate() {
+            let d = si - ws[i * stride + from + k];
+            acc += d * d;
+        }
+        *o = -0.5 * acc;
     }
 }
 
@@ -257,11 +298,11 @@ impl Coverage {
             mem_sum: vec![0.0; n],
             v_w: Matrix::zeros(max_points, d),
             v_sq: vec![0.0; max_points],
-            e_mem: vec![0.0; memory * n],
+            v_w_part: Matrix::zeros(max_points, d),
+            v_sq_part: vec![0.0; max_points],
             t_mem: vec![0.0; memory * n],
-            e_nom: vec![0.0; max_points * n],
-            e_part: vec![0.0; max_points * n],
             t_part: vec![0.0; max_points * n],
+            e_col: vec![0.0; memory.max(max_points)],
             r: vec![0.0; n],
             big_e: vec![0.0; max_points * n],
             acc: vec![0.0; n],
@@ -305,28 +346,8 @@ impl Coverage {
     }
 
     /// L⁻¹v into `out[i] = put(i)`; returns ‖L⁻¹v‖².
-    fn whiten(&self, v: &Vector, mut put: impl FnMut(usize, f64)) -> f64 {
-        let mut sq = 0.0;
-        match &self.l_inv_diag {
-            Some(diag) => {
-                for i in 0..self.d {
-                    let s = diag[i] * v[i];
-                    put(i, s);
-                    sq += s * s;
-                }
-            }
-            None => {
-                for i in 0..self.d {
-                    let mut s = 0.0;
-                    for j in 0..=i {
-                        s += self.l_inv[(i, j)] * v[j];
-                    }
-                    put(i, s);
-                    sq += s * s;
-                }
-            }
-        }
-        sq
+    fn whiten(&self, v: &Vector, put: impl FnMut(usize, f64)) -> f64 {
+        whiten(self.d, &self.l_inv, self.l_inv_diag.as_ref(), v, put)
     }
 
     /// Draws N new uniform samples in the domain box.
@@ -394,7 +415,7 @@ impl Coverage {
             self.mem_sum.fill(0.0);
             return;
         }
-        let n = self.samples.len();
+        let (n, d) = (self.samples.len(), self.d);
         exponents(
             &self.m_w,
             0,
@@ -402,47 +423,41 @@ impl Coverage {
             &self.m_sq,
             &self.s_w,
             &self.s_sq,
-            &mut self.e_mem,
+            &mut self.t_mem,
         );
-        exp_columns(
-            &self.e_mem[..m * n],
-            m,
-            &mut self.t_mem[..m * n],
-            &mut self.mem_sum,
-        );
+        exp_columns_in_place(&mut self.t_mem[..m * n], m, &mut self.mem_sum);
         self.ln_mem.copy_from_slice(&self.mem_sum);
         ln_in_place(&mut self.ln_mem);
         for j in 0..n {
             if self.mem_sum[j] < TINY {
-                let col = &self.e_mem[j * m..(j + 1) * m];
-                self.ln_mem[j] = exact_lse(f64::NEG_INFINITY, [col, &[]]);
+                let e = &mut self.e_col[..m];
+                exponent_column(&self.s_w.as_slice()[j * d..(j + 1) * d], &self.m_w, 0, e);
+                self.ln_mem[j] = exact_lse(f64::NEG_INFINITY, [e, &[]]);
             }
         }
     }
 
-    /// Whitens predicted points `v[from..]` and forms their e_jk into `out` (packed
-    /// (len − from) × N).
+    /// Whitens predicted points `v[from..]` and forms their e_jk (packed (len − from) × N) in
+    /// `big_e` (a full evaluation, from = 0) or `t_part` (a partial one).
     fn kernels(&mut self, v: &[Vector], from: usize, partial: bool) {
         let kp = v.len();
-        for k in from..kp {
-            let mut vw = std::mem::take(&mut self.v_w);
-            self.v_sq[k] = self.whiten(&v[k], |i, s| vw[(k, i)] = s);
-            self.v_w = vw;
-        }
-        let out = if partial {
-            &mut self.e_part
+        let (w, w_sq, out) = if partial {
+            (&mut self.v_w_part, &mut self.v_sq_part, &mut self.t_part)
         } else {
-            &mut self.e_nom
+            (&mut self.v_w, &mut self.v_sq, &mut self.big_e)
         };
-        exponents(
-            &self.v_w,
-            from,
-            kp - from,
-            &self.v_sq,
-            &self.s_w,
-            &self.s_sq,
-            out,
-        );
+        for k in from..kp {
+            let mut vw = std::mem::take(w);
+            w_sq[k] = whiten(
+                self.d,
+                &self.l_inv,
+                self.l_inv_diag.as_ref(),
+                &v[k],
+                |i, s| vw[(k, i)] = s,
+            );
+            *w = vw;
+        }
+        exponents(w, from, kp - from, w_sq, &self.s_w, &self.s_sq, out);
     }
 
     fn divergence(&self, ln_q_raw: &[f64]) -> (f64, f64) {
@@ -458,22 +473,15 @@ impl Coverage {
     /// at construction); caches what [`Self::gradient`] and [`Self::kl_from`] reuse.
     pub fn kl(&mut self, v: &[Vector]) -> f64 {
         self.kernels(v, 0, false);
-        let (kp, n) = (v.len(), self.samples.len());
-        exp_columns(
-            &self.e_nom[..kp * n],
-            kp,
-            &mut self.big_e[..kp * n],
-            &mut self.acc,
-        );
+        let (kp, n, d) = (v.len(), self.samples.len(), self.d);
+        exp_columns_in_place(&mut self.big_e[..kp * n], kp, &mut self.acc);
         for j in 0..n {
             self.acc[j] += self.mem_sum[j];
             self.r[j] = 0.0;
             if self.acc[j] < TINY {
                 // Shifted by the largest exponent, so the largest term is 1.
-                let (e, big) = (
-                    &self.e_nom[j * kp..(j + 1) * kp],
-                    &mut self.big_e[j * kp..(j + 1) * kp],
-                );
+                let (e, big) = (&mut self.e_col[..kp], &mut self.big_e[j * kp..(j + 1) * kp]);
+                exponent_column(&self.s_w.as_slice()[j * d..(j + 1) * d], &self.v_w, 0, e);
                 let r = max_of(e, self.ln_mem[j]);
                 self.acc[j] = exp(self.ln_mem[j] - r) + exp_sum_into(e, r, big);
                 self.r[j] = r;
@@ -500,14 +508,9 @@ impl Coverage {
             "kl_from needs the point count of the cached kl"
         );
         self.kernels(v, from, true);
-        let (kp, n) = (v.len(), self.samples.len());
+        let (kp, n, d) = (v.len(), self.samples.len(), self.d);
         let rows = kp - from;
-        exp_columns(
-            &self.e_part[..rows * n],
-            rows,
-            &mut self.t_part[..rows * n],
-            &mut self.scratch,
-        );
+        exp_columns_in_place(&mut self.t_part[..rows * n], rows, &mut self.scratch);
         for j in 0..n {
             // The unchanged prefix from the cache, the rest fresh.
             let total = if self.r[j] == 0.0 {
@@ -520,8 +523,11 @@ impl Coverage {
         ln_in_place(&mut self.scratch);
         for j in 0..n {
             if self.scratch[j] < TINY.ln() {
-                let prefix = &self.e_nom[j * kp..j * kp + from];
-                let fresh = &self.e_part[j * rows..(j + 1) * rows];
+                // The unchanged points from the full evaluation's, the rest from this one's.
+                let s = &self.s_w.as_slice()[j * d..(j + 1) * d];
+                let (prefix, fresh) = self.e_col[..kp].split_at_mut(from);
+                exponent_column(s, &self.v_w, 0, prefix);
+                exponent_column(s, &self.v_w_part, from, fresh);
                 self.scratch[j] = exact_lse(self.ln_mem[j], [prefix, fresh]);
             }
         }
