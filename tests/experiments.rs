@@ -391,8 +391,8 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
     // fraction of the rail are better with KL-E3 than with LQR alone and than with LQR plus
     // noise of the same mean control effort; the links stay upright; V's rise in each window
     // stays within the certified βλ. βλ is certified on the planning model (the linearisation at
-    // upright); the world is the nonlinear URDF pendulum (links up to 0.074 rad), on which the
-    // rise may exceed βλ by the model error: over 10 seeds of the full run by at most 2.8e-4 (V
+    // upright); the world is the nonlinear URDF pendulum (links up to 0.070 rad), on which the
+    // rise may exceed βλ by the model error: over 10 seeds of the full run by at most 2.5e-4 (V
     // units) while the largest βλ is ≈ 89 — asserted here as ≤ 1e-3 of the trial's largest βλ.
     // (On the model itself the bound is exact: tests/explore_lyapunov.rs.)
     let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
@@ -417,8 +417,8 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
                 b.summary["rmse"].as_f64().unwrap(),
             );
             eprintln!("trial {k} vs {label}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
-            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.004–0.12 (8 of 10 < 0.012) vs
-            // ≈ 0.17; seeds 0 and 1 (these two): 0.008 and 0.005.
+            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.004–0.031 vs ≈ 0.17; seeds 0
+            // and 1 (these two): 0.020 and 0.007.
             assert!(ce > 0.95 && ce > cb + 0.2, "coverage {ce} vs {label} {cb}");
             // Asserted with a margin: a CPU without FMA rounds the kernels differently and the
             // closed loop amplifies it into other runs (the AVX2 and AVX-512 kernels perform the
