@@ -355,16 +355,30 @@ impl Coverage {
         self.rng.fill_unit(&mut self.unit);
         let d = self.d;
         let (lo, hi) = (domain.lower().as_slice(), domain.upper().as_slice());
-        for (j, u) in self.unit.chunks_exact(d).enumerate() {
+        let s_w = self.s_w.as_mut_slice();
+        for (j, (u, col)) in self
+            .unit
+            .chunks_exact(d)
+            .zip(s_w.chunks_exact_mut(d))
+            .enumerate()
+        {
             let s = self.samples[j].as_mut_slice();
             for (((si, ui), l), h) in s.iter_mut().zip(u).zip(lo).zip(hi) {
                 *si = l + (h - l) * ui;
             }
-            let mut col = std::mem::take(&mut self.s_w);
-            self.s_sq[j] = self.whiten(&self.samples[j], |i, s| col[(i, j)] = s);
-            self.s_w = col;
+            // Column j of S̃ is the whitened sample.
+            self.s_sq[j] = whiten(
+                d,
+                &self.l_inv,
+                self.l_inv_diag.as_ref(),
+                &self.samples[j],
+                |i, v| col[i] = v,
+            );
         }
-        self.s_w.transpose_to(&mut self.s_wt);
+        if d > DIRECT_DIMS {
+            // S̃ᵀ for the gradient's matrix product (the direct path reads S̃ itself).
+            self.s_w.transpose_to(&mut self.s_wt);
+        }
     }
 
     /// Sets p from unnormalised importance p̃ ≥ 0 (one per sample):
