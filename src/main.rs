@@ -169,18 +169,11 @@ fn main() -> ExitCode {
                 .and_then(|exp| exp.bench_cycles(cycles.max(1)).map_err(|e| e.to_string()));
             match r {
                 Ok(t) => {
-                    let (med, p90) = (t[t.len() / 2], t[(t.len() * 9 / 10).min(t.len() - 1)]);
+                    let name = config.display().to_string();
                     if json {
-                        out!(
-                            "{}",
-                            serde_json::json!({"config": config.display().to_string(), "cycles": t.len(), "median_us": med, "p90_us": p90})
-                        );
+                        out!("{}", t.json(&name));
                     } else {
-                        out!(
-                            "{}: {} planning cycles, median {med:.1} µs, p90 {p90:.1} µs",
-                            config.display(),
-                            t.len()
-                        );
+                        out!("{}", t.line(&name));
                     }
                     ExitCode::SUCCESS
                 }

@@ -325,7 +325,7 @@ fn cli_run_validate_and_list() {
 }
 
 #[test]
-fn bench_reports_median_and_p90() {
+fn bench_reports_median_p90_and_the_real_time_factor() {
     let out = Command::new(env!("CARGO_BIN_EXE_kle3"))
         .args(["bench"])
         .arg(root().join("examples/point_coverage.toml"))
@@ -339,10 +339,16 @@ fn bench_reports_median_and_p90() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cycles"], 50);
-    assert!(
-        v["median_us"].as_f64().unwrap() > 0.0
-            && v["p90_us"].as_f64().unwrap() >= v["median_us"].as_f64().unwrap()
+    let (med, p90) = (
+        v["median_us"].as_f64().unwrap(),
+        v["p90_us"].as_f64().unwrap(),
     );
+    assert!(med > 0.0 && p90 >= med);
+    // point_coverage.toml: dt = 0.02 s, T = 0.6 s.
+    assert_eq!(v["control_period_us"].as_f64().unwrap(), 20_000.0);
+    assert_eq!(v["horizon_steps"], 30);
+    let factor = v["realtime_factor"].as_f64().unwrap();
+    assert!((factor - 20_000.0 / med).abs() < 1e-9 * factor);
 }
 
 #[test]
