@@ -105,8 +105,8 @@ impl<T: RealField + Copy> Xform<T> {
     }
     /// Xᵀ I X (B → A) for a symmetric spatial inertia I (6×6, rigid or articulated) — the
     /// inertia of the B body expressed in A coordinates — without forming X (Featherstone §2.13):
-    /// with I' = blkdiag(Eᵀ, Eᵀ) I blkdiag(E, E) = [[A, B], [Bᵀ, C]] and D = B + [r]×C,
-    /// Xᵀ I X = [[A + [r]×Bᵀ − D[r]×, D], [Dᵀ, C]]. About 250 multiply-adds instead of the 432 of
+    /// with I' = blkdiag(Eᵀ, Eᵀ) I blkdiag(E, E) = [[A, B], [Bᵀ, C]] and D = B + \[r\]×C,
+    /// Xᵀ I X = [[A + \[r\]×Bᵀ − D\[r\]×, D], [Dᵀ, C]]. About 250 multiply-adds instead of the 432 of
     /// two 6×6 products.
     pub fn tr_inertia(&self, i: &Matrix6<T>) -> Matrix6<T> {
         let e = &self.e;
