@@ -456,6 +456,7 @@ impl Kle3Controller {
             steps,
             delta,
             hold: self.settings.window_control == WindowControl::Hold,
+            beta_cap: None,
         };
         self.trial.simulate(
             &self.p,
@@ -649,6 +650,7 @@ impl Kle3Controller {
                 steps,
                 delta: &self.delta,
                 hold,
+                beta_cap: self.settings.beta_max,
             };
             let j = self.trial.simulate(
                 &self.p,
@@ -778,5 +780,118 @@ impl Kle3Controller {
             return Mode::Equilibrium;
         }
         Mode::Exploring
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::diag;
+    use crate::{Bounds, Dims, LinearPlant, LqrPolicy, QuadraticCost};
+
+    /// A planar double integrator under LQR with a β_max, its memory filled, one cycle begun.
+    fn controller() -> (Kle3Controller, Vector) {
+        let mut a = Matrix::zeros(4, 4);
+        a[(0, 2)] = 1.0;
+        a[(1, 3)] = 1.0;
+        let b = Matrix::from_row_slice(4, 2, &[0., 0., 0., 0., 1., 0., 0., 1.]);
+        let plant = LinearPlant::new(a, b)
+            .unwrap()
+            .with_dims(Dims::named(["px", "py", "vx", "vy"], ["ax", "ay"]))
+            .unwrap()
+            .with_bounds(Bounds::symmetric(2, 4.0).unwrap())
+            .unwrap();
+        let (x0, u0) = (Vector::zeros(4), Vector::zeros(2));
+        let policy = LqrPolicy::about(
+            &plant,
+            &x0,
+            &u0,
+            &Matrix::identity(4, 4),
+            &Matrix::identity(2, 2),
+        )
+        .unwrap();
+        let cost = QuadraticCost::new(
+            Matrix::identity(4, 4) * 0.1,
+            Matrix::zeros(2, 2),
+            Matrix::zeros(4, 4),
+            x0.clone(),
+            u0.clone(),
+        )
+        .unwrap();
+        let domain =
+            SearchDomain::new(plant.dims(), &[("px", -1.0, 1.0), ("py", -1.0, 1.0)]).unwrap();
+        let settings = Kle3Settings {
+            dt: 0.02,
+            horizon: 0.5,
+            kl_weight: 20.0,
+            beta_max: Some(1.0),
+            ..Default::default()
+        };
+        let mut ctl = Kle3Controller::new(
+            Box::new(plant),
+            Box::new(policy),
+            Box::new(cost),
+            domain,
+            &diag(&[0.02, 0.02]),
+            &diag(&[0.05, 0.05]),
+            settings,
+        )
+        .unwrap();
+        let x = Vector::from_vec(vec![0.1, -0.2, 0.3, 0.0]);
+        for i in 0..20 {
+            ctl.remember(&(&x * (i as f64 / 20.0)), &u0);
+        }
+        let mut imp = |s: &[Vector], out: &mut [f64]| {
+            for (o, si) in out.iter_mut().zip(s) {
+                *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+            }
+        };
+        ctl.begin_cycle(&mut imp).unwrap();
+        (ctl, x)
+    }
+
+    #[test]
+    fn a_trial_cut_short_by_beta_max_is_rejected_exactly_when_the_full_one_would_be() {
+        let (mut ctl, x) = controller();
+        let w = ctl.kl_weight();
+        ctl.objective(&x);
+        let delta = Vector::from_vec(vec![3.0, -2.0]);
+        let mut tried = (0, 0);
+        for (start, steps) in [(0, 1), (0, 5), (3, 10), (7, 18)] {
+            let trial = |ctl: &mut Kle3Controller, cap: Option<f64>| {
+                let window = TrialWindow {
+                    start,
+                    steps,
+                    delta: &delta,
+                    hold: true,
+                    beta_cap: cap,
+                };
+                let j = ctl.trial.simulate(
+                    &ctl.p,
+                    &mut ctl.coverage,
+                    w,
+                    &x,
+                    Some(window),
+                    Some(&ctl.nom),
+                );
+                (j, ctl.trial.beta)
+            };
+            let (j_full, beta) = trial(&mut ctl, None);
+            assert!(
+                j_full.is_finite() && beta.is_finite(),
+                "J {j_full}, β {beta}"
+            );
+            // A cap below β: cut short, J = +∞, so the line search's test fails as it would
+            // have on β; a cap at or above β: the same J to the last bit.
+            if beta > 0.0 {
+                let (j_cut, _) = trial(&mut ctl, Some(0.5 * beta));
+                assert_eq!(j_cut, f64::INFINITY, "window {start}+{steps}: β {beta}");
+                tried.0 += 1;
+            }
+            let (j_kept, b_kept) = trial(&mut ctl, Some(beta));
+            assert_eq!((j_kept, b_kept), (j_full, beta), "window {start}+{steps}");
+            tried.1 += 1;
+        }
+        assert!(tried.0 >= 2 && tried.1 == 4, "{tried:?}");
     }
 }

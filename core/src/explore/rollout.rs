@@ -140,6 +140,9 @@ pub(crate) struct TrialWindow<'a> {
     pub steps: usize,
     pub delta: &'a Vector,
     pub hold: bool,
+    /// β_max: a window step whose rate exceeds it ends the rollout at once with J = +∞ (the
+    /// line search rejects such a window whatever its J, so the rest need not be simulated).
+    pub beta_cap: Option<f64>,
 }
 
 /// One simulated trajectory and what the adjoint needs of it. Preallocated.
@@ -202,6 +205,7 @@ impl Traj {
         let dt = p.dt;
         self.beta = f64::NEG_INFINITY;
         let lyap = p.policy.lyapunov();
+        let beta_cap = window.and_then(|w| w.beta_cap);
         let first = match (window, prefix) {
             (Some(w), Some(nom)) => {
                 for k in 0..=w.start {
@@ -274,6 +278,10 @@ impl Traj {
                     }
                     let rate = v.difference(next, &self.x_mu) / dt;
                     self.beta = self.beta.max(rate);
+                    if beta_cap.is_some_and(|cap| rate > cap) {
+                        self.kl = f64::NAN;
+                        return f64::INFINITY;
+                    }
                 }
             }
         }
