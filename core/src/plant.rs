@@ -207,6 +207,22 @@ pub trait Plant: Send + Sync {
         central_difference_jacobians(self, x, u, fx, fu);
     }
 
+    /// [`Plant::jacobians`] at (x, u) when ẋ = f(x, u) (length nx) is already known — the
+    /// planner's adjoint has it from the rollout's integrator stages. The default ignores
+    /// `xdot`; a plant whose Jacobians need f itself (a rigid body's q̈ for the RNEA
+    /// derivatives) may use it instead of evaluating f again.
+    fn jacobians_with_derivative(
+        &self,
+        x: &Vector,
+        u: &Vector,
+        xdot: &Vector,
+        fx: &mut Matrix,
+        fu: &mut Matrix,
+    ) {
+        let _ = xdot;
+        self.jacobians(x, u, fx, fu);
+    }
+
     /// True when f_x and f_u do not depend on (x, u) (linear plants): callers may then evaluate
     /// [`Plant::jacobians`] once and reuse them.
     fn has_constant_jacobians(&self) -> bool {

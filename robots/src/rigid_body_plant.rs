@@ -290,11 +290,41 @@ impl Plant for RigidBodyPlant {
     /// ([`rnea_derivatives`]) without contacts, and by dual numbers (one RNEA pass per direction)
     /// with them, the contact forces being differentiated along.
     fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
-        let n = self.model.nq();
-        let (q, v) = (&x.as_slice()[..n], &x.as_slice()[n..]);
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let s = &mut *guard;
         self.dynamics(x, u, &mut s.xdot);
+        self.jacobians_at(x, None, s, fx, fu);
+    }
+
+    /// As [`Plant::jacobians`], with q̈ taken from the given ẋ = f(x, u) instead of one more ABA.
+    fn jacobians_with_derivative(
+        &self,
+        x: &Vector,
+        _u: &Vector,
+        xdot: &Vector,
+        fx: &mut Matrix,
+        fu: &mut Matrix,
+    ) {
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        self.jacobians_at(x, Some(xdot), &mut guard, fx, fu);
+    }
+}
+
+impl RigidBodyPlant {
+    /// The Jacobians at x with ẋ = `xdot`, or the one already in `s.xdot` when `None`.
+    fn jacobians_at(
+        &self,
+        x: &Vector,
+        xdot: Option<&Vector>,
+        s: &mut JacobianScratch,
+        fx: &mut Matrix,
+        fu: &mut Matrix,
+    ) {
+        let n = self.model.nq();
+        let (q, v) = (&x.as_slice()[..n], &x.as_slice()[n..]);
+        if let Some(xd) = xdot {
+            s.xdot.copy_from(xd);
+        }
         let qdd = &s.xdot.as_slice()[n..];
         let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
         crba(&self.model, &mut d, q);

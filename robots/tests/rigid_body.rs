@@ -210,6 +210,16 @@ fn plant_jacobians_are_exact_against_central_differences() {
             (&fu - &fu2).amax() < 1e-7 * fu2.amax().max(1.0),
             "n = {n}: f_u"
         );
+        // Given ẋ = f(x, u) (as the planner's adjoint passes it), the same Jacobians exactly.
+        let mut xdot = Vector::zeros(2 * n);
+        plant.dynamics(&x, &u, &mut xdot);
+        let (mut fx3, mut fu3) = (Matrix::zeros(2 * n, 2 * n), Matrix::zeros(2 * n, act.len()));
+        plant.jacobians_with_derivative(&x, &u, &xdot, &mut fx3, &mut fu3);
+        assert_eq!(
+            (&fx3, &fu3),
+            (&fx, &fu),
+            "n = {n}: with the derivative given"
+        );
     }
 }
 

@@ -61,10 +61,12 @@ impl Adjoint {
         }
     }
 
-    /// f_x, f_u at (x, u) into `fx`, `fu` (already there for a constant-Jacobian model).
-    fn jac(&mut self, p: &Problem, x: &Vector, u: &Vector) {
+    /// f_x, f_u at (x, u), where f(x, u) = `xdot` (from the rollout), into `fx`, `fu` (already
+    /// there for a constant-Jacobian model).
+    fn jac(&mut self, p: &Problem, x: &Vector, u: &Vector, xdot: &Vector) {
         if p.constant_jacobians.is_none() {
-            p.model.jacobians(x, u, &mut self.fx, &mut self.fu);
+            p.model
+                .jacobians_with_derivative(x, u, xdot, &mut self.fx, &mut self.fu);
         }
     }
 
@@ -130,20 +132,22 @@ impl Adjoint {
                         *kb *= c;
                     }
                     // Stage i at y_i: ȳ = f_xᵀ k̄_i, ū += f_uᵀ k̄_i, x̄ += ȳ, k̄_{i−1} += c ȳ.
+                    let kd = &t.kd[k];
                     for (stage, y, c) in [(3usize, y4, dt), (2, y3, 0.5 * dt), (1, y2, 0.5 * dt)] {
-                        self.jac(p, y, u);
+                        // f(y_{stage+1}, u) = k_{stage+1}.
+                        self.jac(p, y, u, &kd[stage]);
                         self.ybar.gemv_tr(1.0, &self.fx, &self.kb[stage], 0.0);
                         self.ubar.gemv_tr(1.0, &self.fu, &self.kb[stage], 1.0);
                         self.xbar += &self.ybar;
                         self.kb[stage - 1].axpy(c, &self.ybar, 1.0);
                     }
                     // Stage 1 at (x, u); its f_u is h(x) for g_k below.
-                    self.jac(p, x, u);
+                    self.jac(p, x, u, &kd[0]);
                     self.xbar.gemv_tr(1.0, &self.fx, &self.kb[0], 1.0);
                     self.ubar.gemv_tr(1.0, &self.fu, &self.kb[0], 1.0);
                 }
                 _ => {
-                    self.jac(p, x, u);
+                    self.jac(p, x, u, &t.kd[k][0]);
                     self.xbar.gemv_tr(dt, &self.fx, &w, 1.0);
                     self.ubar.gemv_tr(dt, &self.fu, &w, 0.0);
                 }

@@ -157,6 +157,9 @@ pub(crate) struct Traj {
     pub vs: Vec<Vector>,
     /// RK4 stage states y₂, y₃, y₄ per step.
     pub stages: Vec<[Vector; 3]>,
+    /// Stage derivatives k₁..k₄ = f(x, u), f(y₂, u), f(y₃, u), f(y₄, u) per step (k₁ only for
+    /// Euler; unused for a linear model), which the adjoint's Jacobians reuse.
+    pub kd: Vec<[Vector; 4]>,
     /// cum[k] = Σ_{k'<k} ℓ(x_k', μ(x_k'))·dt.
     cum: Vec<f64>,
     /// β: largest [V(Φ(x, u)) − V(Φ(x, μ))]/dt over the window steps (−∞ without a window).
@@ -179,6 +182,7 @@ impl Traj {
             mus: vec![Vector::zeros(nu); h + 1],
             vs: vec![Vector::zeros(d); h],
             stages: vec![[z(), z(), z()]; h],
+            kd: vec![[z(), z(), z(), z()]; h],
             cum: vec![0.0; h + 1],
             beta: f64::NEG_INFINITY,
             kl: 0.0,
@@ -249,7 +253,7 @@ impl Traj {
                 p.domain.project(x, &self.mus[k], &mut self.vs[k - 1]);
             }
             self.cum[k + 1] = self.cum[k] + dt * p.cost.running(x, &self.mus[k]);
-            p.advance(x, u, next, &mut self.k, &mut self.stages[k]);
+            p.advance(x, u, next, &mut self.kd[k], &mut self.stages[k]);
             // β: the largest rate of the extra rise of V caused by u instead of μ over a window
             // step, [V(Φ(x, u)) − V(Φ(x, μ(x)))]/dt — the discrete form of the paper's
             // sup V_x h (u − μ) (Theorem 1), to which it tends as dt → 0. Summed over the window
