@@ -6,12 +6,13 @@
 //!   e_jk = −½ ‖s̃_j − ṽ_k‖²,  ln Q_j = LSE_k e_jk (over remembered and predicted points),
 //!   ln q_j = ln Q_j − LSE_l ln Q_l,  D = Σ_j p_j (ln p_j − ln q_j),
 //!   ∂D/∂v_k = −L⁻ᵀ Σ_j c_jk (s̃_j − ṽ_k),  c_jk = (p_j − q_j) e^{e_jk − ln Q_j}
-//! (the 1/K of the time average cancels in the normalisation). Distances come from one matrix
-//! product (‖s̃‖² + ‖ṽ‖² − 2 s̃·ṽ), kernels from [`crate::fast_exp`] in one pass over the whole
+//! (the 1/K of the time average cancels in the normalisation). Distances come straight from the
+//! differences for domains of up to 8 dimensions, else from one matrix product
+//! (‖s̃‖² + ‖ṽ‖² − 2 s̃·ṽ); kernels from [`crate::fast_exp`] in one pass over the whole
 //! points × samples block (short per-sample columns would waste most of each vector).
 //! Since e_jk ≤ 0, Σ_k e^{e_jk} cannot overflow; the sums are taken unshifted, and a sample whose
 //! sum falls below 1e-200 (every kernel vanishingly small or underflowed: the sample is more
-//! than ~26 σ from every point) gets the exact max-shifted log-sum-exp instead, so ln q stays
+//! than ~30 σ from every point) gets the exact max-shifted log-sum-exp instead, so ln q stays
 //! exact and never −∞.
 
 use crate::explore::domain::SearchDomain;
