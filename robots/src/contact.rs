@@ -13,7 +13,7 @@ use serde::Deserialize;
 
 use crate::data::Data;
 use crate::model::Model;
-use crate::spatial::{c, Xform};
+use crate::spatial::c;
 
 /// Ground-contact parameters (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -67,30 +67,32 @@ fn softplus<T: RealField + Copy>(x: T, w: T) -> T {
     }
 }
 
+/// 1/(1 + e^{−z}), evaluated so that nothing overflows: for z ≪ 0 (a point far above the
+/// ground) e^{−z} would be ∞ and, with dual numbers, its derivative ∞/∞ = NaN.
 fn logistic<T: RealField + Copy>(z: T) -> T {
-    T::one() / (T::one() + (-z).exp())
+    if z >= T::zero() {
+        T::one() / (T::one() + (-z).exp())
+    } else {
+        let e = z.exp();
+        e / (T::one() + e)
+    }
 }
 
-/// World placement and body-frame velocity of every body (needs `data.x_up` filled).
-fn world_kinematics<T: RealField + Copy>(
-    model: &Model,
-    data: &mut Data<T>,
-    qd: &[T],
-) -> Vec<Xform<T>> {
-    let mut world: Vec<Xform<T>> = Vec::with_capacity(model.nq());
+/// World placement (into `data.x_world`) and body-frame velocity of every body (needs
+/// `data.x_up` filled).
+fn world_kinematics<T: RealField + Copy>(model: &Model, data: &mut Data<T>, qd: &[T]) {
     for (i, b) in model.bodies.iter().enumerate() {
         let vj = data.s[i] * qd[i];
         let (x, vp) = match b.parent {
             Some(p) => (
-                data.x_up[i].compose(&world[p]),
+                data.x_up[i].compose(&data.x_world[p]),
                 data.x_up[i].motion(&data.v[p]),
             ),
             None => (data.x_up[i], Vector6::zeros()),
         };
         data.v[i] = vp + vj;
-        world.push(x);
+        data.x_world[i] = x;
     }
-    world
 }
 
 /// External forces (body coordinates) of the contact points at (q, q̇) into `f_ext`; `data.x_up`
@@ -109,7 +111,7 @@ pub fn contact_forces<T: RealField + Copy>(
     if points.is_empty() {
         return;
     }
-    let world = world_kinematics(model, data, qd);
+    world_kinematics(model, data, qd);
     let (k, b, mu, w, eps): (T, T, T, T, T) = (
         c(p.stiffness),
         c(p.damping),
@@ -118,7 +120,7 @@ pub fn contact_forces<T: RealField + Copy>(
         c(p.velocity_smoothing),
     );
     for cp in points {
-        let x = &world[cp.body];
+        let x = &data.x_world[cp.body];
         let r_b: Vector3<T> = cp.position.map(c);
         // Body → world: rotation Eᵀ, origin x.r.
         let pos = x.r + x.e.tr_mul(&r_b);

@@ -143,3 +143,34 @@ fn the_half_cheetah_settles_on_the_ground() {
     // rootz: the torso (0.7 m at q = 0) comes down until the feet carry it.
     assert!(x[1] < 0.0 && x[1] > -0.4, "torso height change {}", x[1]);
 }
+
+#[test]
+fn contact_jacobians_stay_finite_far_above_the_ground() {
+    // Regression: with the torso's contact spheres ~0.7 m up, the smooth contact switch
+    // 1/(1 + e^{d/w}) overflowed and its dual-number derivative was ∞/∞ = NaN.
+    let d = urdf_dir();
+    let plant = RigidBodyPlant::from_files(
+        &d.join("half_cheetah.urdf"),
+        Some(&d.join("half_cheetah.toml")),
+    )
+    .unwrap();
+    for height in [0.05, 0.5, 2.0] {
+        let mut x = Vector::from_fn(18, |i, _| 0.05 * (i as f64).sin());
+        x[1] = height;
+        let u = Vector::from_element(6, 0.1);
+        let (mut fx, mut fu) = (Matrix::zeros(18, 18), Matrix::zeros(18, 6));
+        let (mut fx2, mut fu2) = (fx.clone(), fu.clone());
+        plant.jacobians(&x, &u, &mut fx, &mut fu);
+        assert!(
+            fx.iter().chain(fu.iter()).all(|v| v.is_finite()),
+            "rootz = {height}: non-finite Jacobians"
+        );
+        central_difference_jacobians(&plant, &x, &u, &mut fx2, &mut fu2);
+        let scale = fx2.amax().max(1.0);
+        assert!(
+            (&fx - &fx2).amax() < 1e-6 * scale,
+            "rootz = {height}: f_x differs by {:e} (scale {scale:e})",
+            (&fx - &fx2).amax()
+        );
+    }
+}
