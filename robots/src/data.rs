@@ -39,6 +39,8 @@ pub struct Data<T: RealField + Copy> {
     pub out: DVector<T>,
     /// Mass matrix (CRBA), n×n.
     pub m: DMatrix<T>,
+    /// Body placements in the base frame (contact forces), base ← body.
+    pub x_world: Vec<Xform<T>>,
 }
 
 impl<T: RealField + Copy> Data<T> {
@@ -76,6 +78,7 @@ impl<T: RealField + Copy> Data<T> {
                 .collect(),
             out: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
+            x_world: vec![Xform::identity(); n],
         }
     }
 }

@@ -43,7 +43,8 @@ pub struct RigidBodyPlant {
     /// B (n×nu): τ = B u.
     b: Matrix,
     data: Mutex<Data<f64>>,
-    dual: Mutex<Data<Dual64>>,
+    /// Dual-number workspace and the seeded (q, q̇, q̈) and contact forces of the contact path.
+    dual: Mutex<(Data<Dual64>, DualScratch)>,
     /// Workspace of the analytical RNEA derivatives (contact-free models).
     deriv: Mutex<RneaDerivativesData>,
     contacts: Vec<ContactPoint>,
@@ -53,6 +54,15 @@ pub struct RigidBodyPlant {
     /// neither allocates after construction.
     scratch: Mutex<JacobianScratch>,
     contact_forces: Mutex<Vec<nalgebra::Vector6<f64>>>,
+}
+
+/// Seeded dual-number arguments of the contact path's RNEA derivatives (n each).
+#[derive(Debug)]
+struct DualScratch {
+    q: Vec<Dual64>,
+    v: Vec<Dual64>,
+    a: Vec<Dual64>,
+    fe: Vec<nalgebra::Vector6<Dual64>>,
 }
 
 /// Preallocated matrices of one Jacobian evaluation.
@@ -99,7 +109,15 @@ impl RigidBodyPlant {
         .expect("bounds checked by the config");
         Self {
             data: Mutex::new(Data::new(&model)),
-            dual: Mutex::new(Data::new(&model)),
+            dual: Mutex::new((
+                Data::new(&model),
+                DualScratch {
+                    q: vec![Dual64::from(0.0); n],
+                    v: vec![Dual64::from(0.0); n],
+                    a: vec![Dual64::from(0.0); n],
+                    fe: vec![nalgebra::Vector6::zeros(); n],
+                },
+            )),
             deriv: Mutex::new(RneaDerivativesData::new(&model)),
             contacts: Vec::new(),
             contact: ContactParams::default(),
@@ -173,27 +191,33 @@ impl RigidBodyPlant {
     /// direction), into `rhs` (n × 2n).
     fn dual_rnea_derivatives(&self, q: &[f64], v: &[f64], qdd: &[f64], rhs: &mut DMatrix<f64>) {
         let n = self.model.nq();
-        let mut dd = self.dual.lock().unwrap_or_else(|e| e.into_inner());
-        let mut qd: Vec<Dual64> = q.iter().map(|&x| Dual64::from(x)).collect();
-        let mut vd: Vec<Dual64> = v.iter().map(|&x| Dual64::from(x)).collect();
-        let ad: Vec<Dual64> = qdd.iter().map(|&x| Dual64::from(x)).collect();
-        let mut fe = vec![nalgebra::Vector6::<Dual64>::zeros(); n];
+        let mut guard = self.dual.lock().unwrap_or_else(|e| e.into_inner());
+        let (dd, ds) = &mut *guard;
+        for (d, &x) in ds.q.iter_mut().zip(q) {
+            *d = Dual64::from(x);
+        }
+        for (d, &x) in ds.v.iter_mut().zip(v) {
+            *d = Dual64::from(x);
+        }
+        for (d, &x) in ds.a.iter_mut().zip(qdd) {
+            *d = Dual64::from(x);
+        }
         for j in 0..2 * n {
             if j < n {
-                qd[j].eps = 1.0;
+                ds.q[j].eps = 1.0;
             } else {
-                vd[j - n].eps = 1.0;
+                ds.v[j - n].eps = 1.0;
             }
-            self.external(&mut dd, &qd, &vd, &mut fe);
-            let fe = (!self.contacts.is_empty()).then_some(&fe[..]);
-            rnea(&self.model, &mut dd, &qd, &vd, &ad, fe);
+            self.external(dd, &ds.q, &ds.v, &mut ds.fe);
+            let fe = (!self.contacts.is_empty()).then_some(&ds.fe[..]);
+            rnea(&self.model, dd, &ds.q, &ds.v, &ds.a, fe);
             for i in 0..n {
                 rhs[(i, j)] = -dd.out[i].eps;
             }
             if j < n {
-                qd[j].eps = 0.0;
+                ds.q[j].eps = 0.0;
             } else {
-                vd[j - n].eps = 0.0;
+                ds.v[j - n].eps = 0.0;
             }
         }
     }

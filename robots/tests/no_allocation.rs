@@ -91,3 +91,35 @@ fn urdf_planning_model_cycles_do_not_allocate_after_warm_up() {
         "{n} allocations in 150 cycles with the URDF planning model"
     );
 }
+
+#[test]
+fn contact_plant_dynamics_steps_and_jacobians_do_not_allocate() {
+    // The half-cheetah with its soft ground contacts: dynamics, substepped steps and the
+    // dual-number Jacobians of the contact path.
+    let root = urdf_dir();
+    let plant = RigidBodyPlant::from_files(
+        &root.join("half_cheetah.urdf"),
+        Some(&root.join("half_cheetah.toml")),
+    )
+    .unwrap();
+    assert!(!plant.contacts().is_empty());
+    let d = plant.dims().clone();
+    // Torso low enough that the back foot is in contact, moving and sliding (as in the contact
+    // Jacobian test).
+    let mut x = Vector::zeros(d.nx);
+    (x[1], x[2], x[5], x[9], x[10], x[11]) = (-0.15, 0.1, 0.3, 0.5, -0.2, 0.3);
+    let u = Vector::from_element(d.nu, 0.1);
+    let (mut xdot, mut next) = (Vector::zeros(d.nx), Vector::zeros(d.nx));
+    let (mut fx, mut fu) = (Matrix::zeros(d.nx, d.nx), Matrix::zeros(d.nx, d.nu));
+    plant.jacobians(&x, &u, &mut fx, &mut fu);
+    start_counting();
+    for _ in 0..5 {
+        plant.dynamics(&x, &u, &mut xdot);
+        plant.step(&x, &u, 0.01, &mut next);
+        plant.jacobians(&x, &u, &mut fx, &mut fu);
+        plant.jacobians_with_derivative(&x, &u, &xdot, &mut fx, &mut fu);
+    }
+    let n = stop_counting();
+    assert!(fx.iter().all(|v| v.is_finite()) && next.iter().all(|v| v.is_finite()));
+    assert_eq!(n, 0, "{n} allocations in 5 rounds of half-cheetah calls");
+}
