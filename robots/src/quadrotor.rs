@@ -319,7 +319,8 @@ impl Plant for Quadrotor {
     }
     fn dynamics(&self, x: &Vector, u: &Vector, xdot: &mut Vector) {
         let (rot, _p, w, v) = Self::split(x);
-        let wrench = &self.w * u;
+        let mut wrench = [0.0; 6];
+        kle3_core::small::gemv_acc(self.w.as_slice(), u.as_slice(), &mut wrench);
         let tau = Vector3::new(wrench[0], wrench[1], wrench[2]);
         let f = Vector3::new(wrench[3], wrench[4], wrench[5]);
         let rdot = rot * skew(&w);
@@ -375,18 +376,18 @@ impl Plant for Quadrotor {
                 fx[(19 + i, ridx(a, i))] += self.gravity[a];
             }
         }
-        fu.fill(0.0);
+        self.control_matrix(x, fu);
+    }
+    /// h = ∂f/∂u: [0; J⁻¹W_τ; W_f/m] per thruster, the same at every state.
+    fn control_matrix(&self, _x: &Vector, h: &mut Matrix) {
+        h.fill(0.0);
         for k in 0..self.w.ncols() {
             let t = self.j_inv * Vector3::new(self.w[(0, k)], self.w[(1, k)], self.w[(2, k)]);
             for i in 0..3 {
-                fu[(16 + i, k)] = t[i];
-                fu[(19 + i, k)] = self.w[(3 + i, k)] / self.mass;
+                h[(16 + i, k)] = t[i];
+                h[(19 + i, k)] = self.w[(3 + i, k)] / self.mass;
             }
         }
-    }
-    fn control_matrix(&self, x: &Vector, h: &mut Matrix) {
-        let mut fx = Matrix::zeros(22, 22);
-        self.jacobians(x, &Vector::zeros(self.w.ncols()), &mut fx, h);
     }
 }
 
@@ -397,9 +398,18 @@ pub fn minimal_error(
     r0: &Matrix3<f64>,
     jac: Option<&mut Matrix>,
 ) -> Vector {
+    let mut e = [0.0; 12];
+    error_into(x, p0, r0, &mut e);
+    if let Some(j) = jac {
+        j.copy_from(&error_jacobian(r0));
+    }
+    Vector::from_column_slice(&e)
+}
+
+/// e(x) (see [`minimal_error`]) into `e`, without allocating.
+fn error_into(x: &Vector, p0: &Vector3<f64>, r0: &Matrix3<f64>, e: &mut [f64; 12]) {
     let (rot, p, w, v) = Quadrotor::split(x);
     let s = r0.transpose() * rot - rot.transpose() * r0;
-    let mut e = Vector::zeros(12);
     for i in 0..3 {
         e[i] = p[i] - p0[i];
         e[6 + i] = w[i];
@@ -409,25 +419,27 @@ pub fn minimal_error(
     e[3] = 0.5 * s[(2, 1)];
     e[4] = 0.5 * s[(0, 2)];
     e[5] = 0.5 * s[(1, 0)];
-    if let Some(j) = jac {
-        j.fill(0.0);
-        for i in 0..3 {
-            j[(i, 4 * i + 3)] = 1.0;
-            j[(6 + i, 16 + i)] = 1.0;
-            j[(9 + i, 19 + i)] = 1.0;
-        }
-        // S_mn = Σ_k R0_km R_kn − Σ_k R_km R0_kn;  ∂S_mn/∂R_ab = R0_am δ_bn − δ_bm R0_an.
-        for (row, (m, n)) in [(3usize, (2usize, 1usize)), (4, (0, 2)), (5, (1, 0))] {
-            for a in 0..3 {
-                for b in 0..3 {
-                    let d = (if b == n { r0[(a, m)] } else { 0.0 })
-                        - (if b == m { r0[(a, n)] } else { 0.0 });
-                    j[(row, 4 * a + b)] = 0.5 * d;
-                }
+}
+
+/// ∂e/∂x (12×22): it depends on R₀ only (e is linear in the flattened R, p, ω, v).
+fn error_jacobian(r0: &Matrix3<f64>) -> Matrix {
+    let mut j = Matrix::zeros(12, 22);
+    for i in 0..3 {
+        j[(i, 4 * i + 3)] = 1.0;
+        j[(6 + i, 16 + i)] = 1.0;
+        j[(9 + i, 19 + i)] = 1.0;
+    }
+    // S_mn = Σ_k R0_km R_kn − Σ_k R_km R0_kn;  ∂S_mn/∂R_ab = R0_am δ_bn − δ_bm R0_an.
+    for (row, (m, n)) in [(3usize, (2usize, 1usize)), (4, (0, 2)), (5, (1, 0))] {
+        for a in 0..3 {
+            for b in 0..3 {
+                let d = (if b == n { r0[(a, m)] } else { 0.0 })
+                    - (if b == m { r0[(a, n)] } else { 0.0 });
+                j[(row, 4 * a + b)] = 0.5 * d;
             }
         }
     }
-    e
+    j
 }
 
 /// An LQR designed on the 12-D hover linearisation, applied to the 22-D state:
@@ -437,6 +449,10 @@ pub struct QuadrotorLqr {
     lqr: LqrPolicy,
     p0: Vector3<f64>,
     r0: Matrix3<f64>,
+    /// −K ∂e/∂x (nu×22): the unsaturated rows of ∂μ/∂x (∂e/∂x is constant).
+    neg_k_je: Matrix,
+    /// 2 (∂e/∂x)ᵀ P (22×12): ∂V/∂x = 2 J_eᵀ P e.
+    two_je_t_p: Matrix,
 }
 
 impl QuadrotorLqr {
@@ -458,10 +474,14 @@ impl QuadrotorLqr {
             &u0,
             quad.control_bounds().clone(),
         )?;
+        let r0 = Matrix3::identity();
+        let je = error_jacobian(&r0);
         Ok(Self {
+            neg_k_je: -(lqr.gain() * &je),
+            two_je_t_p: je.transpose() * lqr.p() * 2.0,
             lqr,
             p0,
-            r0: Matrix3::identity(),
+            r0,
         })
     }
     /// The 12-D LQR.
@@ -478,30 +498,63 @@ impl EquilibriumPolicy for QuadrotorLqr {
         self.lqr.nu()
     }
     fn control(&self, x: &Vector, u: &mut Vector) {
-        let e = minimal_error(x, &self.p0, &self.r0, None);
-        self.lqr.control(&e, u);
+        let e = self.error(x);
+        self.unsaturated(&e, u);
+        self.lqr.bounds().clamp(u);
     }
     fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
-        let mut je = Matrix::zeros(12, 22);
-        let e = minimal_error(x, &self.p0, &self.r0, Some(&mut je));
-        let mut mu_e = Matrix::zeros(self.lqr.nu(), 12);
-        self.lqr.jacobian(&e, &mut mu_e);
-        mu_x.copy_from(&(mu_e * je));
+        // Rows of −K J_e, zero on saturated axes (on the stack for up to 64 thrusters).
+        let e = self.error(x);
+        let nu = self.lqr.nu();
+        let (mut buf, mut heap) = ([0.0; 64], Vec::new());
+        let ub: &mut [f64] = if nu <= 64 {
+            &mut buf[..nu]
+        } else {
+            heap.resize(nu, 0.0);
+            &mut heap
+        };
+        self.unsaturated_into(&e, ub);
+        let b = self.lqr.bounds();
+        for i in 0..nu {
+            let free = ub[i] >= b.lower[i] && ub[i] <= b.upper[i];
+            for j in 0..22 {
+                mu_x[(i, j)] = if free { self.neg_k_je[(i, j)] } else { 0.0 };
+            }
+        }
     }
     fn lyapunov(&self) -> Option<&dyn Lyapunov> {
         Some(self)
     }
 }
 
+impl QuadrotorLqr {
+    fn error(&self, x: &Vector) -> [f64; 12] {
+        let mut e = [0.0; 12];
+        error_into(x, &self.p0, &self.r0, &mut e);
+        e
+    }
+    /// u₀ − K e (before saturation) into `u`.
+    fn unsaturated(&self, e: &[f64; 12], u: &mut Vector) {
+        self.unsaturated_into(e, u.as_mut_slice());
+    }
+    fn unsaturated_into(&self, e: &[f64; 12], u: &mut [f64]) {
+        u.fill(0.0);
+        kle3_core::small::gemv_acc(self.lqr.gain().as_slice(), e, u);
+        for (ui, u0) in u.iter_mut().zip(self.lqr.u0().as_slice()) {
+            *ui = u0 - *ui;
+        }
+    }
+}
+
 impl Lyapunov for QuadrotorLqr {
     fn value(&self, x: &Vector) -> f64 {
-        let e = minimal_error(x, &self.p0, &self.r0, None);
-        e.dot(&(self.lqr.p() * &e))
+        let e = self.error(x);
+        kle3_core::small::bilinear(self.lqr.p().as_slice(), 12, |i| e[i], |i| e[i])
     }
     fn gradient(&self, x: &Vector, grad: &mut Vector) {
-        let mut je = Matrix::zeros(12, 22);
-        let e = minimal_error(x, &self.p0, &self.r0, Some(&mut je));
-        let g = je.transpose() * (self.lqr.p() * &e) * 2.0;
-        grad.copy_from(&g);
+        // ∂V/∂x = 2 J_eᵀ P e.
+        let e = self.error(x);
+        grad.fill(0.0);
+        kle3_core::small::gemv_acc(self.two_je_t_p.as_slice(), &e, grad.as_mut_slice());
     }
 }

@@ -123,3 +123,54 @@ fn contact_plant_dynamics_steps_and_jacobians_do_not_allocate() {
     assert!(fx.iter().all(|v| v.is_finite()) && next.iter().all(|v| v.is_finite()));
     assert_eq!(n, 0, "{n} allocations in 5 rounds of half-cheetah calls");
 }
+
+#[test]
+fn quadrotor_plant_and_its_lqr_do_not_allocate() {
+    use kle3_core::EquilibriumPolicy;
+    use kle3_robots::{Quadrotor, QuadrotorLqr};
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+    let quad = Quadrotor::from_files(
+        &urdf_dir().join("quadrotor.urdf"),
+        &urdf_dir().join("quadrotor.toml"),
+    )
+    .unwrap();
+    let p0 = Vector3::new(0.0, 0.0, 1.0);
+    let policy = QuadrotorLqr::hover(
+        &quad,
+        p0,
+        &(Matrix::identity(12, 12) * 10.0),
+        &(Matrix::identity(4, 4) * 0.1),
+    )
+    .unwrap();
+    let rot: Matrix3<f64> = *Rotation3::from_scaled_axis(Vector3::new(0.1, -0.2, 0.05)).matrix();
+    let x = Quadrotor::state(
+        &rot,
+        &Vector3::new(0.2, -0.1, 1.1),
+        &Vector3::new(0.1, 0.0, -0.1),
+        &Vector3::new(0.0, 0.2, 0.0),
+    );
+    let (mut u, mut xdot) = (Vector::zeros(4), Vector::zeros(22));
+    let (mut fx, mut fu) = (Matrix::zeros(22, 22), Matrix::zeros(22, 4));
+    let (mut mu_x, mut grad, mut out) =
+        (Matrix::zeros(4, 22), Vector::zeros(22), Vector::zeros(22));
+    let ubar = Vector::from_element(4, 0.3);
+    let v = policy.lyapunov().unwrap();
+    start_counting();
+    let mut s = 0.0;
+    for _ in 0..5 {
+        policy.control(&x, &mut u);
+        policy.jacobian(&x, &mut mu_x);
+        policy.add_jacobian_transpose_product(&x, &ubar, &mut mu_x, &mut out);
+        s += v.value(&x) + v.difference(&x, &xdot);
+        v.gradient(&x, &mut grad);
+        quad.dynamics(&x, &u, &mut xdot);
+        quad.jacobians(&x, &u, &mut fx, &mut fu);
+        quad.control_matrix(&x, &mut fu);
+    }
+    let n = stop_counting();
+    assert!(s.is_finite() && grad.iter().all(|g| g.is_finite()));
+    assert_eq!(
+        n, 0,
+        "{n} allocations in 5 rounds of quadrotor and LQR calls"
+    );
+}
