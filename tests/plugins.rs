@@ -381,31 +381,27 @@ fn a_plugin_learner_learns_the_shape_and_writes_its_dataset() {
     std::fs::remove_dir_all(&out).ok();
 
     // Its dimensions are checked against [learner] inputs.
-    let bad = text.replace(
+    let refused = |bad: &str| {
+        Experiment::from_file(
+            ExperimentFile::parse(bad, &root().join("examples/cdp_fisher_short.toml")).unwrap(),
+        )
+        .err()
+        .unwrap()
+        .to_string()
+    };
+    let msg = refused(&text.replace(
         "inputs = [\"cart_slider\"]",
         "inputs = [\"cart_slider\", \"cart_slider_dot\"]",
-    );
-    let msg = Experiment::from_file(
-        ExperimentFile::parse(&bad, &root().join("examples/cdp_fisher_short.toml")).unwrap(),
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    ));
     assert!(
         msg.contains("[learner] inputs: learner `fourier_regression` takes 1 input(s)"),
         "{msg}"
     );
     // Its own parameter errors reach the user with the section.
-    let bad = text.replace(
+    let msg = refused(&text.replace(
         "harmonics = 3\nperiod = 2.4                    #",
         "harmonics = 0\nperiod = 2.4                    #",
-    );
-    let msg = Experiment::from_file(
-        ExperimentFile::parse(&bad, &root().join("examples/cdp_fisher_short.toml")).unwrap(),
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    ));
     assert!(
         msg.contains("[learner] plugin `fisher_information` type `fourier_regression`: harmonics = 0: expected 1..=50"),
         "{msg}"

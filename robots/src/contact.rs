@@ -12,6 +12,7 @@ use nalgebra::{RealField, Vector3, Vector6};
 use serde::Deserialize;
 
 use crate::data::Data;
+use crate::kinematics::update_world_placements;
 use crate::model::Model;
 use crate::spatial::c;
 
@@ -81,17 +82,13 @@ fn logistic<T: RealField + Copy>(z: T) -> T {
 /// World placement (into `data.x_world`) and body-frame velocity of every body (needs
 /// `data.x_up` filled).
 fn world_kinematics<T: RealField + Copy>(model: &Model, data: &mut Data<T>, qd: &[T]) {
+    update_world_placements(model, data);
     for (i, b) in model.bodies.iter().enumerate() {
-        let vj = data.s[i] * qd[i];
-        let (x, vp) = match b.parent {
-            Some(p) => (
-                data.x_up[i].compose(&data.x_world[p]),
-                data.x_up[i].motion(&data.v[p]),
-            ),
-            None => (data.x_up[i], Vector6::zeros()),
+        let vp = match b.parent {
+            Some(p) => data.x_up[i].motion(&data.v[p]),
+            None => Vector6::zeros(),
         };
-        data.v[i] = vp + vj;
-        data.x_world[i] = x;
+        data.v[i] = vp + data.s[i] * qd[i];
     }
 }
 

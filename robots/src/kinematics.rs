@@ -44,20 +44,27 @@ pub fn update_transforms<T: RealField + Copy>(model: &Model, data: &mut Data<T>,
     }
 }
 
+/// Fills `data.x_world` (body ← base Plücker transforms: each body's placement in the base
+/// frame) from `data.x_up`, which must hold the transforms of the configuration.
+pub fn update_world_placements<T: RealField + Copy>(model: &Model, data: &mut Data<T>) {
+    for (i, b) in model.bodies.iter().enumerate() {
+        data.x_world[i] = match b.parent {
+            Some(p) => data.x_up[i].compose(&data.x_world[p]),
+            None => data.x_up[i],
+        };
+    }
+}
+
 /// Placement of every body frame in the base frame (world ← body): rotation (body axes in world
 /// coordinates) and origin, for configuration q.
 pub fn forward_kinematics(model: &Model, q: &[f64]) -> Vec<(Matrix3<f64>, Vector3<f64>)> {
     let mut data = Data::<f64>::new(model);
     update_transforms(model, &mut data, q);
-    let mut world: Vec<Xform<f64>> = Vec::with_capacity(model.nq());
-    for (i, b) in model.bodies.iter().enumerate() {
-        let x = match b.parent {
-            Some(p) => data.x_up[i].compose(&world[p]),
-            None => data.x_up[i],
-        };
-        world.push(x);
-    }
-    world.iter().map(|x| (x.e.transpose(), x.r)).collect()
+    update_world_placements(model, &mut data);
+    data.x_world
+        .iter()
+        .map(|x| (x.e.transpose(), x.r))
+        .collect()
 }
 
 /// The 6×n frame Jacobian of body `i` at q: the body's spatial velocity [ω; v] (in body

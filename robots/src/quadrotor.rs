@@ -499,7 +499,7 @@ impl EquilibriumPolicy for QuadrotorLqr {
     }
     fn control(&self, x: &Vector, u: &mut Vector) {
         let e = self.error(x);
-        self.unsaturated(&e, u);
+        self.unsaturated(&e, u.as_mut_slice());
         self.lqr.bounds().clamp(u);
     }
     fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
@@ -513,7 +513,7 @@ impl EquilibriumPolicy for QuadrotorLqr {
             heap.resize(nu, 0.0);
             &mut heap
         };
-        self.unsaturated_into(&e, ub);
+        self.unsaturated(&e, ub);
         let b = self.lqr.bounds();
         for i in 0..nu {
             let free = ub[i] >= b.lower[i] && ub[i] <= b.upper[i];
@@ -533,11 +533,8 @@ impl QuadrotorLqr {
         error_into(x, &self.p0, &self.r0, &mut e);
         e
     }
-    /// u₀ − K e (before saturation) into `u`.
-    fn unsaturated(&self, e: &[f64; 12], u: &mut Vector) {
-        self.unsaturated_into(e, u.as_mut_slice());
-    }
-    fn unsaturated_into(&self, e: &[f64; 12], u: &mut [f64]) {
+    /// u₀ − K e (before saturation) into `u` (length nu).
+    fn unsaturated(&self, e: &[f64; 12], u: &mut [f64]) {
         u.fill(0.0);
         kle3_core::small::gemv_acc(self.lqr.gain().as_slice(), e, u);
         for (ui, u0) in u.iter_mut().zip(self.lqr.u0().as_slice()) {

@@ -25,9 +25,10 @@
 use nalgebra::{DMatrix, Matrix6, Vector6};
 
 use crate::data::Data;
+use crate::kinematics::update_world_placements;
 use crate::model::Model;
 use crate::rnea::rnea;
-use crate::spatial::{cross_force, cross_motion, Xform};
+use crate::spatial::{cross_force, cross_motion};
 
 /// Preallocated workspace and results of [`rnea_derivatives`] for one model.
 #[derive(Debug, Clone)]
@@ -36,8 +37,6 @@ pub struct RneaDerivativesData {
     pub dtau_dq: DMatrix<f64>,
     /// ∂τ/∂q̇ (n×n) [N·m·s/rad or N·s/m].
     pub dtau_dv: DMatrix<f64>,
-    /// World ← body transforms (as body ← world Plücker transforms).
-    x_world: Vec<Xform<f64>>,
     j: Vec<Vector6<f64>>,
     v: Vec<Vector6<f64>>,
     a: Vec<Vector6<f64>>,
@@ -69,7 +68,6 @@ impl RneaDerivativesData {
         Self {
             dtau_dq: DMatrix::zeros(n, n),
             dtau_dv: DMatrix::zeros(n, n),
-            x_world: vec![Xform::identity(); n],
             j: vec![z6; n],
             v: vec![z6; n],
             a: vec![z6; n],
@@ -111,12 +109,10 @@ pub fn rnea_derivatives(
     rnea(model, data, q, qd, qdd, None);
     let g = model.gravity;
     let a0 = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
+    // World ← body transforms (as body ← world Plücker transforms).
+    update_world_placements(model, data);
     for i in 0..n {
-        let x = match model.bodies[i].parent {
-            Some(p) => data.x_up[i].compose(&ws.x_world[p]),
-            None => data.x_up[i],
-        };
-        ws.x_world[i] = x;
+        let x = data.x_world[i];
         ws.j[i] = x.inv_motion(&data.s[i]);
         ws.v[i] = x.inv_motion(&data.v[i]);
         ws.a[i] = x.inv_motion(&data.a[i]);

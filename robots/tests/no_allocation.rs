@@ -2,67 +2,15 @@
 //! RNEA derivatives) allocates nothing per cycle after warm-up, like the linear and closed-form
 //! models of kle3-core's test; the URDF world's own steps do not allocate either.
 
-use kle3_core::explore::{Kle3Controller, Kle3Settings, SearchDomain};
-use kle3_core::{Integrator, LqrPolicy, Matrix, Plant, QuadraticCost, Vector};
-use kle3_robots::{urdf_dir, RigidBodyPlant};
-
 include!("../../core/tests/support/counting_allocator.rs");
-
-fn cart() -> RigidBodyPlant {
-    let root = urdf_dir();
-    RigidBodyPlant::from_files(
-        &root.join("cart_double_pendulum.urdf"),
-        Some(&root.join("cart_double_pendulum.toml")),
-    )
-    .unwrap()
-}
+include!("support/shipped.rs");
 
 #[test]
 fn urdf_planning_model_cycles_do_not_allocate_after_warm_up() {
-    let (world, model) = (cart(), cart());
-    let d = model.dims().clone();
-    let (nx, nu) = (d.nx, d.nu);
-    let q = Matrix::from_diagonal(&Vector::from_vec(vec![1.0, 50.0, 50.0, 50.0, 700.0, 700.0]));
-    let policy = LqrPolicy::about(
-        &model,
-        &Vector::zeros(nx),
-        &Vector::zeros(nu),
-        &q,
-        &(Matrix::identity(nu, nu) * 0.01),
-    )
-    .unwrap();
-    let cost = QuadraticCost::new(
-        Matrix::zeros(nx, nx),
-        Matrix::zeros(nu, nu),
-        Matrix::zeros(nx, nx),
-        Vector::zeros(nx),
-        Vector::zeros(nu),
-    )
-    .unwrap();
-    let domain = SearchDomain::new(&d, &[("cart_slider", -1.0, 1.0)]).unwrap();
-    let settings = Kle3Settings {
-        dt: 0.01,
-        horizon: 0.2,
-        samples: 20,
-        kl_weight: 10.0,
-        integrator: Integrator::Rk4,
-        ..Default::default()
-    };
-    let mut ctl = Kle3Controller::new(
-        Box::new(model),
-        Box::new(policy),
-        Box::new(cost),
-        domain,
-        &(Matrix::identity(1, 1) * 0.1),
-        &(Matrix::identity(nu, nu) * 20.0),
-        settings,
-    )
-    .unwrap();
-    let mut importance = |s: &[Vector], out: &mut [f64]| {
-        for (o, si) in out.iter_mut().zip(s) {
-            *o = (-(si[0] - 0.5).powi(2) * 4.0).exp();
-        }
-    };
+    let world = shipped("cart_double_pendulum");
+    let mut ctl = cart_controller(0.01);
+    let (nx, nu) = (world.dims().nx, world.dims().nu);
+    let mut importance = cart_importance;
     let (mut x, mut next, mut u) = (
         Vector::from_vec(vec![0.0, 0.02, -0.03, 0.0, 0.0, 0.0]),
         Vector::zeros(nx),
@@ -96,12 +44,7 @@ fn urdf_planning_model_cycles_do_not_allocate_after_warm_up() {
 fn contact_plant_dynamics_steps_and_jacobians_do_not_allocate() {
     // The half-cheetah with its soft ground contacts: dynamics, substepped steps and the
     // dual-number Jacobians of the contact path.
-    let root = urdf_dir();
-    let plant = RigidBodyPlant::from_files(
-        &root.join("half_cheetah.urdf"),
-        Some(&root.join("half_cheetah.toml")),
-    )
-    .unwrap();
+    let plant = shipped("half_cheetah");
     assert!(!plant.contacts().is_empty());
     let d = plant.dims().clone();
     // Torso low enough that the back foot is in contact, moving and sliding (as in the contact

@@ -113,8 +113,8 @@ impl Adjoint {
             // Reverse mode through one integrator step with w = ρ_{k+1}.
             let w = std::mem::take(&mut self.rho[k + 1]);
             if let Some(ls) = &p.linear_step {
-                small::gemv_tr(ls.phi_x.as_slice(), w.as_slice(), self.xbar.as_mut_slice());
-                small::gemv_tr(ls.phi_u.as_slice(), w.as_slice(), self.ubar.as_mut_slice());
+                small::gemv_tr(ls.phi_x(), w.as_slice(), self.xbar.as_mut_slice());
+                small::gemv_tr(ls.phi_u(), w.as_slice(), self.ubar.as_mut_slice());
             } else {
                 self.xbar.copy_from(&w);
                 self.ubar.fill(0.0);

@@ -76,7 +76,7 @@ pub struct Coverage {
     ln_q: Vec<f64>,
     q: Vec<f64>,
     cached_points: usize,
-    /// Per-sample scratch (ln Q of a partial evaluation).
+    /// Per-sample scratch (ln Q of a partial evaluation; the gradient weights (p_j − q_j)/acc_j).
     scratch: Vec<f64>,
     /// Gradient scratch: c_kj (packed points × N), csum_k = Σ_j c_kj, Σ_j c_kj s̃_j
     /// (max_points × d) and s̃ᵀ (N × d) for the gradient's matrix product.
@@ -346,11 +346,6 @@ impl Coverage {
         self.mem_len
     }
 
-    /// L⁻¹v into `out[i] = put(i)`; returns ‖L⁻¹v‖².
-    fn whiten(&self, v: &Vector, put: impl FnMut(usize, f64)) -> f64 {
-        whiten(self.d, &self.l_inv, self.l_inv_diag.as_ref(), v, put)
-    }
-
     /// Draws N new uniform samples in the domain box.
     pub fn resample(&mut self, domain: &SearchDomain) {
         self.rng.fill_unit(&mut self.unit);
@@ -409,7 +404,9 @@ impl Coverage {
         }
         let row = self.mem_head;
         let mut m = std::mem::take(&mut self.m_w);
-        self.m_sq[row] = self.whiten(v, |i, s| m[(row, i)] = s);
+        self.m_sq[row] = whiten(self.d, &self.l_inv, self.l_inv_diag.as_ref(), v, |i, s| {
+            m[(row, i)] = s
+        });
         self.m_w = m;
         self.mem_head = (self.mem_head + 1) % self.m_w.nrows();
         self.mem_len = (self.mem_len + 1).min(self.m_w.nrows());

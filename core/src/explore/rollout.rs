@@ -17,22 +17,27 @@ use crate::small::{gemv_acc, gemv_acc2};
 /// One integrator step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
 /// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
 pub(crate) struct LinearStep {
-    pub phi_x: Matrix,
-    pub phi_u: Matrix,
     pub phi_0: Vector,
-    /// [Φ_x Φ_u] column-major.
+    /// [Φ_x Φ_u] column-major (nx × (nx + nu)).
     phi_xu: Vec<f64>,
+    nx: usize,
 }
 
 impl LinearStep {
+    /// Φ_x, column-major nx×nx.
+    pub fn phi_x(&self) -> &[f64] {
+        &self.phi_xu[..self.nx * self.nx]
+    }
+    /// Φ_u, column-major nx×nu.
+    pub fn phi_u(&self) -> &[f64] {
+        &self.phi_xu[self.nx * self.nx..]
+    }
     /// x⁺ = φ₀ + Φ_x x + Φ_u u into `next`: one pass over the columns of [Φ_x Φ_u].
     pub fn apply(&self, x: &Vector, u: &Vector, next: &mut Vector) {
-        let nx = x.len();
-        let (cx, cu) = self.phi_xu.split_at(nx * nx);
         gemv_acc2(
             self.phi_0.as_slice(),
-            (cx, x.as_slice()),
-            (cu, u.as_slice()),
+            (self.phi_x(), x.as_slice()),
+            (self.phi_u(), u.as_slice()),
             next.as_mut_slice(),
         );
     }
@@ -59,12 +64,10 @@ impl LinearStep {
             integrator.step(model, &zx, &e, dt, &mut ws, &mut col);
             phi_u.set_column(i, &(&col - &phi_0));
         }
-        let phi_xu = phi_x.iter().chain(phi_u.iter()).copied().collect();
         Self {
-            phi_x,
-            phi_u,
             phi_0,
-            phi_xu,
+            phi_xu: phi_x.iter().chain(phi_u.iter()).copied().collect(),
+            nx,
         }
     }
 }
@@ -266,11 +269,7 @@ impl Traj {
                             self.du.copy_from(&self.mus[k]);
                             self.du -= &*u;
                             self.x_mu.copy_from(next);
-                            gemv_acc(
-                                ls.phi_u.as_slice(),
-                                self.du.as_slice(),
-                                self.x_mu.as_mut_slice(),
-                            );
+                            gemv_acc(ls.phi_u(), self.du.as_slice(), self.x_mu.as_mut_slice());
                         }
                         None => p.advance(
                             x,
