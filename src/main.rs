@@ -209,49 +209,7 @@ fn main() -> ExitCode {
                     }
                 }
             }
-            // Built-in rows of a role followed by the loaded plugins' rows for it.
-            let rows =
-                |builtin: Vec<(&'static str, &'static str)>,
-                 of: &dyn Fn(&kle3::kle3_core::plugin::LoadedPlugin) -> Vec<(String, String)>|
-                 -> Vec<(String, String)> {
-                    builtin
-                        .into_iter()
-                        .map(|(n, p)| (n.to_string(), p.to_string()))
-                        .chain(loaded.iter().flat_map(|p| {
-                            of(p)
-                                .into_iter()
-                                .map(|(n, q)| (n, format!("{q} (plugin `{}`)", p.name)))
-                        }))
-                        .collect()
-                };
-            let mut s = String::new();
-            let mut section = |role: &str, rows: Vec<(String, String)>| {
-                s.push_str(&format!("[{role}]\n"));
-                for (n, p) in rows {
-                    s.push_str(&format!("  {n:<22} {p}\n"));
-                }
-            };
-            for (title, role) in [
-                ("world] / [model", "plant"),
-                ("policy", "policy"),
-                ("task", "task"),
-                ("measure", "measure"),
-                ("learner", "learner"),
-            ] {
-                section(
-                    title,
-                    rows(x::builtin_types(role), &|p| {
-                        p.types(role)
-                            .into_iter()
-                            .map(|(n, q)| (n.to_string(), q.to_string()))
-                            .collect()
-                    }),
-                );
-            }
-            let none = |_: &kle3::kle3_core::plugin::LoadedPlugin| Vec::new();
-            section("measurement", rows(x::MEASUREMENTS.to_vec(), &none));
-            section("baseline", rows(x::BASELINES.to_vec(), &none));
-            out!("{}", s.trim_end_matches('\n'));
+            out!("{}", x::registry::list_text(&loaded).trim_end_matches('\n'));
             out!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials, state_limits = {{ state = bound }}");
             ExitCode::SUCCESS
         }

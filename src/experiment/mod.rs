@@ -1,17 +1,36 @@
-//! Experiments from TOML files: roles `{ type = "...", ... }` looked up in one registry, the
-//! runner (Algorithm 1 with a learner in the loop, baselines on the same seeds), and the outputs.
+//! Experiments from TOML files. Each role `{ type = "...", ... }` is a spec registered with
+//! typetag (`builtin/`, one file per type) or a plugin's type; the runner is Algorithm 1 with a
+//! learner in the loop and baselines on the same seeds.
+//!
+//! - [`file`]: the experiment file, its sections and located errors;
+//! - `registry`: the role spec traits, typetag dispatch, `kle3 list`'s documentation;
+//! - `build`: the roles built from the file and checked against each other;
+//! - `trial`, `certificate`: one run's closed loop and the check of the bound βλ;
+//! - `baselines`, `run`: the baselines, trials in parallel;
+//! - `evaluate`, `outputs`, `bench`: summaries, files and plots, `kle3 bench`.
 
+mod baselines;
+mod bench;
+mod build;
+mod builtin;
+mod certificate;
+mod evaluate;
+pub mod file;
+mod measurement;
+mod outputs;
+mod params;
 mod plugins;
-mod registry;
-mod runner;
-mod spec;
+mod reflect;
+pub mod registry;
+mod run;
+mod trial;
 
+pub use baselines::Baseline;
+pub use bench::BenchReport;
+pub use build::{CoverageSpec, DomainEntry, Experiment, RunSpec};
+pub use file::{with_hint, ConfigError, ExperimentFile, SECTIONS};
+pub use measurement::Measurement;
 pub use plugins::{find_plugin, load_plugin};
-pub use registry::{
-    builtin_types, BASELINES, LEARNERS, MEASUREMENTS, MEASURES, PLANTS, POLICIES, TASKS,
-};
-pub use runner::{
-    CoverageSpec, DomainEntry, Experiment, Report, RunError, RunResult, RunSpec, StepRecord,
-    INTERRUPT,
-};
-pub use spec::{with_hint, ConfigError, ExperimentFile, SECTIONS};
+pub use registry::{builtin_types, catalogue, TypeDoc};
+pub use run::{Report, RunError, TrialResult, INTERRUPT};
+pub use trial::{RunResult, ShapeCurve, StepRecord};

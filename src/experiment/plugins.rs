@@ -9,8 +9,9 @@ use kle3_core::plugin::{self, LoadedPlugin};
 use kle3_core::ImportanceMeasure;
 use toml::Table;
 
-use super::registry::{self, BuiltPlant};
-use super::spec::{ConfigError, ExperimentFile};
+use super::file::{ConfigError, ExperimentFile};
+use super::params::initial;
+use super::registry::{self, BuildContext, BuiltPlant};
 
 /// Where a plugin name or path points, if it exists.
 pub fn find_plugin(spec: &str, base: &Path) -> Option<PathBuf> {
@@ -50,8 +51,8 @@ pub fn load_plugin(
 ) -> Result<LoadedPlugin, plugin::PluginError> {
     let mut taken: Vec<(String, String)> = Vec::new();
     for role in plugin::ROLES {
-        for (n, _) in registry::builtin_types(role) {
-            taken.push((n.to_string(), format!("a built-in {role}")));
+        for n in registry::builtin_types(role) {
+            taken.push((n, format!("a built-in {role}")));
         }
     }
     for p in loaded {
@@ -121,7 +122,7 @@ pub fn plant(
         .build(&json(file, section, &t)?)
         .map_err(|e| file.error(section, format!("[{section}] {e}")))?;
     let n = kle3_core::Plant::dims(&p).nx;
-    let x0 = registry::initial(file, section, x0, n)?;
+    let x0 = initial(&BuildContext { file, section }, x0.as_deref(), n)?;
     Ok(Some((Box::new(p), x0)))
 }
 

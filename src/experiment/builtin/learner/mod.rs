@@ -1,0 +1,3 @@
+//! Built-in `[learner]` types, one file each; each registers itself with typetag.
+
+mod sparse_gp;

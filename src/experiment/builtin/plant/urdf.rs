@@ -1,0 +1,40 @@
+//! `type = "urdf"`: a robot from a URDF file and its robot config.
+
+use documented::{Documented, DocumentedFields};
+use kle3_core::Plant;
+use kle3_robots::RigidBodyPlant;
+use serde::Deserialize;
+
+use crate::experiment::params::initial;
+use crate::experiment::registry::{BuildContext, BuiltPlant, PlantSpec};
+use crate::experiment::ConfigError;
+
+/// A URDF robot: rigid-body dynamics (ABA) with the actuation, damping and contacts of its config.
+#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[serde(deny_unknown_fields)]
+pub struct UrdfSpec {
+    /// The URDF file, relative to the experiment file.
+    pub file: String,
+    /// The robot config (TOML beside the URDF: actuators, armature, contacts). Default: none.
+    pub config: Option<String>,
+    /// Initial state (q then q̇). Default: zeros.
+    pub initial_state: Option<Vec<f64>>,
+}
+
+#[typetag::deserialize(name = "urdf")]
+impl PlantSpec for UrdfSpec {
+    fn build(
+        &self,
+        ctx: &BuildContext<'_>,
+        _: Option<&dyn Plant>,
+    ) -> Result<BuiltPlant, ConfigError> {
+        let config = self.config.as_ref().map(|c| ctx.file.resolve(c));
+        let plant = RigidBodyPlant::from_files(&ctx.file.resolve(&self.file), config.as_deref())
+            .map_err(|e| ctx.error(e))?;
+        let n = plant.dims().nx;
+        Ok((
+            Box::new(plant),
+            initial(ctx, self.initial_state.as_deref(), n)?,
+        ))
+    }
+}

@@ -1,0 +1,4 @@
+//! Built-in `[policy]` types, one file each; each registers itself with typetag.
+
+mod lqr;
+mod quadrotor_lqr;

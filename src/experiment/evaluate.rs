@@ -1,0 +1,265 @@
+//! What a run measured: its summary (coverage of the search domain, the learned shape and its
+//! RMSE, effort, V, the certificate check, the learner's data set), and the aggregate over trials.
+
+use kle3_core::explore::Component;
+use kle3_core::Vector;
+use serde_json::json;
+
+use super::build::{Experiment, Trial};
+use super::certificate::CertificateCheck;
+use super::run::{Report, RunError};
+use super::trial::{RunKind, RunResult, RunTally, StepRecord};
+
+impl Experiment {
+    /// The run's summary and outputs from its records and totals.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn summarize(
+        &self,
+        trial: usize,
+        seed: u64,
+        kind: RunKind<'_>,
+        tr: &Trial,
+        records: Vec<StepRecord>,
+        comps: &[Component],
+        dom: &[Component],
+        tally: RunTally,
+        check: &CertificateCheck,
+    ) -> Result<RunResult, RunError> {
+        let steps = self.steps();
+        let ran = records.len().max(1) as f64;
+        let mean_effort: Vec<f64> = tally.sum_abs_u.iter().map(|v| v / ran).collect();
+        let mean_perturbation: Vec<f64> = tally.sum_abs_du.iter().map(|v| v / ran).collect();
+        // Summary: coverage of the first domain component, the shape RMSE, V.
+        let c0 = &self.coverage.domain[0];
+        let comp0 = dom[0];
+        let sigma0 = self.coverage.sigma.first().copied().unwrap_or(0.1).sqrt();
+        let grid: Vec<f64> = (0..201)
+            .map(|k| c0.lower + (c0.upper - c0.lower) * k as f64 / 200.0)
+            .collect();
+        let visited: Vec<f64> = records
+            .iter()
+            .map(|r| match comp0 {
+                Component::State(i) => r.x[i],
+                Component::Control(i) => r.u[i],
+            })
+            .collect();
+        let covered = grid
+            .iter()
+            .filter(|g| visited.iter().any(|v| (*v - **g).abs() <= 2.0 * sigma0))
+            .count() as f64
+            / grid.len() as f64;
+        // For a shape measurement over the learner's only input: the true shape, the learner's
+        // mean and std over the domain, and the RMSE of the mean.
+        let shape_curve = match (
+            self.measurement.as_ref().and_then(|m| m.shape_component()),
+            &tr.learner,
+        ) {
+            (Some(component), Some(g)) if comps == [Component::State(component)] => {
+                let m = self.measurement.as_ref().expect("a shape measurement");
+                Some(
+                    grid.iter()
+                        .map(|s| {
+                            let p = g.predict(&Vector::from_element(1, *s));
+                            [
+                                *s,
+                                m.shape_height(*s),
+                                p.mean[0],
+                                p.variance[0].max(0.0).sqrt(),
+                            ]
+                        })
+                        .collect::<Vec<[f64; 4]>>(),
+                )
+            }
+            _ => None,
+        };
+        let rmse = shape_curve.as_ref().map(|c| {
+            (c.iter().map(|r| (r[2] - r[1]).powi(2)).sum::<f64>() / c.len() as f64).sqrt()
+        });
+        let max_v = records
+            .iter()
+            .map(|r| r.v)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut dataset_csv = Vec::new();
+        let stored = tr.learner.as_ref().map(|g| g.stored());
+        if let (Some(g), Some(spec)) = (&tr.learner, &self.learner) {
+            g.write_dataset_csv(&mut dataset_csv, &spec.inputs)
+                .map_err(|e| RunError::Io {
+                    path: "dataset".into(),
+                    message: e.to_string(),
+                })?;
+        }
+        let names = &tr.world.dims().state_names;
+        let max_abs_state: serde_json::Map<String, serde_json::Value> = names
+            .iter()
+            .zip(&tally.max_abs_x)
+            .map(|(n, v)| (n.clone(), json!(v)))
+            .collect();
+        let limits_held = (!self.state_limits.is_empty()).then(|| {
+            self.state_limits
+                .iter()
+                .all(|(i, _, b)| tally.max_abs_x[*i] <= *b)
+        });
+        let label = match kind {
+            RunKind::Explore => "kl_e3".to_string(),
+            RunKind::Baseline(b, _) => self
+                .baselines
+                .iter()
+                .find(|(_, x)| std::ptr::eq(x, b))
+                .map_or("baseline".into(), |(l, _)| l.clone()),
+        };
+        let summary = json!({
+            "trial": trial, "seed": seed, "mode": label,
+            "steps": steps, "windows": tally.windows, "max_bound": tally.max_bound, "max_v": max_v,
+            "final_v": records.last().map_or(f64::NAN, |r| r.v),
+            "coverage": covered, "rmse": rmse,
+            "mean_effort": mean_effort,
+            "mean_perturbation": mean_perturbation,
+            "max_abs_state": max_abs_state,
+            "state_limits_held": limits_held,
+            "dataset_size": stored.as_ref().map_or(0, |s| s.0.len()),
+            "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_novelty()),
+            "learner_errors": tally.learner_errors,
+            "learner_first_error": tally.learner_first_error,
+            "wall_seconds": tally.wall,
+            "interrupted": tally.interrupted,
+            "diverged_at": tally.diverged,
+            "bound_certified_on": self.model_kind(),
+            "windows_cut_by_guard": tr.controller.windows_cut(),
+            "bound_held_with_model_counterfactual": check.violations_model == 0,
+            "bound_held_on_world": check.violations == 0,
+            "bound_violations_on_world": check.violations,
+            "worst_rise_over_bound_on_world": check.worst_ratio,
+            "worst_rise_minus_bound_on_world": if check.worst_overshoot.is_finite() { json!(check.worst_overshoot) } else { serde_json::Value::Null },
+        });
+        let shape = shape_curve.map(|curve| {
+            let pts = stored
+                .as_ref()
+                .map(|(zs, ys)| zs.iter().zip(ys).map(|(z, y)| (z[0], y[0])).collect())
+                .unwrap_or_default();
+            (curve, pts)
+        });
+        Ok(RunResult {
+            mean_perturbation,
+            records,
+            dataset_csv: String::from_utf8(dataset_csv).unwrap_or_default(),
+            summary,
+            shape,
+        })
+    }
+}
+
+impl Report {
+    /// Every run of every trial as (label, run): `kl_e3` first, then the baselines.
+    fn runs(&self) -> impl Iterator<Item = (&str, &RunResult)> {
+        self.trials.iter().flat_map(|t| {
+            std::iter::once(("kl_e3", &t.kl_e3))
+                .chain(t.baselines.iter().map(|(l, r)| (l.as_str(), r)))
+        })
+    }
+
+    /// The labels in order (`kl_e3`, then each baseline).
+    pub fn labels(&self) -> Vec<String> {
+        let mut v = vec!["kl_e3".to_string()];
+        if let Some(t) = self.trials.first() {
+            v.extend(t.baselines.iter().map(|(l, _)| l.clone()));
+        }
+        v
+    }
+    /// Across trials, per label: mean / min / max of coverage, RMSE and mean effort (mean |u|
+    /// over controls), and whether the bound and the state limits held in every trial.
+    pub fn aggregate(&self) -> serde_json::Value {
+        let stat = |v: &[f64]| -> serde_json::Value {
+            if v.is_empty() {
+                return serde_json::Value::Null;
+            }
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            json!({
+                "mean": mean,
+                "min": v.iter().copied().fold(f64::INFINITY, f64::min),
+                "max": v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            })
+        };
+        let mut out = serde_json::Map::new();
+        for label in self.labels() {
+            let runs: Vec<&RunResult> = self
+                .runs()
+                .filter(|(l, _)| *l == label)
+                .map(|(_, r)| r)
+                .collect();
+            let nums = |key: &str| -> Vec<f64> {
+                runs.iter()
+                    .filter_map(|r| r.summary[key].as_f64())
+                    .collect()
+            };
+            let effort: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| r.summary["mean_effort"].as_array())
+                .map(|a| a.iter().filter_map(|v| v.as_f64()).sum::<f64>() / a.len().max(1) as f64)
+                .collect();
+            let all = |key: &str| -> serde_json::Value {
+                let v: Vec<bool> = runs
+                    .iter()
+                    .filter_map(|r| r.summary[key].as_bool())
+                    .collect();
+                if v.is_empty() {
+                    serde_json::Value::Null
+                } else {
+                    json!(v.iter().all(|b| *b))
+                }
+            };
+            out.insert(
+                label,
+                json!({
+                    "trials": runs.len(),
+                    "coverage": stat(&nums("coverage")),
+                    "rmse": stat(&nums("rmse")),
+                    "mean_effort": stat(&effort),
+                    "windows": stat(&nums("windows")),
+                    "bound_held_with_model_counterfactual": all("bound_held_with_model_counterfactual"),
+                    "bound_held_on_world": all("bound_held_on_world"),
+                    "state_limits_held": all("state_limits_held"),
+                }),
+            );
+        }
+        serde_json::Value::Object(out)
+    }
+
+    /// A few lines for a terminal: per label, coverage, RMSE and effort (mean over trials).
+    pub fn table(&self) -> String {
+        let agg = self.aggregate();
+        let mut s = format!(
+            "  {:<16} {:>9} {:>9} {:>9} {:>8}  {}\n",
+            "run",
+            "coverage",
+            "RMSE",
+            "effort",
+            "windows",
+            "βλ held (model V_μ / world V_μ), state limits held"
+        );
+        let f =
+            |v: &serde_json::Value| v["mean"].as_f64().map_or("—".into(), |x| format!("{x:.4}"));
+        for label in self.labels() {
+            let a = &agg[&label];
+            s += &format!(
+                "  {:<16} {:>9} {:>9} {:>9} {:>8}  {} / {}, {}\n",
+                label,
+                f(&a["coverage"]),
+                f(&a["rmse"]),
+                f(&a["mean_effort"]),
+                a["windows"]["mean"]
+                    .as_f64()
+                    .map_or("—".into(), |x| format!("{x:.1}")),
+                a["bound_held_with_model_counterfactual"]
+                    .as_bool()
+                    .map_or("—", |b| if b { "yes" } else { "no" }),
+                a["bound_held_on_world"]
+                    .as_bool()
+                    .map_or("—", |b| if b { "yes" } else { "no" }),
+                a["state_limits_held"]
+                    .as_bool()
+                    .map_or("—", |b| if b { "yes" } else { "no" }),
+            );
+        }
+        s
+    }
+}

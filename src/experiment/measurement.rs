@@ -1,0 +1,21 @@
+//! What the robot senses for its learner: the runtime side of `[measurement]`.
+
+use kle3_core::Vector;
+
+/// A measurement y of each simulated step, before noise.
+pub trait Measurement: Send + Sync + std::fmt::Debug {
+    /// Outputs (the length of y).
+    fn outputs(&self) -> usize;
+    /// y for the step x → `next` of length `dt` \[s\], without noise.
+    fn truth(&self, x: &Vector, next: &Vector, dt: f64) -> Vector;
+    /// Amplitude a of the uniform noise U[−a, a] added to every output.
+    fn noise(&self) -> f64;
+    /// For a shape under one state component (the learner's only input): that component.
+    fn shape_component(&self) -> Option<usize> {
+        None
+    }
+    /// The true shape's height at `s` (when [`Self::shape_component`] is `Some`).
+    fn shape_height(&self, _s: f64) -> f64 {
+        f64::NAN
+    }
+}

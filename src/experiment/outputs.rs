@@ -1,0 +1,162 @@
+//! What a run leaves on disk: the config, trajectories, the data set, summary.json and plots.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde_json::json;
+
+use super::build::Experiment;
+use super::run::{Report, RunError};
+use super::trial::RunResult;
+
+impl Experiment {
+    /// The default output folder: `runs/<name>-<unix seconds>`.
+    pub fn default_out(&self) -> PathBuf {
+        let name = self.run.name.clone().unwrap_or_else(|| {
+            self.file
+                .path
+                .file_stem()
+                .map_or("experiment".into(), |s| s.to_string_lossy().into_owned())
+        });
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        PathBuf::from("runs").join(format!("{name}-{secs}"))
+    }
+
+    /// Writes config.toml, trajectory.csv (trial 0's KL-E3 run), `baseline_<label>.csv` (trial 0's
+    /// run of each baseline), dataset.csv, summary.json and the SVG plots.
+    pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<(), RunError> {
+        let io = |p: &Path| {
+            let path = p.display().to_string();
+            move |e: std::io::Error| RunError::Io {
+                path: path.clone(),
+                message: e.to_string(),
+            }
+        };
+        std::fs::create_dir_all(out).map_err(io(out))?;
+        std::fs::write(
+            out.join("config.toml"),
+            format!(
+                "# resolved from {}\n{}",
+                self.file.path.display(),
+                self.file.text
+            ),
+        )
+        .map_err(io(out))?;
+        let (dims_s, dims_c) = {
+            let (w, _) = self.world()?;
+            (w.dims().state_names.clone(), w.dims().control_names.clone())
+        };
+        let a = &report.trials[0].kl_e3;
+        let files: Vec<(String, &RunResult)> = std::iter::once(("trajectory.csv".to_string(), a))
+            .chain(
+                report.trials[0]
+                    .baselines
+                    .iter()
+                    .map(|(l, r)| (format!("baseline_{l}.csv"), r)),
+            )
+            .collect();
+        for (name, r) in files {
+            let path = out.join(name);
+            let mut w = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io(&path))?);
+            writeln!(
+                w,
+                "t,{},{},mode,V,MIG,tau,lambda,beta,bound,min_delta",
+                dims_s.join(","),
+                dims_c.join(",")
+            )
+            .map_err(io(&path))?;
+            for rec in &r.records {
+                let xs: Vec<String> = rec.x.iter().map(|v| format!("{v:.6e}")).collect();
+                let us: Vec<String> = rec.u.iter().map(|v| format!("{v:.6e}")).collect();
+                writeln!(
+                    w,
+                    "{:.4},{},{},{},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{:.6e},{:.6e}",
+                    rec.t,
+                    xs.join(","),
+                    us.join(","),
+                    rec.mode.as_str(),
+                    rec.v,
+                    rec.mig,
+                    rec.tau,
+                    rec.lambda,
+                    rec.beta,
+                    rec.bound,
+                    rec.min_delta
+                )
+                .map_err(io(&path))?;
+            }
+            w.flush().map_err(io(&path))?;
+        }
+        std::fs::write(out.join("dataset.csv"), &a.dataset_csv).map_err(io(out))?;
+        let c0 = &self.coverage.domain[0];
+        let comp = dims_s
+            .iter()
+            .position(|n| *n == c0.name)
+            .unwrap_or(usize::MAX);
+        crate::plots::write_plots(
+            out,
+            &a.records,
+            &dims_s,
+            (comp, c0.lower, c0.upper, &c0.name),
+        )
+        .map_err(|message| RunError::Io {
+            path: out.display().to_string(),
+            message,
+        })?;
+        let plot_err = |message| RunError::Io {
+            path: out.display().to_string(),
+            message,
+        };
+        // The learned shape of trial 0's every run: shape.svg (KL-E3), shape_<label>.svg.
+        let shapes = std::iter::once(("shape.svg".to_string(), "KL-E3", a)).chain(
+            report.trials[0]
+                .baselines
+                .iter()
+                .map(|(l, r)| (format!("shape_{l}.svg"), l.as_str(), r)),
+        );
+        for (file, label, r) in shapes {
+            if let Some((curve, pts)) = &r.shape {
+                crate::plots::shape_plot(&out.join(file), curve, pts, &c0.name, label)
+                    .map_err(plot_err)?;
+            }
+        }
+        // Coverage and RMSE (when there is one) of every run, over the trials.
+        let agg = report.aggregate();
+        let rows: Vec<(String, Vec<crate::plots::MetricStats>)> = report
+            .labels()
+            .into_iter()
+            .map(|l| {
+                let metrics = ["coverage", "rmse"]
+                    .iter()
+                    .filter(|m| agg[&l][**m].is_object())
+                    .map(|m| {
+                        let v = &agg[&l][*m];
+                        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+                        (m.to_string(), f("min"), f("mean"), f("max"))
+                    })
+                    .collect();
+                (l, metrics)
+            })
+            .collect();
+        crate::plots::comparison_plot(&out.join("comparison.svg"), &rows).map_err(plot_err)?;
+        let summary = json!({
+            "experiment": self.file.path.display().to_string(),
+            "kle3_version": kle3_core::VERSION,
+            "trials": report.trials.iter().map(|t| json!({
+                "kl_e3": t.kl_e3.summary,
+                "baselines": t.baselines.iter().map(|(l, r)| (l.clone(), r.summary.clone())).collect::<serde_json::Map<_, _>>(),
+            })).collect::<Vec<_>>(),
+            "aggregate": report.aggregate(),
+            "state_limits": self.state_limits.iter().map(|(_, n, b)| (n.clone(), json!(b))).collect::<serde_json::Map<_, _>>(),
+            "wall_seconds": report.wall_seconds,
+        });
+        std::fs::write(
+            out.join("summary.json"),
+            serde_json::to_string_pretty(&summary).expect("serialisable"),
+        )
+        .map_err(io(out))?;
+        Ok(())
+    }
+}

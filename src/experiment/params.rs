@@ -1,0 +1,79 @@
+//! Checks of role parameters shared by the built-in specs and the plugin glue: vector lengths,
+//! finiteness, optional vectors that default to zeros.
+
+use kle3_core::Vector;
+
+use super::file::ConfigError;
+use super::registry::BuildContext;
+
+/// `v` has `n` finite numbers, or an error naming `[section] field`.
+pub fn check_len(
+    ctx: &BuildContext<'_>,
+    field: &str,
+    v: &[f64],
+    n: usize,
+) -> Result<(), ConfigError> {
+    if v.len() != n {
+        return Err(ctx.error(format!("{field}: {} numbers given, expected {n}", v.len())));
+    }
+    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+        return Err(ctx.error(format!("{field}: {x} is not finite")));
+    }
+    Ok(())
+}
+
+/// An optional vector field of length `n` (zeros when absent).
+pub fn vector_or_zeros(
+    ctx: &BuildContext<'_>,
+    field: &str,
+    v: Option<&[f64]>,
+    n: usize,
+) -> Result<Vector, ConfigError> {
+    match v {
+        None => Ok(Vector::zeros(n)),
+        Some(v) => {
+            check_len(ctx, field, v, n)?;
+            Ok(Vector::from_column_slice(v))
+        }
+    }
+}
+
+/// The optional `initial_state` of a plant (zeros when absent; also checks it is finite).
+pub fn initial(ctx: &BuildContext<'_>, v: Option<&[f64]>, n: usize) -> Result<Vector, ConfigError> {
+    vector_or_zeros(ctx, "initial_state", v, n)
+}
+
+/// "`name` is not a state or control of the world", with the closest name and the list.
+pub fn unknown_component(
+    ctx: &BuildContext<'_>,
+    field: &str,
+    name: &str,
+    dims: &kle3_core::Dims,
+) -> ConfigError {
+    let all: Vec<&str> = dims
+        .state_names
+        .iter()
+        .chain(dims.control_names.iter())
+        .map(String::as_str)
+        .collect();
+    let hint = kle3_core::explore::closest(name, all.iter().copied())
+        .map(|c| format!(" (did you mean `{c}`?)"))
+        .unwrap_or_default();
+    ctx.error(format!(
+        "{field}: `{name}` is not a state or control of the world{hint}; expected one of {}",
+        all.join(", ")
+    ))
+}
+
+/// The index of the state called `name`.
+pub fn state_index(
+    ctx: &BuildContext<'_>,
+    field: &str,
+    name: &str,
+    dims: &kle3_core::Dims,
+) -> Result<usize, ConfigError> {
+    dims.state_names
+        .iter()
+        .position(|s| s == name)
+        .ok_or_else(|| unknown_component(ctx, field, name, dims))
+}

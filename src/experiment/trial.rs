@@ -1,0 +1,325 @@
+//! One run of one trial: the closed loop of Algorithm 1 on the world with the learner in it
+//! (KL-E3), or the policy alone or with noise (a baseline), recorded step by step.
+
+use std::time::Instant;
+
+use kle3_core::explore::{Component, Mode};
+use kle3_core::{EquilibriumPolicy, Learner, LearnerError, Observed, Prediction, Vector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::baselines::Baseline;
+use super::build::Experiment;
+use super::certificate::CertificateCheck;
+use super::run::{RunError, INTERRUPT};
+
+/// What one run of a trial does.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum RunKind<'a> {
+    Explore,
+    /// A baseline; for `matched_noise` the amplitude aₖ per control of its uniform noise ±aₖ.
+    Baseline(&'a Baseline, Option<&'a [f64]>),
+}
+
+/// A learner that knows nothing (measures without a learner ignore it).
+pub(super) struct NoLearner;
+impl Learner for NoLearner {
+    fn input_dim(&self) -> usize {
+        0
+    }
+    fn output_dim(&self) -> usize {
+        0
+    }
+    fn observe(&mut self, _: &Vector, _: &Vector) -> Result<Observed, LearnerError> {
+        Ok(Observed::Discarded)
+    }
+    fn predict(&self, _: &Vector) -> Prediction {
+        Prediction {
+            mean: Vector::zeros(0),
+            variance: Vector::zeros(0),
+        }
+    }
+    fn novelty(&self, _: &Vector) -> f64 {
+        1.0
+    }
+}
+
+/// Per-step record.
+#[derive(Debug, Clone)]
+pub struct StepRecord {
+    /// Time \[s\].
+    pub t: f64,
+    /// State.
+    pub x: Vec<f64>,
+    /// Control applied.
+    pub u: Vec<f64>,
+    /// Mode.
+    pub mode: Mode,
+    /// V(x).
+    pub v: f64,
+    /// MIG(τ), τ, λ, β, βλ of the current window (planning cycle).
+    pub mig: f64,
+    /// τ.
+    pub tau: f64,
+    /// λ.
+    pub lambda: f64,
+    /// β.
+    pub beta: f64,
+    /// βλ.
+    pub bound: f64,
+    /// The learner's smallest stored δ (NaN without a learner).
+    pub min_delta: f64,
+}
+
+/// (s, true height, GP mean, GP std) over the domain, and the stored points (s, y).
+pub type ShapeCurve = (Vec<[f64; 4]>, Vec<(f64, f64)>);
+
+/// One run (explore or baseline) of one trial.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Mean |u − μ(x)| per control over the run (what the run added to the policy) [control units].
+    pub mean_perturbation: Vec<f64>,
+    /// Steps.
+    pub records: Vec<StepRecord>,
+    /// The learner's data-set CSV.
+    pub dataset_csv: String,
+    /// Summary numbers.
+    pub summary: serde_json::Value,
+    /// For a shape measurement: (s, true height, GP mean, GP std) over the domain, and the
+    /// stored points (s, y).
+    pub shape: Option<ShapeCurve>,
+}
+
+/// Samples of the search domain → learner inputs z: domain components from the sample, other
+/// states from the current state, controls from μ at that state (then the domain's controls).
+pub(super) fn learner_inputs(
+    samples: &[Vector],
+    x: &Vector,
+    policy: &dyn EquilibriumPolicy,
+    domain: &[Component],
+    inputs: &[Component],
+    nu: usize,
+) -> Vec<Vector> {
+    samples
+        .iter()
+        .map(|sj| {
+            let mut xf = x.clone();
+            for (k, c) in domain.iter().enumerate() {
+                if let Component::State(i) = c {
+                    xf[*i] = sj[k];
+                }
+            }
+            let mut uf = Vector::zeros(nu);
+            policy.control(&xf, &mut uf);
+            for (k, c) in domain.iter().enumerate() {
+                if let Component::Control(i) = c {
+                    uf[*i] = sj[k];
+                }
+            }
+            Vector::from_iterator(
+                inputs.len(),
+                inputs.iter().map(|c| match c {
+                    Component::State(i) => xf[*i],
+                    Component::Control(i) => uf[*i],
+                }),
+            )
+        })
+        .collect()
+}
+
+/// Counters a run accumulates for its summary.
+pub(super) struct RunTally {
+    pub windows: usize,
+    pub max_bound: f64,
+    pub sum_abs_u: Vec<f64>,
+    pub sum_abs_du: Vec<f64>,
+    pub max_abs_x: Vec<f64>,
+    pub learner_errors: usize,
+    pub learner_first_error: Option<String>,
+    pub interrupted: bool,
+    pub diverged: Option<f64>,
+    pub wall: f64,
+}
+
+impl Experiment {
+    /// Runs one trial's KL-E3 run or one of its baselines.
+    pub(super) fn run_one(
+        &self,
+        trial: usize,
+        kind: RunKind<'_>,
+        on_step: &(dyn Fn() + Sync),
+    ) -> Result<RunResult, RunError> {
+        let mut tr = self.build_trial(trial)?;
+        let explore = matches!(kind, RunKind::Explore);
+        let seed = self.run.seed.wrapping_add(trial as u64);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
+        let dt = self.explore.dt;
+        let steps = self.steps();
+        let (nx, nu) = (tr.world.dims().nx, tr.world.dims().nu);
+        let bounds = tr.world.control_bounds().clone();
+        // Uniform noise ±aₖ on control k (mean |noise| = aₖ/2): a fraction of the world's
+        // control range, or the matched amplitude the caller found.
+        let fraction_amplitude: Vec<f64>;
+        let noise_amplitude: Option<&[f64]> = match kind {
+            RunKind::Baseline(Baseline::Noise { fraction }, _) => {
+                fraction_amplitude = (0..nu)
+                    .map(|i| {
+                        let range = bounds.upper[i] - bounds.lower[i];
+                        if range.is_finite() {
+                            fraction * 0.5 * range
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                Some(&fraction_amplitude)
+            }
+            RunKind::Baseline(_, a) => a,
+            RunKind::Explore => None,
+        };
+        let lyap_v =
+            |p: &dyn EquilibriumPolicy, x: &Vector| p.lyapunov().map_or(f64::NAN, |l| l.value(x));
+        let mut x = tr.x0.clone();
+        let (mut u, mut next) = (Vector::zeros(nu), Vector::zeros(nx));
+        let comps: Vec<Component> = self
+            .learner
+            .as_ref()
+            .map(|l| l.comps.clone())
+            .unwrap_or_default();
+        let dom: Vec<Component> = tr.controller.domain().components().to_vec();
+        let mut records = Vec::with_capacity(steps);
+        let started = Instant::now();
+        let mut tally = RunTally {
+            windows: 0,
+            max_bound: 0.0,
+            sum_abs_u: vec![0.0; nu],
+            sum_abs_du: vec![0.0; nu],
+            max_abs_x: vec![0.0; nx],
+            learner_errors: 0,
+            learner_first_error: None,
+            interrupted: false,
+            diverged: None,
+            wall: 0.0,
+        };
+        let mut z = Vector::zeros(comps.len());
+        let mut mu = Vector::zeros(nu);
+        let mut prev_mode = Mode::Equilibrium;
+        let mut check = CertificateCheck::new(nx);
+        for i in 0..steps {
+            if INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
+                tally.interrupted = true;
+                break;
+            }
+            on_step();
+            let t = i as f64 * dt;
+            tr.policy.control(&x, &mut mu);
+            let (mode, mig, tau, lambda, beta, bound) = if explore {
+                let learner_ref: &dyn Learner = match &tr.learner {
+                    Some(g) => g.as_ref(),
+                    None => &NoLearner,
+                };
+                let measure = &tr.measure;
+                let policy = tr.policy.as_ref();
+                let xs = x.clone();
+                let mut imp = |s: &[Vector], out: &mut [f64]| {
+                    if comps.is_empty() {
+                        measure.evaluate(learner_ref, s, out);
+                    } else {
+                        let zs = learner_inputs(s, &xs, policy, &dom, &comps, nu);
+                        measure.evaluate(learner_ref, &zs, out);
+                    }
+                };
+                let d =
+                    tr.controller
+                        .step(t, &x, &mut imp, &mut u)
+                        .map_err(|e| RunError::Control {
+                            trial,
+                            t,
+                            message: e.to_string(),
+                        })?;
+                if d.planned && d.lambda > 0.0 {
+                    tally.windows += 1;
+                    tally.max_bound = tally.max_bound.max(d.bound);
+                }
+                (d.mode, d.mig_tau, d.tau, d.lambda, d.beta, d.bound)
+            } else {
+                u.copy_from(&mu);
+                if let Some(a) = noise_amplitude {
+                    for k in 0..nu {
+                        u[k] += a[k] * rng.random_range(-1.0..1.0);
+                    }
+                    bounds.clamp(&mut u);
+                }
+                (Mode::Equilibrium, 0.0, f64::NAN, 0.0, 0.0, 0.0)
+            };
+            for k in 0..nu {
+                tally.sum_abs_u[k] += u[k].abs();
+                tally.sum_abs_du[k] += (u[k] - mu[k]).abs();
+            }
+            for (m, v) in tally.max_abs_x.iter_mut().zip(x.iter()) {
+                *m = m.max(v.abs());
+            }
+            tr.world.step(&x, &u, dt, &mut next);
+            if explore && mode == Mode::Exploring {
+                let window_start =
+                    prev_mode != Mode::Exploring || (lambda > 0.0 && (tau - t).abs() < 0.5 * dt);
+                check.step(
+                    window_start,
+                    bound,
+                    tr.world.as_ref(),
+                    tr.controller.model(),
+                    tr.policy.as_ref(),
+                    (&x, &mu, &u, &next),
+                    dt,
+                );
+            }
+            prev_mode = mode;
+            if !next.iter().all(|v| v.is_finite()) {
+                // The world blew up (e.g. a robot that fell): keep what ran, say so.
+                tally.diverged = Some(t);
+                break;
+            }
+            if let (Some(g), Some(meas)) = (tr.learner.as_mut(), self.measurement.as_ref()) {
+                let mut y = meas.truth(&x, &next, dt);
+                let noise = meas.noise();
+                for v in y.iter_mut() {
+                    *v += noise * rng.random_range(-1.0..1.0);
+                }
+                for (k, c) in comps.iter().enumerate() {
+                    z[k] = match c {
+                        Component::State(i) => next[*i],
+                        Component::Control(i) => u[*i],
+                    };
+                }
+                if let Err(e) = g.observe(&z, &y) {
+                    tally.learner_errors += 1;
+                    tally
+                        .learner_first_error
+                        .get_or_insert_with(|| format!("t = {t:.3} s: {e}"));
+                }
+                tr.measure.observe(&z, &y);
+            }
+            let min_delta = tr
+                .learner
+                .as_ref()
+                .and_then(|g| g.min_stored_novelty())
+                .unwrap_or(f64::NAN);
+            records.push(StepRecord {
+                t,
+                x: x.iter().copied().collect(),
+                u: u.iter().copied().collect(),
+                mode,
+                v: lyap_v(tr.policy.as_ref(), &x),
+                mig,
+                tau,
+                lambda,
+                beta,
+                bound,
+                min_delta,
+            });
+            std::mem::swap(&mut x, &mut next);
+        }
+        tally.wall = started.elapsed().as_secs_f64();
+        self.summarize(trial, seed, kind, &tr, records, &comps, &dom, tally, &check)
+    }
+}
