@@ -502,7 +502,9 @@ fn baselines_are_listed_labelled_and_checked() {
     );
     let e = err(&(GOOD.to_string() + "\n[baseline]\ntype = \"policy_only\"\nfraction = 0.1\n"));
     assert!(
-        e.contains("[baseline] type \"policy_only\": unknown field `fraction`, there are no fields"),
+        e.contains(
+            "[baseline] type \"policy_only\": unknown field `fraction`, there are no fields"
+        ),
         "{e}"
     );
     let e = err(&(GOOD.to_string() + "\n[baseline]\ntype = \"noize\"\n"));
