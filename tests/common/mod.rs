@@ -29,6 +29,7 @@ pub fn build_plugins() {
             "kle3-plugin-fisher-information",
             "kle3-plugin-test-fixtures",
             "kle3-plugin-abi-mismatch",
+            "kle3-plugin-template",
         ] {
             cmd.args(["-p", p]);
         }
