@@ -1,4 +1,4 @@
-//! The coverage objective against a direct evaluation of its definition (DESIGN.md steps 3–4):
+//! The coverage objective against a direct evaluation of its definition (docs/design.md, cycle steps 3–4):
 //! ln Q_j = ln Σ_k exp(−½ (s_j − v_k)ᵀ Σ⁻¹ (s_j − v_k)) over remembered and predicted points,
 //! q = Q / Σ Q, D = Σ_j p_j ln(p_j / q_j); the incremental `kl_from` against a full `kl`, and
 //! the exact gradient against central differences — with diagonal and full Σ, with and without

@@ -14,7 +14,7 @@
 use kle3_core::{Bounds, Dims, Matrix, Plant, Vector};
 use nalgebra::{Matrix3, Vector3};
 
-/// Physical parameters (SI units). Defaults are DESIGN.md's: cart 1.5 kg, links 0.5 kg and
+/// Physical parameters (SI units). Defaults (the paper's, docs/design.md): cart 1.5 kg, links 0.5 kg and
 /// 0.75 kg, lengths 0.5 m and 0.75 m, no damping, force limit ±100 N.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]

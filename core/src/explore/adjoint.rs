@@ -1,4 +1,4 @@
-//! The discrete adjoint of the rollout (DESIGN.md step 5): ρ_k = dJ/dx_k for the J that
+//! The discrete adjoint of the rollout (docs/design.md, cycle step 5): ρ_k = dJ/dx_k for the J that
 //! [`super::rollout::Traj::simulate`] evaluates, exactly (reverse mode through the integrator
 //! step with u_k = μ(x_k), i.e. the closed-loop Jacobian f_x + f_u μ_x at every RK4 stage).
 //!

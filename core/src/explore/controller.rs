@@ -1,4 +1,4 @@
-//! The KL-E3 controller (DESIGN.md "One control cycle", the paper's Algorithm 1): plan an
+//! The KL-E3 controller (docs/design.md "One control cycle", the paper's Algorithm 1): plan an
 //! exploratory window (τ, λ, δμ⋆) from the coverage objective, commit to it, and otherwise apply
 //! the equilibrium policy μ.
 

@@ -1,6 +1,6 @@
 //! The coverage objective: target distribution p over N samples of the search domain, the
 //! time-averaged statistics q of the remembered past and the predicted rollout, their KL
-//! divergence (DESIGN.md steps 3–4; the paper's D_KL) and its exact gradient.
+//! divergence (docs/design.md, cycle steps 3–4; the paper's D_KL) and its exact gradient.
 //!
 //! With Σ = L Lᵀ and whitened points s̃ = L⁻¹s, ṽ = L⁻¹v:
 //!   e_jk = −½ ‖s̃_j − ṽ_k‖²,  ln Q_j = LSE_k e_jk (over remembered and predicted points),

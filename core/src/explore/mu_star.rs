@@ -1,4 +1,4 @@
-//! The exploratory control μ⋆ (DESIGN.md step 6, the paper's eq. (policy)) as a QP in the
+//! The exploratory control μ⋆ (docs/design.md, cycle step 6, the paper's eq. (policy)) as a QP in the
 //! deviation δ = u − μ(x):
 //!
 //!   min_δ ½ δᵀRδ + gᵀδ,  g = h(x)ᵀρ,

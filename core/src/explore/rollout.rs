@@ -1,4 +1,4 @@
-//! The planning rollout (DESIGN.md steps 1, 4 and 8): the model simulated under μ — or under a
+//! The planning rollout (docs/design.md, cycle steps 1, 4 and 8): the model simulated under μ — or under a
 //! trial exploratory window — from the measured state, and the discretised objective
 //!
 //!   J = Σ_{k<H} ℓ(x_k, μ(x_k))·dt + m(x_H) + w_KL·D_KL(p ‖ q(v_1..v_H)) + w_b·Σ_{k=1..H} b(v_k)·dt,

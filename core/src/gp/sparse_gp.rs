@@ -1,5 +1,5 @@
-//! An incremental sparse Gaussian process with a budget of stored points (DESIGN.md "Importance
-//! from the learner"; the paper's linear-independence test, after Nguyen-Tuong & Peters).
+//! An incremental sparse Gaussian process with a budget of stored points (docs/design.md, the
+//! learner's importance; the paper's linear-independence test, after Nguyen-Tuong & Peters).
 //!
 //! Stored: M ≤ budget inputs Z with targets Y (M×p), the inverse K_n⁻¹ = (K + σ²I)⁻¹ and
 //! α = K_n⁻¹Y, all updated in O(M²) per add, remove or replace (block inverse / Schur complement)
