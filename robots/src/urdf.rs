@@ -1,6 +1,7 @@
 //! URDF → [`Model`], with the checks urdf-rs does not make (it returns links and joints
-//! unordered, gives missing inertials mass 0 and does not normalise axes): one root, no cycles, every joint's links exist, axes normalised, fixed children merged into their
-//! parent's inertia, moving links with positive mass and a physical inertia. Meshes are never read.
+//! unordered, gives missing inertials mass 0 and does not normalise axes): one root, no cycles,
+//! every joint's links exist, axes normalised, fixed children merged into their parent's
+//! inertia, moving links with positive mass and a physical inertia. Meshes are never read.
 
 use std::collections::HashMap;
 use std::path::Path;

@@ -2,28 +2,28 @@
 //! typetag (`builtin/`, one file per type) or a plugin's type; the runner is Algorithm 1 with a
 //! learner in the loop and baselines on the same seeds.
 //!
-//! - [`file`]: the experiment file, its sections and located errors;
+//! - [`file`](mod@file): the experiment file, its sections and located errors;
 //! - `registry`: the role spec traits, typetag dispatch, `kle3 list`'s documentation;
 //! - `build`: the roles built from the file and checked against each other;
 //! - `trial`, `certificate`: one run's closed loop and the check of the bound βλ;
 //! - `baselines`, `run`: the baselines, trials in parallel;
 //! - `evaluate`, `outputs`, `bench`: summaries, files and plots, `kle3 bench`.
 
-mod baselines;
-mod bench;
-mod build;
-mod builtin;
-mod certificate;
-mod evaluate;
+pub mod baselines;
+pub mod bench;
+pub mod build;
+pub mod builtin;
+pub mod certificate;
+pub mod evaluate;
 pub mod file;
-mod measurement;
-mod outputs;
-mod params;
-mod plugins;
-mod reflect;
+pub mod measurement;
+pub mod outputs;
+pub mod params;
+pub mod plugins;
+pub mod reflect;
 pub mod registry;
-mod run;
-mod trial;
+pub mod run;
+pub mod trial;
 
 pub use baselines::Baseline;
 pub use bench::BenchReport;

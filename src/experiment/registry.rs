@@ -193,8 +193,13 @@ where
         .collect()
 }
 
+/// A doc comment on one line, without rustdoc's escaped brackets.
 fn one_paragraph(doc: &str) -> String {
-    doc.split_whitespace().collect::<Vec<_>>().join(" ")
+    doc.replace("\\[", "[")
+        .replace("\\]", "]")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The registered built-in names of role `T`.

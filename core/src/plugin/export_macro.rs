@@ -13,8 +13,8 @@
 /// );
 /// ```
 ///
-/// Each type implements its role's trait ([`Plant`], [`PluginMeasure`], [`EquilibriumPolicy`],
-/// [`TaskCost`], [`Learner`]) and [`FromParams`].
+/// Each type implements its role's trait ([`Plant`](crate::Plant), [`PluginMeasure`](crate::plugin::PluginMeasure), [`EquilibriumPolicy`](crate::EquilibriumPolicy),
+/// [`TaskCost`](crate::TaskCost), [`Learner`](crate::Learner)) and [`FromParams`](crate::plugin::FromParams).
 #[macro_export]
 macro_rules! export_plugin {
     (name = $name:literal

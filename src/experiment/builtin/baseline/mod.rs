@@ -1,5 +1,5 @@
 //! Built-in `[baseline]` types, one file each; each registers itself with typetag.
 
-mod matched_noise;
-mod noise;
-mod policy_only;
+pub mod matched_noise;
+pub mod noise;
+pub mod policy_only;

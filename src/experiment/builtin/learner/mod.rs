@@ -1,3 +1,3 @@
 //! Built-in `[learner]` types, one file each; each registers itself with typetag.
 
-mod sparse_gp;
+pub mod sparse_gp;

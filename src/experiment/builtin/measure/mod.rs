@@ -1,6 +1,6 @@
 //! Built-in `[measure]` types, one file each; each registers itself with typetag.
 
-mod gaussian_mixture;
-mod gp_variance;
-mod linear_independence;
-mod uniform;
+pub mod gaussian_mixture;
+pub mod gp_variance;
+pub mod linear_independence;
+pub mod uniform;

@@ -1,4 +1,4 @@
 //! Built-in `[measurement]` types, one file each; each registers itself with typetag.
 
-mod shape_height;
-mod state_derivative;
+pub mod shape_height;
+pub mod state_derivative;

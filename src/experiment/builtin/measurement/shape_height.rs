@@ -17,11 +17,11 @@ use crate::experiment::ConfigError;
 pub struct ShapeHeightSpec {
     /// The state component s the shape lies under (a state name of the world).
     pub component: String,
-    /// Amplitude of the shape [m].
+    /// Amplitude of the shape \[m\].
     pub amplitude: f64,
     /// Wavelength of the shape [units of s].
     pub wavelength: f64,
-    /// Amplitude a of uniform measurement noise U[−a, a] [m]. Default 0.
+    /// Amplitude a of uniform measurement noise U[−a, a] \[m\]. Default 0.
     #[serde(default)]
     pub noise: f64,
 }

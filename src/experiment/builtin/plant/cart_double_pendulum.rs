@@ -13,11 +13,11 @@ use kle3_core::Plant;
 #[derive(Debug, Deserialize, Documented, DocumentedFields)]
 #[serde(deny_unknown_fields)]
 pub struct CartDoublePendulumSpec {
-    /// Cart mass m₀ [kg]. Default 1.5.
+    /// Cart mass m₀ \[kg\]. Default 1.5.
     pub cart_mass: Option<f64>,
-    /// Link masses (m₁, m₂) [kg]. Default [0.5, 0.75].
+    /// Link masses (m₁, m₂) \[kg\]. Default [0.5, 0.75].
     pub link_masses: Option<[f64; 2]>,
-    /// Link lengths (L₁, L₂) [m], uniform rods. Default [0.5, 0.75].
+    /// Link lengths (L₁, L₂) \[m\], uniform rods. Default [0.5, 0.75].
     pub link_lengths: Option<[f64; 2]>,
     /// Gravitational acceleration [m/s²]. Default 9.81.
     pub gravity: Option<f64>,
@@ -25,7 +25,7 @@ pub struct CartDoublePendulumSpec {
     pub cart_damping: Option<f64>,
     /// Viscous damping of joint 1 and of joint 2 (relative angle) [N·m·s/rad]. Default [0, 0].
     pub joint_damping: Option<[f64; 2]>,
-    /// Symmetric force limit [N]. Default 100.
+    /// Symmetric force limit \[N\]. Default 100.
     pub force_limit: Option<f64>,
     /// Initial state (6 numbers). Default: zeros (upright, at rest).
     pub initial_state: Option<Vec<f64>>,

@@ -1,7 +1,7 @@
 //! Built-in `[world]` / `[model]` types, one file each; each registers itself with typetag.
 
-mod cart_double_pendulum;
-mod linearized;
-mod point_mass;
-mod quadrotor;
-mod urdf;
+pub mod cart_double_pendulum;
+pub mod linearized;
+pub mod point_mass;
+pub mod quadrotor;
+pub mod urdf;

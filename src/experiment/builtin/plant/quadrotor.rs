@@ -16,7 +16,7 @@ pub struct QuadrotorSpec {
     pub urdf: String,
     /// The thruster config (TOML: arm, thrust and drag coefficients, input range).
     pub config: String,
-    /// Initial position [m], level and at rest. Default [0, 0, 0].
+    /// Initial position \[m\], level and at rest. Default [0, 0, 0].
     #[serde(default)]
     pub position: [f64; 3],
 }

@@ -1,4 +1,4 @@
 //! Built-in `[policy]` types, one file each; each registers itself with typetag.
 
-mod lqr;
-mod quadrotor_lqr;
+pub mod lqr;
+pub mod quadrotor_lqr;

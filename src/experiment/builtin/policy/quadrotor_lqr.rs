@@ -18,7 +18,7 @@ pub struct QuadrotorLqrSpec {
     pub q: Vec<f64>,
     /// R, diagonal (one per rotor).
     pub r: Vec<f64>,
-    /// Hover position [m]. Default [0, 0, 0].
+    /// Hover position \[m\]. Default [0, 0, 0].
     #[serde(default)]
     pub position: [f64; 3],
     /// The quadrotor's URDF, relative to the experiment file.

@@ -1,4 +1,4 @@
 //! Built-in `[task]` types, one file each; each registers itself with typetag.
 
-mod none;
-mod quadratic;
+pub mod none;
+pub mod quadratic;
