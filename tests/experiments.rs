@@ -523,7 +523,7 @@ fn baselines_are_listed_labelled_and_checked() {
         "duration = 1.0\nstate_limits = { x = -0.1 }",
     ));
     assert!(
-        e.contains("state_limits: x = -0.1: expected a finite bound > 0"),
+        e.contains("state_limits: x = -0.1: expected a finite bound > 0 or [lower, upper]"),
         "{e}"
     );
 }

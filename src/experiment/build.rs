@@ -11,9 +11,10 @@ use kle3_core::{EquilibriumPolicy, ImportanceMeasure, Learner, Plant, Vector};
 use serde::Deserialize;
 
 use super::baselines::Baseline;
+use super::evaluation::Evaluation;
 use super::file::{ConfigError, ExperimentFile};
 use super::measurement::Measurement;
-use super::params::unknown_component;
+use super::params::{state_index, unknown_component};
 use super::registry::{
     self, BaselineSpec, BuildContext, BuiltPlant, LearnerSpec, MeasureSpec, MeasurementSpec,
     PlantSpec, PolicySpec, TaskSpec,
@@ -58,9 +59,33 @@ pub struct RunSpec {
     /// Trials. Default 1.
     pub trials: usize,
     /// Safety envelope checked at every step of every run: `{ state_name = bound, … }` means
-    /// |xᵢ| ≤ bound (the state's own units). The summary says whether each run stayed inside.
-    /// Default: none.
-    pub state_limits: std::collections::BTreeMap<String, f64>,
+    /// |xᵢ| ≤ bound, `{ state_name = [lower, upper] }` lower ≤ xᵢ ≤ upper (the state's own
+    /// units). The summary says whether each run stayed inside. Default: none.
+    pub state_limits: std::collections::BTreeMap<String, Limit>,
+    /// Per-trial perturbation of the initial state: `{ state_name = a, … }` adds U[−a, a] to that
+    /// component of x(0), drawn from the trial's seed (every run of a trial starts from the same
+    /// state). Default: none.
+    pub initial_uniform: std::collections::BTreeMap<String, f64>,
+}
+
+/// A bound of `[run] state_limits`: |x| ≤ b, or [lower, upper].
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Limit {
+    /// |x| ≤ b.
+    Abs(f64),
+    /// lower ≤ x ≤ upper.
+    Band([f64; 2]),
+}
+
+impl Limit {
+    /// (lower, upper).
+    pub fn interval(&self) -> (f64, f64) {
+        match *self {
+            Limit::Abs(b) => (-b, b),
+            Limit::Band([lo, hi]) => (lo, hi),
+        }
+    }
 }
 
 impl Default for RunSpec {
@@ -71,6 +96,7 @@ impl Default for RunSpec {
             seed: 0,
             trials: 1,
             state_limits: Default::default(),
+            initial_uniform: Default::default(),
         }
     }
 }
@@ -98,8 +124,12 @@ pub struct Experiment {
     pub(super) measurement: Option<Arc<dyn Measurement>>,
     /// (label, baseline): the label names the output file and the summary entry.
     pub(super) baselines: Vec<(String, Baseline)>,
-    /// (state index, name, bound) from `[run] state_limits`.
-    pub(super) state_limits: Vec<(usize, String, f64)>,
+    /// (state index, name, lower, upper) from `[run] state_limits`.
+    pub(super) state_limits: Vec<(usize, String, f64, f64)>,
+    /// (state index, a) from `[run] initial_uniform`.
+    pub(super) initial_uniform: Vec<(usize, f64)>,
+    /// `[evaluation]`.
+    pub(super) evaluation: Option<Evaluation>,
 }
 
 /// Everything one run of one trial uses, freshly built.
@@ -169,6 +199,8 @@ impl Experiment {
             measurement: None,
             baselines: Vec::new(),
             state_limits: Vec::new(),
+            initial_uniform: Vec::new(),
+            evaluation: None,
         };
         // Build once to validate everything and resolve names against the plants.
         let world = me.world()?;
@@ -216,20 +248,37 @@ impl Experiment {
             me.measurement = Some(spec.build(&me.ctx("measurement"), &dims)?);
         }
         me.baselines = me.baselines()?;
-        for (name, &bound) in &me.run.state_limits {
-            let i = dims
-                .state_names
-                .iter()
-                .position(|n| n == name)
-                .ok_or_else(|| unknown_component(&me.ctx("run"), "state_limits", name, &dims))?;
-            if !(bound.is_finite() && bound > 0.0) {
+        for (name, limit) in &me.run.state_limits {
+            let i = state_index(&me.ctx("run"), "state_limits", name, &dims)?;
+            let (lo, hi) = limit.interval();
+            let ok = match limit {
+                Limit::Abs(b) => b.is_finite() && *b > 0.0,
+                Limit::Band(_) => lo.is_finite() && hi.is_finite() && lo < hi,
+            };
+            if !ok {
+                let given = match limit {
+                    Limit::Abs(b) => b.to_string(),
+                    Limit::Band([lo, hi]) => format!("[{lo}, {hi}]"),
+                };
                 return Err(me.file.error(
                     "run",
-                    format!("[run] state_limits: {name} = {bound}: expected a finite bound > 0"),
+                    format!("[run] state_limits: {name} = {given}: expected a finite bound > 0 or [lower, upper] with lower < upper"),
                 ));
             }
-            me.state_limits.push((i, name.clone(), bound));
+            me.state_limits.push((i, name.clone(), lo, hi));
         }
+        for (name, &a) in &me.run.initial_uniform {
+            let i = state_index(&me.ctx("run"), "initial_uniform", name, &dims)?;
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(me.file.error(
+                    "run",
+                    format!("[run] initial_uniform: {name} = {a}: expected a finite amplitude ≥ 0"),
+                ));
+            }
+            me.initial_uniform.push((i, a));
+        }
+        me.evaluation =
+            Evaluation::from_file(&me.file, me.learner.as_ref().map_or(0, |l| l.inputs.len()))?;
         if me.learner.is_some() != me.measurement.is_some() {
             return Err(me.file.error(
                 "learner",
@@ -349,7 +398,15 @@ impl Experiment {
 
     pub(super) fn build_trial(&self, trial: usize) -> Result<Trial, ConfigError> {
         let f = &self.file;
-        let (world, x0) = self.world()?;
+        let (world, mut x0) = self.world()?;
+        if !self.initial_uniform.is_empty() {
+            use rand::{Rng, SeedableRng};
+            let seed = self.run.seed.wrapping_add(trial as u64);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5851_f42d_4c95_7f2d);
+            for &(i, a) in &self.initial_uniform {
+                x0[i] += a * rng.random_range(-1.0..=1.0);
+            }
+        }
         let model = match f.role("model")? {
             None => self.world()?.0,
             Some((kind, t)) => match self.plant("model", &kind, &t, Some(world.as_ref()))? {

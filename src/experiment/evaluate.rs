@@ -97,8 +97,13 @@ impl Experiment {
         let limits_held = (!self.state_limits.is_empty()).then(|| {
             self.state_limits
                 .iter()
-                .all(|(i, _, b)| tally.max_abs_x[*i] <= *b)
+                .all(|&(i, _, lo, hi)| lo <= tally.min_x[i] && tally.max_x[i] <= hi)
         });
+        let state_range: serde_json::Map<String, serde_json::Value> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.clone(), json!([tally.min_x[i], tally.max_x[i]])))
+            .collect();
         let label = match kind {
             RunKind::Explore => "kl_e3".to_string(),
             RunKind::Baseline(b, _) => self
@@ -116,9 +121,13 @@ impl Experiment {
             "mean_perturbation": mean_perturbation,
             "max_abs_state": max_abs_state,
             "state_limits_held": limits_held,
+            "state_range": state_range,
             "dataset_size": stored.as_ref().map_or(0, |s| s.0.len()),
             "min_stored_delta": tr.learner.as_ref().and_then(|g| g.min_stored_novelty()),
             "learner_errors": tally.learner_errors,
+            "learner_added": tally.learner_outcomes[0],
+            "learner_replaced": tally.learner_outcomes[1],
+            "learner_discarded": tally.learner_outcomes[2],
             "learner_first_error": tally.learner_first_error,
             "wall_seconds": tally.wall,
             "interrupted": tally.interrupted,
@@ -131,6 +140,30 @@ impl Experiment {
             "worst_rise_over_bound_on_world": check.worst_ratio,
             "worst_rise_minus_bound_on_world": if check.worst_overshoot.is_finite() { json!(check.worst_overshoot) } else { serde_json::Value::Null },
         });
+        let mut summary = summary;
+        let [mig1, mig2, lam1, lam2] = halves(&records);
+        if matches!(kind, RunKind::Explore) {
+            summary["mig_first_half"] = finite(mig1);
+            summary["mig_second_half"] = finite(mig2);
+            summary["lambda_first_half"] = finite(lam1);
+            summary["lambda_second_half"] = finite(lam2);
+        }
+        summary["mean_perturbation_all"] =
+            finite(mean_perturbation.iter().sum::<f64>() / mean_perturbation.len().max(1) as f64);
+        // For a pose state on SE(3) (states named g33, pz: the quadrotor): the largest tilt of
+        // the body z axis from the world's [deg] (cos tilt = g33) and the largest |pz − pz(0)|.
+        if let (Some(g33), Some(pz)) = (
+            names.iter().position(|n| n == "g33"),
+            names.iter().position(|n| n == "pz"),
+        ) {
+            let tilt = tally.min_x[g33].clamp(-1.0, 1.0).acos().to_degrees();
+            let p0 = tr.x0[pz];
+            let dh = (tally.min_x[pz] - p0)
+                .abs()
+                .max((tally.max_x[pz] - p0).abs());
+            summary["worst_tilt_deg"] = finite(tilt);
+            summary["worst_height_error"] = finite(dh);
+        }
         let shape = shape_curve.map(|curve| {
             let pts = stored
                 .as_ref()
@@ -144,7 +177,71 @@ impl Experiment {
             dataset_csv: String::from_utf8(dataset_csv).unwrap_or_default(),
             summary,
             shape,
+            model_error: Vec::new(),
+            curves: Default::default(),
         })
+    }
+}
+
+/// Per-run numbers of the learning experiments that the aggregate summarises (when present).
+const LEARNING_KEYS: [&str; 11] = [
+    "model_error_initial",
+    "model_error_final",
+    "min_stored_delta",
+    "mig_first_half",
+    "mig_second_half",
+    "lambda_first_half",
+    "lambda_second_half",
+    "learner_replaced",
+    "mean_perturbation_all",
+    "worst_tilt_deg",
+    "worst_height_error",
+];
+
+/// Mean of MIG(τ) and of λ over the planning cycles of the first and of the second half of the
+/// run: [mig₁, mig₂, λ₁, λ₂] (NaN for a half without planning).
+fn halves(records: &[StepRecord]) -> [f64; 4] {
+    let mid = records.len() / 2;
+    let mean = |rs: &[StepRecord], f: &dyn Fn(&StepRecord) -> f64| {
+        let v: Vec<f64> = rs
+            .iter()
+            .filter(|r| r.planned && r.mig.is_finite())
+            .map(f)
+            .collect();
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    let (a, b) = records.split_at(mid);
+    [
+        mean(a, &|r| r.mig),
+        mean(b, &|r| r.mig),
+        mean(a, &|r| r.lambda),
+        mean(b, &|r| r.lambda),
+    ]
+}
+
+/// `x` with `digits` significant digits (scientific outside [1e-3, 1e5)).
+fn sig(x: f64, digits: usize) -> String {
+    let a = x.abs();
+    if a == 0.0 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{:.*e}", digits.saturating_sub(1), x);
+    }
+    let decimals = (digits as i32 - 1 - a.log10().floor() as i32).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// JSON of a finite number, else null.
+fn finite(v: f64) -> serde_json::Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        serde_json::Value::Null
     }
 }
 
@@ -172,9 +269,10 @@ impl Report {
             if v.is_empty() {
                 return serde_json::Value::Null;
             }
-            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            let (_, mean, ci95) = super::curves::mean_ci(v.iter().copied());
             json!({
                 "mean": mean,
+                "ci95": if ci95.is_finite() { json!(ci95) } else { serde_json::Value::Null },
                 "min": v.iter().copied().fold(f64::INFINITY, f64::min),
                 "max": v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             })
@@ -207,9 +305,19 @@ impl Report {
                     json!(v.iter().all(|b| *b))
                 }
             };
+            let mut learning = serde_json::Map::new();
+            for key in LEARNING_KEYS {
+                let v = nums(key);
+                if !v.is_empty() {
+                    learning.insert(key.to_string(), stat(&v));
+                }
+            }
+            let curves: Vec<&super::curves::Curves> = runs.iter().map(|r| &r.curves).collect();
             out.insert(
                 label,
                 json!({
+                    "learning": learning,
+                    "curves": super::curves::aggregate(&curves),
                     "trials": runs.len(),
                     "coverage": stat(&nums("coverage")),
                     "rmse": stat(&nums("rmse")),
@@ -259,6 +367,46 @@ impl Report {
                     .as_bool()
                     .map_or("—", |b| if b { "yes" } else { "no" }),
             );
+        }
+        // The learning experiments: model error, smallest importance, the MIG/λ trend.
+        let pm = |v: &serde_json::Value| -> String {
+            match (v["mean"].as_f64(), v["ci95"].as_f64()) {
+                (Some(m), Some(h)) => format!("{} ± {}", sig(m, 4), sig(h, 2)),
+                (Some(m), None) => sig(m, 4),
+                _ => "—".into(),
+            }
+        };
+        if self
+            .labels()
+            .iter()
+            .any(|l| agg[l]["learning"]["min_stored_delta"].is_object())
+        {
+            s += &format!(
+                "  {:<16} {:>22} {:>22} {:>28} {:>26}\n",
+                "run (mean ± 95%)",
+                "model error t=0 → end",
+                "min δ of the data set",
+                "MIG(τ) 1st → 2nd half",
+                "λ [s] 1st → 2nd half"
+            );
+            for label in self.labels() {
+                let a = &agg[&label]["learning"];
+                let pair = |k1: &str, k2: &str| {
+                    if a[k1].is_object() {
+                        format!("{} → {}", pm(&a[k1]), pm(&a[k2]))
+                    } else {
+                        "—".into()
+                    }
+                };
+                s += &format!(
+                    "  {:<16} {:>22} {:>22} {:>28} {:>26}\n",
+                    label,
+                    pair("model_error_initial", "model_error_final"),
+                    pm(&a["min_stored_delta"]),
+                    pair("mig_first_half", "mig_second_half"),
+                    pair("lambda_first_half", "lambda_second_half"),
+                );
+            }
         }
         s
     }

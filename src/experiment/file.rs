@@ -32,7 +32,7 @@ pub struct ExperimentFile {
 }
 
 /// The sections an experiment file may have.
-pub const SECTIONS: [&str; 12] = [
+pub const SECTIONS: [&str; 13] = [
     "world",
     "model",
     "policy",
@@ -44,6 +44,7 @@ pub const SECTIONS: [&str; 12] = [
     "measurement",
     "baseline",
     "run",
+    "evaluation",
     "plugins",
 ];
 
@@ -218,6 +219,18 @@ impl ExperimentFile {
                 self.error(section, format!("[{section}]: {}", with_hint(e.message())))
             }),
         }
+    }
+
+    /// Deserializes a section that is present (call [`Self::has`] first).
+    pub fn section_required<T: DeserializeOwned>(&self, section: &str) -> Result<T, ConfigError> {
+        let v = self
+            .root
+            .get(section)
+            .cloned()
+            .unwrap_or(Value::Table(Table::new()));
+        v.try_into().map_err(|e: toml::de::Error| {
+            self.error(section, format!("[{section}]: {}", with_hint(e.message())))
+        })
     }
 
     /// A role section `{ type = "...", ... }`: its type and the remaining parameters.

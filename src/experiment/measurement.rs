@@ -10,6 +10,9 @@ pub trait Measurement: Send + Sync + std::fmt::Debug {
     fn truth(&self, x: &Vector, next: &Vector, dt: f64) -> Vector;
     /// Amplitude a of the uniform noise U[−a, a] added to every output.
     fn noise(&self) -> f64;
+    /// What the learner should predict at state x under control u, exactly (without the
+    /// finite-difference error of a step): the reference of `[evaluation]`'s model error.
+    fn exact(&self, world: &dyn kle3_core::Plant, x: &Vector, u: &Vector) -> Vector;
     /// For a shape under one state component (the learner's only input): that component.
     fn shape_component(&self) -> Option<usize> {
         None

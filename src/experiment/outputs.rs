@@ -141,6 +141,7 @@ impl Experiment {
             })
             .collect();
         crate::plots::comparison_plot(&out.join("comparison.svg"), &rows).map_err(plot_err)?;
+        self.write_curves(report, out)?;
         let summary = json!({
             "experiment": self.file.path.display().to_string(),
             "kle3_version": kle3_core::VERSION,
@@ -149,7 +150,7 @@ impl Experiment {
                 "baselines": t.baselines.iter().map(|(l, r)| (l.clone(), r.summary.clone())).collect::<serde_json::Map<_, _>>(),
             })).collect::<Vec<_>>(),
             "aggregate": report.aggregate(),
-            "state_limits": self.state_limits.iter().map(|(_, n, b)| (n.clone(), json!(b))).collect::<serde_json::Map<_, _>>(),
+            "state_limits": self.state_limits.iter().map(|(_, n, lo, hi)| (n.clone(), json!([lo, hi]))).collect::<serde_json::Map<_, _>>(),
             "wall_seconds": report.wall_seconds,
         });
         std::fs::write(
@@ -158,5 +159,83 @@ impl Experiment {
         )
         .map_err(io(out))?;
         Ok(())
+    }
+}
+
+impl Experiment {
+    /// curves.csv (every trial's learning curves, every run) and, with a learner, curves.svg
+    /// (the four panels with their 95 % bands across trials).
+    fn write_curves(&self, report: &Report, out: &Path) -> Result<(), RunError> {
+        use super::curves::METRICS;
+        let path = out.join("curves.csv");
+        let io = |e: std::io::Error| RunError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        };
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io)?);
+        writeln!(w, "run,trial,t,{}", METRICS.join(",")).map_err(io)?;
+        for (k, trial) in report.trials.iter().enumerate() {
+            let runs = std::iter::once(("kl_e3", &trial.kl_e3))
+                .chain(trial.baselines.iter().map(|(l, r)| (l.as_str(), r)));
+            for (label, run) in runs {
+                let c = &run.curves;
+                for (j, t) in c.t.iter().enumerate() {
+                    let vals: Vec<String> =
+                        c.values.iter().map(|v| format!("{:.6e}", v[j])).collect();
+                    writeln!(w, "{label},{k},{t:.4},{}", vals.join(",")).map_err(io)?;
+                }
+            }
+        }
+        w.flush().map_err(io)?;
+        if self.learner.is_none() {
+            return Ok(());
+        }
+        let agg = report.aggregate();
+        let f = |v: &serde_json::Value| -> Vec<f64> {
+            v.as_array()
+                .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
+                .unwrap_or_default()
+        };
+        let titles = [
+            (
+                "(a) model error",
+                "mean ‖f̂ − f‖₂ [measurement units]",
+                false,
+            ),
+            (
+                "(b) smallest importance in the data set",
+                "min δᵢ [kernel units]",
+                true,
+            ),
+            ("(c) MIG at the chosen τ", "MIG(τ) = ∂J/∂λ [1/s]", false),
+            ("(d) exploration window λ", "λ [s]", false),
+        ];
+        let panels: Vec<(String, String, bool, Vec<crate::plots::BandCurve>)> = titles
+            .iter()
+            .zip(METRICS)
+            .map(|((title, y, log), m)| {
+                let curves = report
+                    .labels()
+                    .into_iter()
+                    .filter(|l| !(l != "kl_e3" && (m == "mig" || m == "lambda")))
+                    .map(|l| {
+                        let c = &agg[&l]["curves"];
+                        (
+                            l.clone(),
+                            f(&c["t"]),
+                            f(&c[m]["mean"]),
+                            f(&c[m]["ci95_low"]),
+                            f(&c[m]["ci95_high"]),
+                        )
+                    })
+                    .collect();
+                (title.to_string(), y.to_string(), *log, curves)
+            })
+            .collect();
+        crate::plots::learning_curves_plot(&out.join("curves.svg"), &panels, report.trials.len())
+            .map_err(|message| RunError::Io {
+                path: out.display().to_string(),
+                message,
+            })
     }
 }

@@ -69,6 +69,8 @@ pub struct StepRecord {
     pub bound: f64,
     /// The learner's smallest stored δ (NaN without a learner).
     pub min_delta: f64,
+    /// Whether the controller planned at this step (MIG, τ, λ are then this cycle's).
+    pub planned: bool,
 }
 
 /// (s, true height, GP mean, GP std) over the domain, and the stored points (s, y).
@@ -88,6 +90,11 @@ pub struct RunResult {
     /// For a shape measurement: (s, true height, GP mean, GP std) over the domain, and the
     /// stored points (s, y).
     pub shape: Option<ShapeCurve>,
+    /// With `[evaluation]`: (t \[s\], the learner's model error) at t = 0, every period and at
+    /// the end.
+    pub model_error: Vec<(f64, f64)>,
+    /// The learning curves on the evaluation grid ([`super::curves`]).
+    pub curves: super::curves::Curves,
 }
 
 /// Samples of the search domain → learner inputs z: domain components from the sample, other
@@ -134,7 +141,12 @@ pub(super) struct RunTally {
     pub sum_abs_u: Vec<f64>,
     pub sum_abs_du: Vec<f64>,
     pub max_abs_x: Vec<f64>,
+    /// Smallest and largest value of each state over the run.
+    pub min_x: Vec<f64>,
+    pub max_x: Vec<f64>,
     pub learner_errors: usize,
+    /// Observations the learner added, stored in place of another, and discarded.
+    pub learner_outcomes: [usize; 3],
     pub learner_first_error: Option<String>,
     pub interrupted: bool,
     pub diverged: Option<f64>,
@@ -195,7 +207,10 @@ impl Experiment {
             sum_abs_u: vec![0.0; nu],
             sum_abs_du: vec![0.0; nu],
             max_abs_x: vec![0.0; nx],
+            min_x: vec![f64::INFINITY; nx],
+            max_x: vec![f64::NEG_INFINITY; nx],
             learner_errors: 0,
+            learner_outcomes: [0; 3],
             learner_first_error: None,
             interrupted: false,
             diverged: None,
@@ -205,6 +220,32 @@ impl Experiment {
         let mut mu = Vector::zeros(nu);
         let mut prev_mode = Mode::Equilibrium;
         let mut check = CertificateCheck::new(nx);
+        // [evaluation]: the trial's test points, the learner's error at t = 0 and every period.
+        let eval_points = self.evaluation.as_ref().map(|e| e.draw(seed));
+        let eval_every = self
+            .evaluation
+            .as_ref()
+            .map_or(usize::MAX, |e| ((e.every / dt).round() as usize).max(1));
+        let mut model_error: Vec<(f64, f64)> = Vec::new();
+        let evaluate = |tr: &super::build::Trial| -> Option<f64> {
+            let (pts, g, meas) = (
+                eval_points.as_ref()?,
+                tr.learner.as_ref()?,
+                self.measurement.as_ref()?,
+            );
+            Some(super::evaluation::model_error(
+                pts,
+                &comps,
+                &tr.x0,
+                tr.world.as_ref(),
+                tr.policy.as_ref(),
+                meas.as_ref(),
+                g.as_ref(),
+            ))
+        };
+        if let Some(e) = evaluate(&tr) {
+            model_error.push((0.0, e));
+        }
         for i in 0..steps {
             if INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
                 tally.interrupted = true;
@@ -213,6 +254,7 @@ impl Experiment {
             on_step();
             let t = i as f64 * dt;
             tr.policy.control(&x, &mut mu);
+            let mut planned = false;
             let (mode, mig, tau, lambda, beta, bound) = if explore {
                 let learner_ref: &dyn Learner = match &tr.learner {
                     Some(g) => g.as_ref(),
@@ -237,6 +279,7 @@ impl Experiment {
                             t,
                             message: e.to_string(),
                         })?;
+                planned = d.planned;
                 if d.planned && d.lambda > 0.0 {
                     tally.windows += 1;
                     tally.max_bound = tally.max_bound.max(d.bound);
@@ -256,8 +299,10 @@ impl Experiment {
                 tally.sum_abs_u[k] += u[k].abs();
                 tally.sum_abs_du[k] += (u[k] - mu[k]).abs();
             }
-            for (m, v) in tally.max_abs_x.iter_mut().zip(x.iter()) {
-                *m = m.max(v.abs());
+            for (k, v) in x.iter().enumerate() {
+                tally.max_abs_x[k] = tally.max_abs_x[k].max(v.abs());
+                tally.min_x[k] = tally.min_x[k].min(*v);
+                tally.max_x[k] = tally.max_x[k].max(*v);
             }
             tr.world.step(&x, &u, dt, &mut next);
             if explore && mode == Mode::Exploring {
@@ -291,11 +336,16 @@ impl Experiment {
                         Component::Control(i) => u[*i],
                     };
                 }
-                if let Err(e) = g.observe(&z, &y) {
-                    tally.learner_errors += 1;
-                    tally
-                        .learner_first_error
-                        .get_or_insert_with(|| format!("t = {t:.3} s: {e}"));
+                match g.observe(&z, &y) {
+                    Ok(Observed::Added) => tally.learner_outcomes[0] += 1,
+                    Ok(Observed::Replaced { .. }) => tally.learner_outcomes[1] += 1,
+                    Ok(Observed::Discarded) => tally.learner_outcomes[2] += 1,
+                    Err(e) => {
+                        tally.learner_errors += 1;
+                        tally
+                            .learner_first_error
+                            .get_or_insert_with(|| format!("t = {t:.3} s: {e}"));
+                    }
                 }
                 tr.measure.observe(&z, &y);
             }
@@ -316,10 +366,25 @@ impl Experiment {
                 beta,
                 bound,
                 min_delta,
+                planned,
             });
             std::mem::swap(&mut x, &mut next);
+            if (i + 1) % eval_every == 0 || i + 1 == steps {
+                if let Some(e) = evaluate(&tr) {
+                    model_error.push(((i + 1) as f64 * dt, e));
+                }
+            }
         }
         tally.wall = started.elapsed().as_secs_f64();
-        self.summarize(trial, seed, kind, &tr, records, &comps, &dom, tally, &check)
+        let mut result =
+            self.summarize(trial, seed, kind, &tr, records, &comps, &dom, tally, &check)?;
+        if let (Some(first), Some(last)) = (model_error.first(), model_error.last()) {
+            result.summary["model_error_initial"] = serde_json::json!(first.1);
+            result.summary["model_error_final"] = serde_json::json!(last.1);
+        }
+        let every = self.evaluation.as_ref().map_or(0.5, |e| e.every);
+        result.curves = super::curves::Curves::from_run(&result.records, &model_error, every, dt);
+        result.model_error = model_error;
+        Ok(result)
     }
 }

@@ -44,6 +44,9 @@ impl Measurement for ShapeHeight {
     fn noise(&self) -> f64 {
         self.noise
     }
+    fn exact(&self, _world: &dyn kle3_core::Plant, x: &Vector, _u: &Vector) -> Vector {
+        Vector::from_element(1, self.shape_height(x[self.component]))
+    }
     fn shape_component(&self) -> Option<usize> {
         Some(self.component)
     }

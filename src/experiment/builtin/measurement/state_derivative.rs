@@ -11,7 +11,7 @@ use crate::experiment::params::state_index;
 use crate::experiment::registry::{BuildContext, MeasurementSpec};
 use crate::experiment::ConfigError;
 
-/// y = Δx/Δt of the state components `components` over each step, + noise.
+/// y = Δx/Δt of the state components `components` over each step, + noise (exactly: ẋ of them).
 #[derive(Debug, Deserialize, Documented, DocumentedFields)]
 #[serde(deny_unknown_fields)]
 pub struct StateDerivativeSpec {
@@ -40,6 +40,14 @@ impl Measurement for StateDerivative {
     }
     fn noise(&self) -> f64 {
         self.noise
+    }
+    fn exact(&self, world: &dyn kle3_core::Plant, x: &Vector, u: &Vector) -> Vector {
+        let mut xdot = Vector::zeros(x.len());
+        world.dynamics(x, u, &mut xdot);
+        Vector::from_iterator(
+            self.components.len(),
+            self.components.iter().map(|&c| xdot[c]),
+        )
     }
 }
 
