@@ -423,8 +423,8 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
                 b.summary["rmse"].as_f64().unwrap(),
             );
             eprintln!("trial {k} vs {label}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
-            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.004–0.031 vs ≈ 0.17; seeds 0
-            // and 1 (these two): 0.020 and 0.007.
+            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.004–0.034 vs ≈ 0.17 (with the
+            // Cholesky-factor GP; 0.004–0.031 with the explicit inverse before it).
             assert!(ce > 0.95 && ce > cb + 0.2, "coverage {ce} vs {label} {cb}");
             // Asserted with a margin: a CPU without FMA rounds the kernels differently and the
             // closed loop amplifies it into other runs (the AVX2 and AVX-512 kernels perform the

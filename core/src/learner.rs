@@ -77,6 +77,11 @@ pub trait Learner: Send {
     /// `id,<inputs…>,<outputs…>,delta,kept,replaced_by` (`input_names` name the input columns
     /// when their count matches; outputs are `y0, y1, …`). The default writes the stored points
     /// (`delta` and `replaced_by` empty, `kept` true); the sparse GP writes every observation.
+    /// Numerical diagnostics worth reporting (name, value), e.g. the sparse GP's
+    /// re-factorisations. Default: none.
+    fn diagnostics(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
     fn write_dataset_csv(
         &self,
         w: &mut dyn std::io::Write,

@@ -384,9 +384,13 @@ fn bad_observations_and_hyperparameters_are_refused() {
 }
 
 #[test]
-fn accuracy_loss_on_an_ill_conditioned_stream_is_detected_and_repaired() {
+fn an_ill_conditioned_stream_keeps_the_state_as_accurate_as_a_fresh_factorisation() {
     // A long lengthscale and noise at the floor make K_n as ill-conditioned as allowed
-    // (cond ~ 1e7): rank-one updates lose digits, the checks notice, re-factorisations repair.
+    // (cond ~ 1e7). An explicit inverse updated by rank-one terms lost digits here (48
+    // re-factorisations in 3000 adds); the Cholesky factor's updates are backward stable, so
+    // K⁻¹ and α stay within what a fresh factorisation itself achieves at this conditioning
+    // (cond·ε ≈ 1e-9) with no re-factorisation at all. (The check that would catch a damaged
+    // factor is tested in sparse_gp.rs.)
     let mut rng = ChaCha8Rng::seed_from_u64(21);
     let kernel = Rbf::isotropic(2, 3.0, 1.0).unwrap();
     let mut gp = SparseGp::new(kernel, 1e-9, 30, 1).unwrap();
@@ -406,9 +410,10 @@ fn accuracy_loss_on_an_ill_conditioned_stream_is_detected_and_repaired() {
         "refactorisations {}, rel err K⁻¹ {e_inv:.2e}, α {e_alpha:.2e}",
         gp.refactorisations()
     );
-    assert!(
-        gp.refactorisations() > 0,
-        "the check must have fired on this stream"
+    assert_eq!(
+        gp.refactorisations(),
+        0,
+        "O(M²) updates are the normal path"
     );
     assert!(e_inv < 1e-8 && e_alpha < 1e-8);
 }

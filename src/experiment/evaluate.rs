@@ -141,6 +141,14 @@ impl Experiment {
             "worst_rise_minus_bound_on_world": if check.worst_overshoot.is_finite() { json!(check.worst_overshoot) } else { serde_json::Value::Null },
         });
         let mut summary = summary;
+        if let Some(g) = &tr.learner {
+            let d: serde_json::Map<String, serde_json::Value> = g
+                .diagnostics()
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), json!(v)))
+                .collect();
+            summary["learner_diagnostics"] = serde_json::Value::Object(d);
+        }
         let [mig1, mig2, lam1, lam2] = halves(&records);
         if matches!(kind, RunKind::Explore) {
             summary["mig_first_half"] = finite(mig1);

@@ -1,10 +1,15 @@
 //! An incremental sparse Gaussian process with a budget of stored points (docs/design.md, the
 //! learner's importance; the paper's linear-independence test, after Nguyen-Tuong & Peters).
 //!
-//! Stored: M ≤ budget inputs Z with targets Y (M×p), the inverse K_n⁻¹ = (K + σ²I)⁻¹ and
-//! α = K_n⁻¹Y, all updated in O(M²) per add, remove or replace (block inverse / Schur complement)
-//! and checked after every update (residual of K_n·K_n⁻¹ on a probe vector, with K_n kept
-//! alongside); a loss of accuracy triggers a re-factorisation.
+//! Stored: M ≤ budget inputs Z with targets Y (M×p), K_n = K + σ²I and its Cholesky factor
+//! L (L Lᵀ = K_n), kept by O(M²) updates: an append adds a row (a forward solve), a removal
+//! deletes a row and column and restores the trailing block with a rank-one Cholesky update
+//! (the stable direction: nothing is subtracted). Every quantity is then a triangular solve:
+//! α = K_n⁻¹Y = L⁻ᵀL⁻¹Y, δ(z) = k(z, z) − ‖L⁻¹k‖², never a product with an explicit inverse.
+//! The diagonal of K_n⁻¹ (for the stored δᵢ) is updated with the same O(M²) solves and
+//! recomputed exactly every M updates. After every update a residual check ‖L Lᵀ v − K_n v‖∞
+//! on a fixed probe v (O(M²), no kernel evaluations) guards the factor; a failure re-factorises
+//! from K_n (counted in [`SparseGp::refactorisations`]).
 //!
 //! Linear independence of z from the stored set: δ(z) = k(z, z) − kᵀK_n⁻¹k, k = k(Z, z) — the
 //! predictive (latent) variance. For a stored point, δᵢ = 1/[K_n⁻¹]ᵢᵢ − σ², its δ with respect to
@@ -46,27 +51,31 @@ pub struct SparseGp<K: Kernel = Rbf> {
     /// Record index of each stored point.
     ids: Vec<usize>,
     m: usize,
-    /// K_n = K + σ²I of the stored points (kept alongside its inverse: checks and
+    /// K_n = K + σ²I of the stored points (kept alongside its factor: checks and
     /// re-factorisations need no kernel evaluations).
     kn: Matrix,
-    kinv: Matrix,
+    /// The lower Cholesky factor L of K_n (the upper triangle is zero).
+    l: Matrix,
+    /// diag(K_n⁻¹).
+    kinv_diag: Vector,
     alpha: Matrix,
     // scratch
     b: Vector,
+    /// L⁻¹b.
+    v: Vector,
+    /// K_n⁻¹b.
     w: Vector,
-    /// A fixed ±1 probe for the residual check ‖K_n K_n⁻¹ v − v‖.
+    /// A fixed ±1 probe for the residual check ‖L Lᵀ v − K_n v‖.
     probe: Vector,
     probe_tmp: Vector,
     g: Vector,
-    r: Vector,
+    u: Vector,
     ops: usize,
+    /// Updates since diag(K_n⁻¹) was last recomputed exactly.
+    ops_since_diag: usize,
     refactorisations: usize,
     jitter: f64,
-    /// Residual of K_n·K_n⁻¹ − I right after the last re-factorisation.
-    baseline: f64,
     dataset: Dataset,
-    /// Residual tolerance of the periodic accuracy check.
-    tolerance: f64,
     /// η: observations with δ(z) ≤ η·k(z, z) are discarded (0 = none).
     threshold: f64,
 }
@@ -116,20 +125,21 @@ impl<K: Kernel + Clone> SparseGp<K> {
             ids: vec![0; budget],
             m: 0,
             kn: Matrix::zeros(budget, budget),
-            kinv: Matrix::zeros(budget, budget),
+            l: Matrix::zeros(budget, budget),
+            kinv_diag: Vector::zeros(budget),
             probe: Vector::from_fn(budget, |i, _| if (i * 7 + 3) % 5 < 2 { -1.0 } else { 1.0 }),
             probe_tmp: Vector::zeros(budget),
             alpha: Matrix::zeros(budget, dim_out),
             b: Vector::zeros(budget),
+            v: Vector::zeros(budget),
             w: Vector::zeros(budget),
             g: Vector::zeros(budget),
-            r: Vector::zeros(dim_out),
+            u: Vector::zeros(budget),
             ops: 0,
+            ops_since_diag: 0,
             refactorisations: 0,
             jitter: 0.0,
-            baseline: 0.0,
             dataset: Dataset::new(d, dim_out),
-            tolerance: 1e-9,
             threshold: 0.0,
             kernel,
         })
@@ -177,9 +187,19 @@ impl<K: Kernel + Clone> SparseGp<K> {
     pub fn targets(&self) -> &[Vector] {
         &self.y[..self.m]
     }
-    /// The maintained (K + σ²I)⁻¹ (M×M).
-    pub fn inverse(&self) -> nalgebra::DMatrixView<'_, f64> {
-        self.kinv.view((0, 0), (self.m, self.m))
+    /// (K + σ²I)⁻¹ (M×M), formed from the maintained factor (O(M³): for inspection and tests;
+    /// the GP itself never forms it).
+    pub fn inverse(&self) -> Matrix {
+        let m = self.m;
+        let mut inv = Matrix::identity(m, m);
+        let l = self.l.view((0, 0), (m, m));
+        l.solve_lower_triangular_mut(&mut inv);
+        l.tr_solve_lower_triangular_mut(&mut inv);
+        inv
+    }
+    /// The maintained lower Cholesky factor L of K + σ²I (M×M).
+    pub fn factor(&self) -> nalgebra::DMatrixView<'_, f64> {
+        self.l.view((0, 0), (self.m, self.m))
     }
     /// The maintained α = (K + σ²I)⁻¹Y (M×p).
     pub fn alpha(&self) -> nalgebra::DMatrixView<'_, f64> {
@@ -200,7 +220,7 @@ impl<K: Kernel + Clone> SparseGp<K> {
 
     /// δᵢ = 1/[K_n⁻¹]ᵢᵢ − σ² of stored point i.
     pub fn stored_delta(&self, i: usize) -> f64 {
-        1.0 / self.kinv[(i, i)] - self.noise
+        1.0 / self.kinv_diag[i] - self.noise
     }
     /// minᵢ δᵢ and its index (None when empty).
     pub fn min_stored_delta(&self) -> Option<(usize, f64)> {
@@ -216,115 +236,129 @@ impl<K: Kernel + Clone> SparseGp<K> {
         }
     }
 
-    /// w = K_n⁻¹ b (m).
+    /// v = L⁻¹b and w = K_n⁻¹b = L⁻ᵀv (m each), from b.
     fn solve_w(&mut self) {
         let m = self.m;
-        let kinv = self.kinv.view((0, 0), (m, m));
-        let mut w = self.w.rows_mut(0, m);
-        w.gemv(1.0, &kinv, &self.b.rows(0, m), 0.0);
+        self.v.rows_mut(0, m).copy_from(&self.b.rows(0, m));
+        forward(&self.l, m, &mut self.v);
+        self.w.rows_mut(0, m).copy_from(&self.v.rows(0, m));
+        backward(&self.l, m, &mut self.w);
     }
 
-    /// Latent predictive variance δ(z) = k(z,z) − bᵀK_n⁻¹b, with b and w computed.
+    /// Latent predictive variance δ(z) = k(z,z) − ‖L⁻¹b‖², with v computed.
     fn delta_from_bw(&self, z: &Vector) -> f64 {
-        let m = self.m;
-        let q = self.b.rows(0, m).dot(&self.w.rows(0, m));
+        let q = self.v.rows(0, self.m).norm_squared();
         (self.kernel.k(z, z) - q).max(0.0)
     }
 
-    /// The smallest stored δ if stored point i were replaced by z, from b = k(Z, z) and
-    /// w = K_n⁻¹b in O(M) (no state change). With g = K_n⁻¹eᵢ, e = [K_n⁻¹]ᵢᵢ: removing i leaves
-    /// diagonal [K_n⁻¹]ₖₖ − gₖ²/e and w'ₖ = wₖ − gₖwᵢ/e; appending z with s' = k(z,z) + σ² − b'ᵀw'
-    /// adds w'ₖ²/s' to each and 1/s' for z itself.
+    /// g = K_n⁻¹eᵢ (column i of the inverse, two solves) into self.g.
+    fn inverse_column(&mut self, i: usize) {
+        let m = self.m;
+        self.g.rows_mut(0, m).fill(0.0);
+        self.g[i] = 1.0;
+        forward(&self.l, m, &mut self.g);
+        backward(&self.l, m, &mut self.g);
+    }
+
+    /// The smallest stored δ if stored point i were replaced by z, from b = k(Z, z), w = K_n⁻¹b
+    /// and g = K_n⁻¹eᵢ (no state change). With e = [K_n⁻¹]ᵢᵢ: removing i leaves diagonal
+    /// [K_n⁻¹]ₖₖ − gₖ²/e and w'ₖ = wₖ − gₖwᵢ/e; appending z with s' = k(z,z) + σ² − b'ᵀw' adds
+    /// w'ₖ²/s' to each and 1/s' for z itself.
     fn min_delta_after_replacing(&self, i: usize, z: &Vector) -> f64 {
         let m = self.m;
-        let e = self.kinv[(i, i)];
+        let e = self.g[i];
         let wi = self.w[i];
         let mut bw = 0.0;
         for k in (0..m).filter(|&k| k != i) {
-            let wk = self.w[k] - self.kinv[(k, i)] * wi / e;
+            let wk = self.w[k] - self.g[k] * wi / e;
             bw += self.b[k] * wk;
         }
         let s_new = (self.kernel.k(z, z) + self.noise - bw).max(self.noise);
-        let mut min = 1.0 / (1.0 / s_new) - self.noise;
+        let mut min = s_new - self.noise;
         for k in (0..m).filter(|&k| k != i) {
-            let g = self.kinv[(k, i)];
+            let g = self.g[k];
             let wk = self.w[k] - g * wi / e;
-            let diag = self.kinv[(k, k)] - g * g / e + wk * wk / s_new;
+            let diag = self.kinv_diag[k] - g * g / e + wk * wk / s_new;
             min = min.min(1.0 / diag - self.noise);
         }
         min
     }
 
-    /// Appends (z, y) with the Schur-complement update; b, w must hold k(Z, z), K_n⁻¹b.
+    /// α = K_n⁻¹Y by two triangular solves per output (O(M²p)).
+    fn solve_alpha(&mut self) {
+        let m = self.m;
+        for o in 0..self.dim_out {
+            for i in 0..m {
+                self.u[i] = self.y[i][o];
+            }
+            forward(&self.l, m, &mut self.u);
+            backward(&self.l, m, &mut self.u);
+            for i in 0..m {
+                self.alpha[(i, o)] = self.u[i];
+            }
+        }
+    }
+
+    /// Appends (z, y): a new row of L from v = L⁻¹b and w = K_n⁻¹b (computed for z).
     fn append(&mut self, z: &Vector, y: &Vector, id: usize) {
         let m = self.m;
-        let s = (self.kernel.k(z, z) + self.noise - self.b.rows(0, m).dot(&self.w.rows(0, m)))
-            .max(self.noise * 1e-6);
-        // r = (y − αᵀb)/s  (the scaled residual of the prediction at z)
-        for o in 0..self.dim_out {
-            let mut mean = 0.0;
-            for i in 0..m {
-                mean += self.alpha[(i, o)] * self.b[i];
-            }
-            self.r[o] = (y[o] - mean) / s;
+        let kzz = self.kernel.k(z, z) + self.noise;
+        let s = (kzz - self.v.rows(0, m).norm_squared()).max(self.noise * 1e-6);
+        for k in 0..m {
+            self.l[(m, k)] = self.v[k];
+            self.kn[(k, m)] = self.b[k];
+            self.kn[(m, k)] = self.b[k];
+            // K_n⁻¹ ← [[K_n⁻¹ + w wᵀ/s, −w/s], [−wᵀ/s, 1/s]]: its diagonal.
+            self.kinv_diag[k] += self.w[k] * self.w[k] / s;
         }
-        // K_n⁻¹ ← [[K_n⁻¹ + w wᵀ/s, −w/s], [−wᵀ/s, 1/s]];  α ← [α − w rᵀ; rᵀ].
-        {
-            let w = self.w.rows(0, m);
-            self.kinv.view_mut((0, 0), (m, m)).ger(1.0 / s, &w, &w, 1.0);
-            self.alpha
-                .view_mut((0, 0), (m, self.dim_out))
-                .ger(-1.0, &w, &self.r, 1.0);
-        }
-        for i in 0..m {
-            let wi = self.w[i];
-            self.kinv[(i, m)] = -wi / s;
-            self.kinv[(m, i)] = -wi / s;
-        }
-        self.kinv[(m, m)] = 1.0 / s;
-        for i in 0..m {
-            self.kn[(i, m)] = self.b[i];
-            self.kn[(m, i)] = self.b[i];
-        }
-        self.kn[(m, m)] = self.kernel.k(z, z) + self.noise;
-        for o in 0..self.dim_out {
-            self.alpha[(m, o)] = self.r[o];
-        }
+        self.l[(m, m)] = s.sqrt();
+        self.kn[(m, m)] = kzz;
+        self.kinv_diag[m] = 1.0 / s;
         self.z[m].copy_from(z);
         self.y[m].copy_from(y);
         self.ids[m] = id;
         self.m = m + 1;
+        self.solve_alpha();
     }
 
-    /// Removes stored point i (moves the last into its slot, then the Schur downdate).
+    /// Removes stored point i: later points move up one place, L loses row and column i and
+    /// its trailing block takes the rank-one update L₃₃L₃₃ᵀ + l₃₂l₃₂ᵀ. Needs g = K_n⁻¹eᵢ.
     fn remove(&mut self, i: usize) {
-        let last = self.m - 1;
-        if i != last {
-            self.z.swap(i, last);
-            self.y.swap(i, last);
-            self.ids.swap(i, last);
-            self.kinv.swap_rows(i, last);
-            self.kinv.swap_columns(i, last);
-            self.kn.swap_rows(i, last);
-            self.kn.swap_columns(i, last);
-            self.alpha.swap_rows(i, last);
+        let m = self.m;
+        // diag(K_n⁻¹) without i: [K_n⁻¹]ₖₖ − gₖ²/gᵢ.
+        let e = self.g[i];
+        for k in 0..m {
+            self.kinv_diag[k] -= self.g[k] * self.g[k] / e;
         }
-        // K_n⁻¹ = [[A, g], [gᵀ, e]] → A − g gᵀ/e;  α_top − g α_lastᵀ/e.
-        let e = self.kinv[(last, last)];
-        for k in 0..last {
-            self.g[k] = self.kinv[(k, last)];
+        // x = l₃₂, the part of column i below the diagonal.
+        for r in i + 1..m {
+            self.u[r - i - 1] = self.l[(r, i)];
         }
-        {
-            let g = self.g.rows(0, last);
-            self.kinv
-                .view_mut((0, 0), (last, last))
-                .ger(-1.0 / e, &g, &g, 1.0);
-            let alpha_last = self.alpha.row(last).transpose();
-            self.alpha
-                .view_mut((0, 0), (last, self.dim_out))
-                .ger(-1.0 / e, &g, &alpha_last, 1.0);
+        for r in i..m - 1 {
+            self.z.swap(r, r + 1);
+            self.y.swap(r, r + 1);
+            self.ids.swap(r, r + 1);
+            self.kinv_diag[r] = self.kinv_diag[r + 1];
         }
-        self.m = last;
+        for c in 0..m {
+            for r in i..m - 1 {
+                self.kn[(r, c)] = self.kn[(r + 1, c)];
+                self.l[(r, c)] = self.l[(r + 1, c)];
+            }
+        }
+        for c in i..m - 1 {
+            for r in 0..m {
+                self.kn[(r, c)] = self.kn[(r, c + 1)];
+                self.l[(r, c)] = self.l[(r, c + 1)];
+            }
+        }
+        for k in 0..m {
+            self.l[(m - 1, k)] = 0.0;
+            self.l[(k, m - 1)] = 0.0;
+        }
+        self.m = m - 1;
+        rank_one_update(&mut self.l, i, self.m, &mut self.u);
+        self.solve_alpha();
     }
 
     fn check_input(&self, z: &Vector, y: &Vector) -> Result<(), LearnerError> {
@@ -345,7 +379,11 @@ impl<K: Kernel + Clone> SparseGp<K> {
             Observed::Added
         } else {
             let (i_min, d_min) = self.min_stored_delta().expect("budget ≥ 1");
-            if delta <= d_min || self.min_delta_after_replacing(i_min, z) < d_min {
+            let keep = delta > d_min && {
+                self.inverse_column(i_min);
+                self.min_delta_after_replacing(i_min, z) >= d_min
+            };
+            if !keep {
                 Observed::Discarded
             } else {
                 let evicted = self.ids[i_min];
@@ -360,42 +398,67 @@ impl<K: Kernel + Clone> SparseGp<K> {
         if outcome != Observed::Discarded {
             self.dataset.keep(id);
             self.ops += 1;
+            self.ops_since_diag += 1;
             self.check_accuracy();
         }
         Ok(outcome)
     }
 
-    /// Residual check after every update: r = K_n (K_n⁻¹ v) − v for a fixed ±1 probe v (two
-    /// O(M²) products, no kernel evaluations); re-factorises when ‖r‖∞ is too large.
+    /// Residual check after every update: r = L(Lᵀv) − K_n v for a fixed ±1 probe v (O(M²),
+    /// no kernel evaluations); re-factorises when ‖r‖∞ exceeds 1e-10·max K_n (a backward-stable
+    /// factor stays near 1e-15·‖K_n‖ whatever the conditioning). Every M updates diag(K_n⁻¹) is
+    /// recomputed exactly from L.
     fn check_accuracy(&mut self) {
         let m = self.m;
         if m == 0 {
             return;
         }
-        let kinv = self.kinv.view((0, 0), (m, m));
-        let mut t = self.probe_tmp.rows_mut(0, m);
-        t.gemv(1.0, &kinv, &self.probe.rows(0, m), 0.0);
-        // K_n is symmetric: K_n t = K_nᵀ t, column-contiguous dot products.
-        let kn = self.kn.view((0, 0), (m, m));
-        let mut r = self.g.rows_mut(0, m);
-        r.gemv_tr(1.0, &kn, &t, 0.0);
-        let mut worst: f64 = 0.0;
-        for i in 0..m {
-            let e = (r[i] - self.probe[i]).abs();
-            if e.is_nan() || e > worst {
-                worst = if e.is_nan() { f64::INFINITY } else { e };
+        // t = Lᵀp, then r = L t − K_n p.
+        for c in 0..m {
+            let mut t = 0.0;
+            for r in c..m {
+                t += self.l[(r, c)] * self.probe[r];
             }
+            self.probe_tmp[c] = t;
         }
-        self.repair_if(worst);
-    }
-
-    /// Re-factorises when a residual of K_n·K_n⁻¹ = I exceeds the tolerance — or, for an
-    /// ill-conditioned K_n, 100× what a fresh factorisation achieves.
-    fn repair_if(&mut self, residual: f64) {
-        if residual > self.tolerance.max(100.0 * self.baseline) {
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        for r in 0..m {
+            let mut lt = 0.0;
+            let mut kp = 0.0;
+            for c in 0..=r {
+                lt += self.l[(r, c)] * self.probe_tmp[c];
+            }
+            for c in 0..m {
+                kp += self.kn[(r, c)] * self.probe[c];
+            }
+            scale = scale.max(self.kn[(r, r)]);
+            let e = (lt - kp).abs();
+            worst = if e.is_nan() {
+                f64::INFINITY
+            } else {
+                worst.max(e)
+            };
+        }
+        if worst > 1e-10 * scale * m as f64 {
             self.refactor();
             self.refactorisations += 1;
+        } else if self.ops_since_diag >= m {
+            self.refresh_inverse_diagonal();
         }
+    }
+
+    /// diag(K_n⁻¹)ᵢ = ‖L⁻¹eᵢ‖², all i (O(M³), amortised over M updates).
+    fn refresh_inverse_diagonal(&mut self) {
+        let m = self.m;
+        let mut inv_l = Matrix::identity(m, m);
+        self.l
+            .view((0, 0), (m, m))
+            .solve_lower_triangular_mut(&mut inv_l);
+        for c in 0..m {
+            self.kinv_diag[c] = inv_l.column(c).norm_squared();
+        }
+        self.ops_since_diag = 0;
     }
 
     /// Recomputes K_n from the kernel (after a hyperparameter change), then re-factorises.
@@ -412,20 +475,20 @@ impl<K: Kernel + Clone> SparseGp<K> {
         self.refactor();
     }
 
-    /// Rebuilds K_n⁻¹ and α from K_n (O(M³)). If rounding makes the Cholesky factorisation fail,
-    /// retries with growing jitter on the diagonal (1e-12 … 1e-6 of the prior variance), which is
-    /// then kept in σ² (see [`Self::jitter`]).
+    /// Re-factorises K_n (O(M³)) and recomputes α and diag(K_n⁻¹). If rounding makes the
+    /// Cholesky factorisation fail, retries with growing jitter on the diagonal (1e-12 … 1e-6 of
+    /// the prior variance), which is then kept in σ² (see [`Self::jitter`]).
     pub fn refactor(&mut self) {
         let m = self.m;
         let kn = self.kn.view((0, 0), (m, m)).clone_owned();
         let mut jitter = 0.0;
-        let inv = loop {
+        let l = loop {
             let mut a = kn.clone();
             for i in 0..m {
                 a[(i, i)] += jitter;
             }
             if let Some(c) = a.cholesky() {
-                break c.inverse();
+                break c.unpack();
             }
             jitter = if jitter == 0.0 {
                 1e-12 * self.kernel.prior_variance()
@@ -443,15 +506,9 @@ impl<K: Kernel + Clone> SparseGp<K> {
                 self.kn[(i, i)] += jitter;
             }
         }
-        self.kinv.view_mut((0, 0), (m, m)).copy_from(&inv);
-        let ymat = Matrix::from_fn(m, self.dim_out, |i, o| self.y[i][o]);
-        let a = &inv * ymat;
-        self.alpha.view_mut((0, 0), (m, self.dim_out)).copy_from(&a);
-        // What a fresh factorisation achieves on this K_n (the conditioning floor of the check).
-        self.baseline = 0.0;
-        let kn = self.kn.view((0, 0), (m, m)).clone_owned();
-        let r = kn * (&inv * self.probe.rows(0, m)) - self.probe.rows(0, m);
-        self.baseline = r.amax();
+        self.l.view_mut((0, 0), (m, m)).copy_from(&l);
+        self.solve_alpha();
+        self.refresh_inverse_diagonal();
     }
 
     /// Predictive mean (length p) into `mean`; returns the latent variance (units of y²).
@@ -486,7 +543,8 @@ impl<K: Kernel + Clone> SparseGp<K> {
     }
 
     /// δ(z) for a batch of inputs into `out` (the linear-independence importance):
-    /// B = k(Z, zs) (M×N, [`Kernel::cross`]), W = K_n⁻¹B (one gemm), δⱼ = k(zⱼ, zⱼ) − bⱼ·wⱼ.
+    /// B = k(Z, zs) (M×N, [`Kernel::cross`]), V = L⁻¹B (one triangular solve), δⱼ = k(zⱼ, zⱼ) −
+    /// ‖vⱼ‖².
     pub fn novelty_batch(&self, zs: &[Vector], out: &mut [f64]) {
         let (m, n) = (self.m, zs.len());
         if m == 0 {
@@ -497,10 +555,12 @@ impl<K: Kernel + Clone> SparseGp<K> {
         }
         let mut b = Matrix::zeros(m, n);
         self.kernel.cross(&self.z[..m], zs, &mut b);
-        let mut w = Matrix::zeros(m, n);
-        w.gemm(1.0, &self.kinv.view((0, 0), (m, m)), &b, 0.0);
+        self.l
+            .view((0, 0), (m, m))
+            .solve_lower_triangular_unchecked_mut(&mut b);
         for (j, o) in out.iter_mut().enumerate().take(n) {
-            let q = crate::fast_exp::sum_products(b.column(j).as_slice(), w.column(j).as_slice());
+            let v = b.column(j);
+            let q = crate::fast_exp::sum_products(v.as_slice(), v.as_slice());
             *o = (self.kernel.k(&zs[j], &zs[j]) - q).max(0.0);
         }
     }
@@ -534,9 +594,10 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
     fn predict(&self, z: &Vector) -> Prediction {
         let m = self.m;
         let b = Vector::from_fn(m, |i, _| self.kernel.k(&self.z[i], z));
-        let w = self.kinv.view((0, 0), (m, m)) * &b;
         let mean = self.alpha.view((0, 0), (m, self.dim_out)).tr_mul(&b);
-        let var = (self.kernel.k(z, z) - b.dot(&w)).max(0.0);
+        let mut v = b;
+        forward(&self.l, m, &mut v);
+        let var = (self.kernel.k(z, z) - v.norm_squared()).max(0.0);
         Prediction {
             mean,
             variance: Vector::from_element(self.dim_out, var),
@@ -556,6 +617,13 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
     fn min_stored_novelty(&self) -> Option<f64> {
         self.min_stored_delta().map(|v| v.1)
     }
+    fn diagnostics(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("updates", self.ops as f64),
+            ("refactorisations", self.refactorisations as f64),
+            ("jitter", self.jitter),
+        ]
+    }
     fn write_dataset_csv(
         &self,
         w: &mut dyn std::io::Write,
@@ -563,5 +631,95 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
     ) -> std::io::Result<()> {
         self.dataset
             .write_csv(&mut &mut *w, Some(input_names), None)
+    }
+}
+
+/// Solves L y = x in place for the leading m×m block of the lower-triangular `l`.
+fn forward(l: &Matrix, m: usize, x: &mut Vector) {
+    for c in 0..m {
+        let xc = x[c] / l[(c, c)];
+        x[c] = xc;
+        let col = l.column(c);
+        for r in c + 1..m {
+            x[r] -= col[r] * xc;
+        }
+    }
+}
+
+/// Solves Lᵀ y = x in place for the leading m×m block of the lower-triangular `l`.
+fn backward(l: &Matrix, m: usize, x: &mut Vector) {
+    for c in (0..m).rev() {
+        let col = l.column(c);
+        let mut s = x[c];
+        for r in c + 1..m {
+            s -= col[r] * x[r];
+        }
+        x[c] = s / l[(c, c)];
+    }
+}
+
+/// L ← chol(L Lᵀ + x xᵀ) on the trailing block rows/columns `start..m` of the lower-triangular
+/// `l`, x = `x[..m − start]` (consumed): Givens-like rotations, O((m − start)²), no subtraction
+/// of squares.
+fn rank_one_update(l: &mut Matrix, start: usize, m: usize, x: &mut Vector) {
+    for k in 0..m - start {
+        let kk = start + k;
+        let lkk = l[(kk, kk)];
+        let r = lkk.hypot(x[k]);
+        let (c, s) = (r / lkk, x[k] / lkk);
+        l[(kk, kk)] = r;
+        for i in k + 1..m - start {
+            let ii = start + i;
+            let lik = (l[(ii, kk)] + s * x[i]) / c;
+            x[i] = c * x[i] - s * lik;
+            l[(ii, kk)] = lik;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn filled(m: usize) -> SparseGp {
+        let mut gp = SparseGp::new(Rbf::isotropic(2, 0.8, 1.0).unwrap(), 1e-3, m, 1).unwrap();
+        for k in 0..3 * m {
+            let a = k as f64 * 0.37;
+            let z = Vector::from_vec(vec![a.sin() * 2.0, (1.3 * a).cos() * 2.0]);
+            gp.add(&z, &Vector::from_element(1, z[0] * z[1])).unwrap();
+        }
+        gp
+    }
+
+    #[test]
+    fn a_corrupted_factor_is_detected_and_re_factorised_by_the_check() {
+        let mut gp = filled(12);
+        let before = gp.refactorisations();
+        gp.check_accuracy();
+        assert_eq!(gp.refactorisations(), before, "an intact factor passes");
+        gp.l[(5, 3)] += 1e-6;
+        gp.check_accuracy();
+        assert_eq!(gp.refactorisations(), before + 1);
+        let m = gp.len();
+        let l = gp.factor().clone_owned();
+        let kn = gp.kn.view((0, 0), (m, m)).clone_owned();
+        assert!((&l * l.transpose() - kn).amax() < 1e-12);
+    }
+
+    #[test]
+    fn the_factor_after_removals_equals_a_fresh_cholesky() {
+        let mut gp = filled(10);
+        for i in [0, 4, 7] {
+            gp.inverse_column(i);
+            gp.remove(i);
+        }
+        let m = gp.len();
+        let kn = gp.kn.view((0, 0), (m, m)).clone_owned();
+        let fresh = kn.clone().cholesky().unwrap().unpack();
+        assert!((gp.factor() - &fresh).amax() < 1e-12);
+        let inv = kn.cholesky().unwrap().inverse();
+        for i in 0..m {
+            assert!((gp.kinv_diag[i] - inv[(i, i)]).abs() < 1e-10 * inv[(i, i)].abs());
+        }
     }
 }
