@@ -423,7 +423,7 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
                 b.summary["rmse"].as_f64().unwrap(),
             );
             eprintln!("trial {k} vs {label}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
-            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.004–0.034 vs ≈ 0.17 (with the
+            // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.005–0.056 vs ≈ 0.17 (with the
             // Cholesky-factor GP; 0.004–0.031 with the explicit inverse before it).
             assert!(ce > 0.95 && ce > cb + 0.2, "coverage {ce} vs {label} {cb}");
             // Asserted with a margin: a CPU without FMA rounds the kernels differently and the

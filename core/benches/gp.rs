@@ -1,5 +1,6 @@
 //! Sparse GP timings at the quadrotor learner's size: M = 80 stored points, 10-D inputs.
 //! - one `add` at budget (a replacement or a discard, with the max–min check);
+//! - one replacement at budget (a point far from all others);
 //! - linear-independence importance δ(s) for N = 100 samples.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
@@ -29,6 +30,20 @@ fn bench(c: &mut Criterion) {
             |(mut g, z)| {
                 let y = Vector::from_fn(3, |i, _| z[i].cos());
                 g.add(&z, &y).unwrap()
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    // A point far from every stored one (δ = s²): always stored in place of the least
+    // independent (a removal, an append and the checks).
+    c.bench_function("gp replace at budget (M=80, D=10, p=3)", |b| {
+        b.iter_batched(
+            || gp.clone(),
+            |mut g| {
+                let z = Vector::from_element(10, 4.0);
+                let out = g.add(&z, &Vector::from_element(3, 0.5)).unwrap();
+                assert!(matches!(out, kle3_core::Observed::Replaced { .. }));
+                out
             },
             BatchSize::SmallInput,
         )

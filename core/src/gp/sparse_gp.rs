@@ -6,8 +6,8 @@
 //! deletes a row and column and restores the trailing block with a rank-one Cholesky update
 //! (the stable direction: nothing is subtracted). Every quantity is then a triangular solve:
 //! α = K_n⁻¹Y = L⁻ᵀL⁻¹Y, δ(z) = k(z, z) − ‖L⁻¹k‖², never a product with an explicit inverse.
-//! The diagonal of K_n⁻¹ (for the stored δᵢ) is updated with the same O(M²) solves and
-//! recomputed exactly every M updates. After every update a residual check ‖L Lᵀ v − K_n v‖∞
+//! The diagonal of K_n⁻¹ (for the stored δᵢ) is updated with the same O(M²) solves, and one
+//! entry per update is recomputed exactly, in turn (a drift refreshes them all). After every update a residual check ‖L Lᵀ v − K_n v‖∞
 //! on a fixed probe v (O(M²), no kernel evaluations) guards the factor; a failure re-factorises
 //! from K_n (counted in [`SparseGp::refactorisations`]).
 //!
@@ -71,8 +71,10 @@ pub struct SparseGp<K: Kernel = Rbf> {
     g: Vector,
     u: Vector,
     ops: usize,
-    /// Updates since diag(K_n⁻¹) was last recomputed exactly.
+    /// Updates so far (the round-robin index of the exact diag(K_n⁻¹) entry checked).
     ops_since_diag: usize,
+    /// Times a drift in diag(K_n⁻¹) forced its full recomputation.
+    diagonal_refreshes: usize,
     refactorisations: usize,
     jitter: f64,
     dataset: Dataset,
@@ -137,6 +139,7 @@ impl<K: Kernel + Clone> SparseGp<K> {
             u: Vector::zeros(budget),
             ops: 0,
             ops_since_diag: 0,
+            diagonal_refreshes: 0,
             refactorisations: 0,
             jitter: 0.0,
             dataset: Dataset::new(d, dim_out),
@@ -212,6 +215,10 @@ impl<K: Kernel + Clone> SparseGp<K> {
     /// How many times accuracy loss forced a re-factorisation.
     pub fn refactorisations(&self) -> usize {
         self.refactorisations
+    }
+    /// How many times a drift in diag(K_n⁻¹) forced its full recomputation.
+    pub fn diagonal_refreshes(&self) -> usize {
+        self.diagonal_refreshes
     }
     /// Every observation seen, which are kept, and their δ.
     pub fn dataset(&self) -> &Dataset {
@@ -405,35 +412,35 @@ impl<K: Kernel + Clone> SparseGp<K> {
     }
 
     /// Residual check after every update: r = L(Lᵀv) − K_n v for a fixed ±1 probe v (O(M²),
-    /// no kernel evaluations); re-factorises when ‖r‖∞ exceeds 1e-10·max K_n (a backward-stable
-    /// factor stays near 1e-15·‖K_n‖ whatever the conditioning). Every M updates diag(K_n⁻¹) is
-    /// recomputed exactly from L.
+    /// no kernel evaluations); re-factorises when ‖r‖∞ exceeds 1e-10·M·max K_n (a
+    /// backward-stable factor stays near 1e-15·‖K_n‖ whatever the conditioning).
     fn check_accuracy(&mut self) {
         let m = self.m;
         if m == 0 {
             return;
         }
-        // t = Lᵀp, then r = L t − K_n p.
+        // t = Lᵀp (column dot products), then r = L t (column axpys) − K_n p (K_n symmetric:
+        // its columns' dot products with p).
+        let rows = self.l.nrows();
         for c in 0..m {
-            let mut t = 0.0;
-            for r in c..m {
-                t += self.l[(r, c)] * self.probe[r];
+            let col = &self.l.as_slice()[c * rows + c..c * rows + m];
+            self.probe_tmp[c] = crate::fast_exp::sum_products(col, &self.probe.as_slice()[c..m]);
+        }
+        self.u.rows_mut(0, m).fill(0.0);
+        for c in 0..m {
+            let tc = self.probe_tmp[c];
+            let col = &self.l.as_slice()[c * rows + c..c * rows + m];
+            for (ur, lv) in self.u.as_mut_slice()[c..m].iter_mut().zip(col) {
+                *ur += lv * tc;
             }
-            self.probe_tmp[c] = t;
         }
         let mut worst: f64 = 0.0;
         let mut scale: f64 = 0.0;
         for r in 0..m {
-            let mut lt = 0.0;
-            let mut kp = 0.0;
-            for c in 0..=r {
-                lt += self.l[(r, c)] * self.probe_tmp[c];
-            }
-            for c in 0..m {
-                kp += self.kn[(r, c)] * self.probe[c];
-            }
+            let col = &self.kn.as_slice()[r * rows..r * rows + m];
+            let kp = crate::fast_exp::sum_products(col, &self.probe.as_slice()[..m]);
             scale = scale.max(self.kn[(r, r)]);
-            let e = (lt - kp).abs();
+            let e = (self.u[r] - kp).abs();
             worst = if e.is_nan() {
                 f64::INFINITY
             } else {
@@ -443,12 +450,24 @@ impl<K: Kernel + Clone> SparseGp<K> {
         if worst > 1e-10 * scale * m as f64 {
             self.refactor();
             self.refactorisations += 1;
-        } else if self.ops_since_diag >= m {
+            return;
+        }
+        // One entry of diag(K_n⁻¹) recomputed exactly per update, in turn (all every M
+        // updates): ‖L⁻¹eⱼ‖², a forward solve from row j. A drift beyond 1e-8 refreshes all.
+        let j = self.ops_since_diag % m;
+        self.u.rows_mut(0, m).fill(0.0);
+        self.u[j] = 1.0;
+        forward(&self.l, m, &mut self.u);
+        let exact = self.u.rows(j, m - j).norm_squared();
+        let drift = (self.kinv_diag[j] - exact).abs() / exact;
+        self.kinv_diag[j] = exact;
+        if !(drift <= 1e-8) {
             self.refresh_inverse_diagonal();
+            self.diagonal_refreshes += 1;
         }
     }
 
-    /// diag(K_n⁻¹)ᵢ = ‖L⁻¹eᵢ‖², all i (O(M³), amortised over M updates).
+    /// diag(K_n⁻¹)ᵢ = ‖L⁻¹eᵢ‖², all i (O(M³): after a re-factorisation or a drift).
     fn refresh_inverse_diagonal(&mut self) {
         let m = self.m;
         let mut inv_l = Matrix::identity(m, m);
@@ -458,7 +477,6 @@ impl<K: Kernel + Clone> SparseGp<K> {
         for c in 0..m {
             self.kinv_diag[c] = inv_l.column(c).norm_squared();
         }
-        self.ops_since_diag = 0;
     }
 
     /// Recomputes K_n from the kernel (after a hyperparameter change), then re-factorises.
@@ -555,9 +573,7 @@ impl<K: Kernel + Clone> SparseGp<K> {
         }
         let mut b = Matrix::zeros(m, n);
         self.kernel.cross(&self.z[..m], zs, &mut b);
-        self.l
-            .view((0, 0), (m, m))
-            .solve_lower_triangular_unchecked_mut(&mut b);
+        forward_columns(&self.l, m, &mut b);
         for (j, o) in out.iter_mut().enumerate().take(n) {
             let v = b.column(j);
             let q = crate::fast_exp::sum_products(v.as_slice(), v.as_slice());
@@ -621,6 +637,7 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
         vec![
             ("updates", self.ops as f64),
             ("refactorisations", self.refactorisations as f64),
+            ("diagonal_refreshes", self.diagonal_refreshes as f64),
             ("jitter", self.jitter),
         ]
     }
@@ -636,25 +653,68 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
 
 /// Solves L y = x in place for the leading m×m block of the lower-triangular `l`.
 fn forward(l: &Matrix, m: usize, x: &mut Vector) {
+    let rows = l.nrows();
+    let x = &mut x.as_mut_slice()[..m];
     for c in 0..m {
         let xc = x[c] / l[(c, c)];
         x[c] = xc;
-        let col = l.column(c);
-        for r in c + 1..m {
-            x[r] -= col[r] * xc;
+        let col = &l.as_slice()[c * rows + c + 1..c * rows + m];
+        for (xr, lv) in x[c + 1..].iter_mut().zip(col) {
+            *xr -= lv * xc;
         }
+    }
+}
+
+/// Solves L Y = B in place for every column of `b` (m rows), blocked: a small triangular solve
+/// per block of 16 rows, then one gemm that removes the block from the rows below (most of
+/// the flops in the gemm).
+fn forward_columns(l: &Matrix, m: usize, b: &mut Matrix) {
+    const BLOCK: usize = 16;
+    let rows = b.nrows();
+    let n = b.ncols();
+    let mut k0 = 0;
+    while k0 < m {
+        let k1 = (k0 + BLOCK).min(m);
+        // The diagonal block, four right-hand sides at a time (the loads of L shared).
+        let data = b.as_mut_slice();
+        let mut j = 0;
+        while j < n {
+            let w = (n - j).min(4);
+            for c in k0..k1 {
+                let inv = 1.0 / l[(c, c)];
+                let lc = &l.as_slice()[c * l.nrows()..c * l.nrows() + k1];
+                let mut xc = [0.0; 4];
+                for q in 0..w {
+                    let x = &mut data[(j + q) * rows + c];
+                    *x *= inv;
+                    xc[q] = *x;
+                }
+                for r in c + 1..k1 {
+                    let lv = lc[r];
+                    for q in 0..w {
+                        data[(j + q) * rows + r] -= lv * xc[q];
+                    }
+                }
+            }
+            j += w;
+        }
+        if k1 < m {
+            let x_k = b.view((k0, 0), (k1 - k0, n)).clone_owned();
+            let l_rk = l.view((k1, k0), (m - k1, k1 - k0));
+            b.view_mut((k1, 0), (m - k1, n))
+                .gemm(-1.0, &l_rk, &x_k, 1.0);
+        }
+        k0 = k1;
     }
 }
 
 /// Solves Lᵀ y = x in place for the leading m×m block of the lower-triangular `l`.
 fn backward(l: &Matrix, m: usize, x: &mut Vector) {
+    let rows = l.nrows();
     for c in (0..m).rev() {
-        let col = l.column(c);
-        let mut s = x[c];
-        for r in c + 1..m {
-            s -= col[r] * x[r];
-        }
-        x[c] = s / l[(c, c)];
+        let col = &l.as_slice()[c * rows + c + 1..c * rows + m];
+        let dot = crate::fast_exp::sum_products(col, &x.as_slice()[c + 1..m]);
+        x[c] = (x[c] - dot) / l[(c, c)];
     }
 }
 
