@@ -461,7 +461,7 @@ impl<K: Kernel + Clone> SparseGp<K> {
         let exact = self.u.rows(j, m - j).norm_squared();
         let drift = (self.kinv_diag[j] - exact).abs() / exact;
         self.kinv_diag[j] = exact;
-        if !(drift <= 1e-8) {
+        if drift.is_nan() || drift > 1e-8 {
             self.refresh_inverse_diagonal();
             self.diagonal_refreshes += 1;
         }
