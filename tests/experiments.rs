@@ -96,7 +96,14 @@ fn every_shipped_config_validates_and_runs_with_every_output() {
         for (label, b) in baselines {
             assert_eq!(b["mode"], label.as_str());
             assert!(b["steps"].as_u64().unwrap() > 0);
-            assert!(s["aggregate"][label]["coverage"]["mean"].is_number());
+            for m in [
+                "kl_divergence",
+                "ergodic_metric",
+                "visited_fraction",
+                "time_outside_domain",
+            ] {
+                assert!(s["aggregate"][label][m]["mean"].is_number(), "{m}");
+            }
         }
         assert!(s["aggregate"]["kl_e3"]["mean_effort"]["mean"].is_number());
         assert!(s["trials"][0]["kl_e3"]["bound_held_on_world"].is_boolean());
@@ -124,10 +131,12 @@ fn point_coverage_beats_its_baseline_and_trials_are_deterministic() {
     let b = exp.run(Some(2), Some(5)).unwrap();
     for k in 0..2 {
         let (e, base) = (&a.trials[k].kl_e3, &a.trials[k].baselines[0].1);
-        assert!(
-            e.summary["coverage"].as_f64().unwrap()
-                > base.summary["coverage"].as_f64().unwrap() + 0.3
-        );
+        // Seeds 0–14: KL-E3's ergodic metric 0.0034–0.0078 and KL(p‖q) 0.19–0.28 against
+        // 0.27 and 9.5 for the LQR that stays at the origin.
+        let m = |r: &kle3::experiment::RunResult, k: &str| r.summary[k].as_f64().unwrap();
+        assert!(m(e, "ergodic_metric") < 0.1 * m(base, "ergodic_metric"));
+        assert!(m(e, "kl_divergence") < 0.2 * m(base, "kl_divergence"));
+        assert!(m(e, "visited_fraction") > m(base, "visited_fraction") + 0.05);
         assert_eq!(
             e.records.last().unwrap().x,
             b.trials[k].kl_e3.records.last().unwrap().x,
@@ -415,17 +424,23 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
         assert_eq!(labels, ["policy_only", "matched_noise"]);
         for (label, b) in &t.baselines {
             let (ce, cb) = (
-                e.summary["coverage"].as_f64().unwrap(),
-                b.summary["coverage"].as_f64().unwrap(),
+                e.summary["visited_fraction"].as_f64().unwrap(),
+                b.summary["visited_fraction"].as_f64().unwrap(),
+            );
+            let (ke, kb) = (
+                e.summary["kl_divergence"].as_f64().unwrap(),
+                b.summary["kl_divergence"].as_f64().unwrap(),
             );
             let (re, rb) = (
                 e.summary["rmse"].as_f64().unwrap(),
                 b.summary["rmse"].as_f64().unwrap(),
             );
-            eprintln!("trial {k} vs {label}: coverage {ce:.3} vs {cb:.3}, RMSE {re:.4} vs {rb:.4}");
+            eprintln!("trial {k} vs {label}: visited {ce:.3} vs {cb:.3}, KL {ke:.3} vs {kb:.3}, RMSE {re:.4} vs {rb:.4}");
             // Full run, 10 seeds: coverage 1.0 vs 0.72, RMSE 0.005–0.056 vs ≈ 0.17 (with the
             // Cholesky-factor GP; 0.004–0.031 with the explicit inverse before it).
-            assert!(ce > 0.95 && ce > cb + 0.2, "coverage {ce} vs {label} {cb}");
+            // 10 seeds: visited 0.86–0.99 vs 0.13, KL(p‖q) 0.05–0.12 vs 0.75.
+            assert!(ce > 0.6 && ce > cb + 0.3, "visited {ce} vs {label} {cb}");
+            assert!(ke < 0.5 * kb, "KL {ke} vs {label} {kb}");
             // Asserted with a margin: a CPU without FMA rounds the kernels differently and the
             // closed loop amplifies it into other runs (the AVX2 and AVX-512 kernels perform the
             // same operations).

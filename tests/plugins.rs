@@ -27,7 +27,14 @@ fn a_plugin_robot_runs_an_experiment() {
         "stays near hover: {}",
         e.summary
     );
-    assert!(e.summary["coverage"].as_f64().unwrap() > b.summary["coverage"].as_f64().unwrap());
+    let m = |r: &kle3::experiment::RunResult, k: &str| r.summary[k].as_f64().unwrap();
+    assert!(
+        m(e, "ergodic_metric") < m(b, "ergodic_metric"),
+        "{} vs {}",
+        e.summary,
+        b.summary
+    );
+    assert!(m(e, "visited_fraction") > m(b, "visited_fraction"));
     let last = e.records.last().unwrap();
     assert!((last.x[1] - 1.0).abs() < 0.2, "height {}", last.x[1]);
 }

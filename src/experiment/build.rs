@@ -484,6 +484,15 @@ impl Experiment {
         })
     }
 
+    /// Σ's diagonal for a domain of `d` components (`[coverage] sigma`, broadcast; default 0.1).
+    pub(super) fn sigma(&self, d: usize) -> Vec<f64> {
+        match self.coverage.sigma.len() {
+            0 => vec![0.1; d],
+            1 => vec![self.coverage.sigma[0]; d],
+            _ => self.coverage.sigma.clone(),
+        }
+    }
+
     /// What the controller plans with (the `[model]` type, or the world's when absent): βλ is
     /// certified on this model's rollout; the world check measures how it carries over.
     pub(super) fn model_kind(&self) -> String {

@@ -5,7 +5,8 @@
 //! - `model_error`: the learner's model error at t_k (`[evaluation]`; NaN without it);
 //! - `min_delta`: the data set's smallest importance minᵢ δᵢ at the last step before t_k;
 //! - `mig`: the mean MIG(τ) of the planning cycles in (t_{k−1}, t_k] (NaN if none planned);
-//! - `lambda`: the mean λ of those cycles (0 for a cycle whose line search found no window).
+//! - `lambda`: the mean λ of those cycles (0 for a cycle whose line search found no window);
+//! - `kl_divergence`, `ergodic_metric`: the coverage metrics of [`super::metrics`] at t_k.
 //!
 //! Across trials, per grid point: the mean of the finite values and the 95 % interval of the
 //! mean, mean ± t₀.₉₇₅,ₙ₋₁·s/√n (Student's t, s the sample standard deviation).
@@ -14,8 +15,17 @@ use serde_json::json;
 
 use super::trial::StepRecord;
 
-/// The four curves' names, in panel order.
-pub const METRICS: [&str; 4] = ["model_error", "min_delta", "mig", "lambda"];
+/// The curves' names: the paper's four panels, then the coverage metrics of
+/// [`super::metrics`] (KL divergence of the trajectory so far from the importance, ergodic
+/// metric).
+pub const METRICS: [&str; 6] = [
+    "model_error",
+    "min_delta",
+    "mig",
+    "lambda",
+    "kl_divergence",
+    "ergodic_metric",
+];
 
 /// One run's curves.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -23,14 +33,15 @@ pub struct Curves {
     /// Grid times t_k \[s\].
     pub t: Vec<f64>,
     /// Per metric of [`METRICS`], one value per grid time.
-    pub values: [Vec<f64>; 4],
+    pub values: [Vec<f64>; 6],
 }
 
 impl Curves {
-    /// From a run's records and its `(t, model error)` series, on the grid of spacing `every`.
+    /// From a run's records and its `(t, value)` series of the model error, the KL divergence
+    /// and the ergodic metric, on the grid of spacing `every`.
     pub fn from_run(
         records: &[StepRecord],
-        model_error: &[(f64, f64)],
+        series: [&[(f64, f64)]; 3],
         every: f64,
         dt: f64,
     ) -> Self {
@@ -55,17 +66,22 @@ impl Curves {
                 min_delta = rec.min_delta;
                 r += 1;
             }
-            let err = model_error
-                .iter()
-                .find(|(t, _)| (t - tk).abs() < 0.5 * dt)
-                .map_or(f64::NAN, |e| e.1);
+            let at = |s: &[(f64, f64)]| {
+                s.iter()
+                    .find(|(t, _)| (t - tk).abs() < 0.5 * dt)
+                    .map_or(f64::NAN, |e| e.1)
+            };
+            let err = at(series[0]);
             let (mig, lam) = if n > 0 {
                 (mig / n as f64, lam / n as f64)
             } else {
                 (f64::NAN, f64::NAN)
             };
             c.t.push(tk);
-            for (i, v) in [err, min_delta, mig, lam].into_iter().enumerate() {
+            for (i, v) in [err, min_delta, mig, lam, at(series[1]), at(series[2])]
+                .into_iter()
+                .enumerate()
+            {
                 c.values[i].push(v);
             }
         }

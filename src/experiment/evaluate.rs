@@ -21,7 +21,6 @@ impl Experiment {
         tr: &Trial,
         records: Vec<StepRecord>,
         comps: &[Component],
-        dom: &[Component],
         tally: RunTally,
         check: &CertificateCheck,
     ) -> Result<RunResult, RunError> {
@@ -29,25 +28,11 @@ impl Experiment {
         let ran = records.len().max(1) as f64;
         let mean_effort: Vec<f64> = tally.sum_abs_u.iter().map(|v| v / ran).collect();
         let mean_perturbation: Vec<f64> = tally.sum_abs_du.iter().map(|v| v / ran).collect();
-        // Summary: coverage of the first domain component, the shape RMSE, V.
+        // The grid of the first domain component (for the shape curve).
         let c0 = &self.coverage.domain[0];
-        let comp0 = dom[0];
-        let sigma0 = self.coverage.sigma.first().copied().unwrap_or(0.1).sqrt();
         let grid: Vec<f64> = (0..201)
             .map(|k| c0.lower + (c0.upper - c0.lower) * k as f64 / 200.0)
             .collect();
-        let visited: Vec<f64> = records
-            .iter()
-            .map(|r| match comp0 {
-                Component::State(i) => r.x[i],
-                Component::Control(i) => r.u[i],
-            })
-            .collect();
-        let covered = grid
-            .iter()
-            .filter(|g| visited.iter().any(|v| (*v - **g).abs() <= 2.0 * sigma0))
-            .count() as f64
-            / grid.len() as f64;
         // For a shape measurement over the learner's only input: the true shape, the learner's
         // mean and std over the domain, and the RMSE of the mean.
         let shape_curve = match (
@@ -116,7 +101,7 @@ impl Experiment {
             "trial": trial, "seed": seed, "mode": label,
             "steps": steps, "windows": tally.windows, "max_bound": tally.max_bound, "max_v": max_v,
             "final_v": records.last().map_or(f64::NAN, |r| r.v),
-            "coverage": covered, "rmse": rmse,
+            "rmse": rmse,
             "mean_effort": mean_effort,
             "mean_perturbation": mean_perturbation,
             "max_abs_state": max_abs_state,
@@ -262,6 +247,31 @@ impl Report {
         })
     }
 
+    /// "k of n runs stopped by Ctrl-C (…)" when any run was interrupted.
+    pub fn interrupted_runs(&self) -> Option<String> {
+        let all: Vec<(&str, &RunResult)> = self.runs().collect();
+        let cut: Vec<String> = all
+            .iter()
+            .filter(|(_, r)| r.summary["interrupted"] == true)
+            .map(|(l, r)| {
+                format!(
+                    "{l} trial {} after {}/{} steps",
+                    r.summary["trial"],
+                    r.records.len(),
+                    r.summary["steps"]
+                )
+            })
+            .collect();
+        (!cut.is_empty()).then(|| {
+            format!(
+                "{} of {} runs stopped by Ctrl-C ({})",
+                cut.len(),
+                all.len(),
+                cut.join("; ")
+            )
+        })
+    }
+
     /// The labels in order (`kl_e3`, then each baseline).
     pub fn labels(&self) -> Vec<String> {
         let mut v = vec!["kl_e3".to_string()];
@@ -327,7 +337,10 @@ impl Report {
                     "learning": learning,
                     "curves": super::curves::aggregate(&curves),
                     "trials": runs.len(),
-                    "coverage": stat(&nums("coverage")),
+                    "kl_divergence": stat(&nums("kl_divergence")),
+                    "ergodic_metric": stat(&nums("ergodic_metric")),
+                    "visited_fraction": stat(&nums("visited_fraction")),
+                    "time_outside_domain": stat(&nums("time_outside_domain")),
                     "rmse": stat(&nums("rmse")),
                     "mean_effort": stat(&effort),
                     "windows": stat(&nums("windows")),
@@ -340,28 +353,42 @@ impl Report {
         serde_json::Value::Object(out)
     }
 
-    /// A few lines for a terminal: per label, coverage, RMSE and effort (mean over trials).
+    /// A few lines for a terminal: per label, the coverage metrics, RMSE and effort (means over
+    /// trials), and whether the bound and the limits held.
     pub fn table(&self) -> String {
         let agg = self.aggregate();
-        let mut s = format!(
-            "  {:<16} {:>9} {:>9} {:>9} {:>8}  {}\n",
+        let mut s = String::new();
+        if let Some(n) = self.interrupted_runs() {
+            s += &format!("  INTERRUPTED: {n}\n");
+        }
+        s += &format!(
+            "  {:<16} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>8}  {}\n",
             "run",
-            "coverage",
+            "KL(p‖q)",
+            "ergodic",
+            "visited",
+            "outside",
             "RMSE",
             "effort",
             "windows",
             "βλ held (model V_μ / world V_μ), state limits held"
         );
-        let f =
-            |v: &serde_json::Value| v["mean"].as_f64().map_or("—".into(), |x| format!("{x:.4}"));
+        let f = |v: &serde_json::Value, digits: usize| {
+            v["mean"]
+                .as_f64()
+                .map_or("—".into(), |x| format!("{x:.digits$}"))
+        };
         for label in self.labels() {
             let a = &agg[&label];
             s += &format!(
-                "  {:<16} {:>9} {:>9} {:>9} {:>8}  {} / {}, {}\n",
+                "  {:<16} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>8}  {} / {}, {}\n",
                 label,
-                f(&a["coverage"]),
-                f(&a["rmse"]),
-                f(&a["mean_effort"]),
+                f(&a["kl_divergence"], 3),
+                f(&a["ergodic_metric"], 4),
+                f(&a["visited_fraction"], 3),
+                f(&a["time_outside_domain"], 3),
+                f(&a["rmse"], 4),
+                f(&a["mean_effort"], 4),
                 a["windows"]["mean"]
                     .as_f64()
                     .map_or("—".into(), |x| format!("{x:.1}")),

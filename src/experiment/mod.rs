@@ -19,6 +19,7 @@ pub mod evaluate;
 pub mod evaluation;
 pub mod file;
 pub mod measurement;
+pub mod metrics;
 pub mod outputs;
 pub mod params;
 pub mod plugins;

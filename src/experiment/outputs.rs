@@ -128,15 +128,21 @@ impl Experiment {
             .labels()
             .into_iter()
             .map(|l| {
-                let metrics = ["coverage", "rmse"]
-                    .iter()
-                    .filter(|m| agg[&l][**m].is_object())
-                    .map(|m| {
-                        let v = &agg[&l][*m];
-                        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-                        (m.to_string(), f("min"), f("mean"), f("max"))
-                    })
-                    .collect();
+                let metrics = [
+                    "kl_divergence",
+                    "ergodic_metric",
+                    "visited_fraction",
+                    "rmse",
+                ]
+                .iter()
+                .filter(|m| agg[&l][**m].is_object())
+                .map(|m| {
+                    let v = &agg[&l][*m];
+                    let mean = v["mean"].as_f64().unwrap_or(f64::NAN);
+                    let ci = v["ci95"].as_f64().unwrap_or(0.0);
+                    (m.to_string(), mean - ci, mean, mean + ci)
+                })
+                .collect();
                 (l, metrics)
             })
             .collect();
@@ -152,6 +158,7 @@ impl Experiment {
             "aggregate": report.aggregate(),
             "state_limits": self.state_limits.iter().map(|(_, n, lo, hi)| (n.clone(), json!([lo, hi]))).collect::<serde_json::Map<_, _>>(),
             "wall_seconds": report.wall_seconds,
+            "interrupted": report.interrupted_runs(),
         });
         std::fs::write(
             out.join("summary.json"),

@@ -246,6 +246,40 @@ impl Experiment {
         if let Some(e) = evaluate(&tr) {
             model_error.push((0.0, e));
         }
+        // Coverage metrics over every domain axis, on the same grid of times.
+        let mut coverage = {
+            let dom_ref = tr.controller.domain();
+            let lo: Vec<f64> = dom_ref.lower().iter().copied().collect();
+            let hi: Vec<f64> = dom_ref.upper().iter().copied().collect();
+            super::metrics::CoverageMetrics::new(
+                &lo,
+                &hi,
+                &self.sigma(lo.len()),
+                self.explore.p_floor,
+            )
+        };
+        let grid_every =
+            ((self.evaluation.as_ref().map_or(0.5, |e| e.every) / dt).round() as usize).max(1);
+        let (mut kl_series, mut ergodic_series) = (Vec::new(), Vec::new());
+        let mut visited = vec![0.0; dom.len()];
+        // The target of the coverage metrics: the run's importance before any data (for a
+        // learner-driven measure the empty learner's, uniform for a GP; a fixed measure's own
+        // target), the same for every run of a trial, so the runs compare.
+        let mut eval_importance = vec![0.0; coverage.points().len()];
+        {
+            let learner_ref: &dyn Learner = match &tr.learner {
+                Some(g) => g.as_ref(),
+                None => &NoLearner,
+            };
+            if comps.is_empty() {
+                tr.measure
+                    .evaluate(learner_ref, coverage.points(), &mut eval_importance);
+            } else {
+                let zs =
+                    learner_inputs(coverage.points(), &x, tr.policy.as_ref(), &dom, &comps, nu);
+                tr.measure.evaluate(learner_ref, &zs, &mut eval_importance);
+            }
+        }
         for i in 0..steps {
             if INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
                 tally.interrupted = true;
@@ -368,6 +402,18 @@ impl Experiment {
                 min_delta,
                 planned,
             });
+            for (k, c) in dom.iter().enumerate() {
+                visited[k] = match c {
+                    Component::State(j) => x[*j],
+                    Component::Control(j) => u[*j],
+                };
+            }
+            coverage.visit(&visited);
+            if (i + 1) % grid_every == 0 || i + 1 == steps {
+                let t_end = (i + 1) as f64 * dt;
+                kl_series.push((t_end, coverage.kl_divergence(&eval_importance)));
+                ergodic_series.push((t_end, coverage.ergodic(&eval_importance)));
+            }
             std::mem::swap(&mut x, &mut next);
             if (i + 1) % eval_every == 0 || i + 1 == steps {
                 if let Some(e) = evaluate(&tr) {
@@ -376,14 +422,26 @@ impl Experiment {
             }
         }
         tally.wall = started.elapsed().as_secs_f64();
-        let mut result =
-            self.summarize(trial, seed, kind, &tr, records, &comps, &dom, tally, &check)?;
+        let mut result = self.summarize(trial, seed, kind, &tr, records, &comps, tally, &check)?;
         if let (Some(first), Some(last)) = (model_error.first(), model_error.last()) {
             result.summary["model_error_initial"] = serde_json::json!(first.1);
             result.summary["model_error_final"] = serde_json::json!(last.1);
         }
         let every = self.evaluation.as_ref().map_or(0.5, |e| e.every);
-        result.curves = super::curves::Curves::from_run(&result.records, &model_error, every, dt);
+        let last = |s: &[(f64, f64)]| {
+            s.last()
+                .map_or(serde_json::Value::Null, |v| serde_json::json!(v.1))
+        };
+        result.summary["kl_divergence"] = last(&kl_series);
+        result.summary["ergodic_metric"] = last(&ergodic_series);
+        result.summary["visited_fraction"] = serde_json::json!(coverage.visited_fraction());
+        result.summary["time_outside_domain"] = serde_json::json!(coverage.time_outside());
+        result.curves = super::curves::Curves::from_run(
+            &result.records,
+            [&model_error, &kl_series, &ergodic_series],
+            every,
+            dt,
+        );
         result.model_error = model_error;
         Ok(result)
     }
