@@ -22,6 +22,9 @@
 //! The evaluation set is a grid for d ≤ 2 (201 points, 41 × 41) and 1000 uniform samples from a
 //! fixed seed above: the same for every run and trial.
 
+// Axis loops index several parallel arrays (bounds, spans, Σ, the points' components) by axis.
+#![allow(clippy::needless_range_loop)]
+
 use kle3_core::Vector;
 
 /// Normalised visiting radius of the visited fraction.
