@@ -460,6 +460,28 @@ fn shape_estimation_beats_lqr_alone_and_matched_noise_while_staying_upright() {
         // Upright at every step: the configured state limits (|θ₁|, |θ₂| ≤ 0.2 rad) held, and
         // the recorded angles agree.
         assert_eq!(e.summary["state_limits_held"], true);
+        // On the rail: the cart never left [−1, 1] (state_limits include it; 10 seeds: at most
+        // 0.93 m with explore_within ±0.8), and no step outside the search domain.
+        assert_eq!(e.summary["time_outside_domain"], 0.0);
+        let cart = e.summary["state_range"]["cart_slider"].as_array().unwrap();
+        assert!(
+            cart.iter().all(|v| v.as_f64().unwrap().abs() <= 1.0),
+            "{cart:?}"
+        );
+        assert!(e.summary["windows_refused_by_limits"].as_u64().unwrap() > 0);
+        // Exploration ended at 15 s (stop_after) and the last window by 15.3 s (λ ≤ 0.3 s);
+        // afterwards no step explores.
+        let stopped = e.summary["exploration_stopped_at"].as_f64().unwrap();
+        assert!(
+            (15.0..=15.3 + 1e-9).contains(&stopped),
+            "stopped at {stopped}"
+        );
+        assert!(e.summary["last_window_end"].as_f64().unwrap() <= 15.3 + 1e-9);
+        assert!(e
+            .records
+            .iter()
+            .filter(|r| r.t > 15.3)
+            .all(|r| r.mode == kle3_core::explore::Mode::Equilibrium));
         let max_angle = e
             .records
             .iter()

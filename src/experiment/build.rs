@@ -66,6 +66,11 @@ pub struct RunSpec {
     /// component of x(0), drawn from the trial's seed (every run of a trial starts from the same
     /// state). Default: none.
     pub initial_uniform: std::collections::BTreeMap<String, f64>,
+    /// Where exploration may go: `{ state_name = [lower, upper], … }`. A window whose path,
+    /// predicted on the planning model over the horizon, leaves one of these boxes is refused,
+    /// and no window starts while the robot is outside one (μ brings it back). Unlike
+    /// `state_limits` (checked and reported), these act. Default: none.
+    pub explore_within: std::collections::BTreeMap<String, [f64; 2]>,
 }
 
 /// A bound of `[run] state_limits`: |x| ≤ b, or [lower, upper].
@@ -97,6 +102,7 @@ impl Default for RunSpec {
             trials: 1,
             state_limits: Default::default(),
             initial_uniform: Default::default(),
+            explore_within: Default::default(),
         }
     }
 }
@@ -128,6 +134,8 @@ pub struct Experiment {
     pub(super) state_limits: Vec<(usize, String, f64, f64)>,
     /// (state index, a) from `[run] initial_uniform`.
     pub(super) initial_uniform: Vec<(usize, f64)>,
+    /// (state index, lower, upper) from `[run] explore_within`.
+    pub(super) explore_within: Vec<(usize, f64, f64)>,
     /// `[evaluation]`.
     pub(super) evaluation: Option<Evaluation>,
 }
@@ -200,6 +208,7 @@ impl Experiment {
             baselines: Vec::new(),
             state_limits: Vec::new(),
             initial_uniform: Vec::new(),
+            explore_within: Vec::new(),
             evaluation: None,
         };
         // Build once to validate everything and resolve names against the plants.
@@ -266,6 +275,16 @@ impl Experiment {
                 ));
             }
             me.state_limits.push((i, name.clone(), lo, hi));
+        }
+        for (name, &[lo, hi]) in &me.run.explore_within {
+            let i = state_index(&me.ctx("run"), "explore_within", name, &dims)?;
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(me.file.error(
+                    "run",
+                    format!("[run] explore_within: {name} = [{lo}, {hi}]: expected finite bounds with lower < upper"),
+                ));
+            }
+            me.explore_within.push((i, lo, hi));
         }
         for (name, &a) in &me.run.initial_uniform {
             let i = state_index(&me.ctx("run"), "initial_uniform", name, &dims)?;
@@ -473,6 +492,10 @@ impl Experiment {
             settings,
         )
         .map_err(|e| f.error("coverage", format!("controller: {e}")))?;
+        let mut controller = controller;
+        controller
+            .set_state_limits(&self.explore_within)
+            .map_err(|e| f.error("run", format!("[run] explore_within: {e}")))?;
         let learner = self.build_learner()?;
         Ok(Trial {
             world,

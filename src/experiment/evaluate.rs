@@ -99,7 +99,7 @@ impl Experiment {
         };
         let summary = json!({
             "trial": trial, "seed": seed, "mode": label,
-            "steps": steps, "windows": tally.windows, "max_bound": tally.max_bound, "max_v": max_v,
+            "steps": steps, "steps_run": records.len(), "windows": tally.windows, "max_bound": tally.max_bound, "max_v": max_v,
             "final_v": records.last().map_or(f64::NAN, |r| r.v),
             "rmse": rmse,
             "mean_effort": mean_effort,
@@ -119,6 +119,7 @@ impl Experiment {
             "diverged_at": tally.diverged,
             "bound_certified_on": self.model_kind(),
             "windows_cut_by_guard": tr.controller.windows_cut(),
+            "windows_refused_by_limits": tr.controller.windows_refused_by_limits(),
             "bound_held_with_model_counterfactual": check.violations_model == 0,
             "bound_held_on_world": check.violations == 0,
             "bound_violations_on_world": check.violations,
@@ -126,6 +127,26 @@ impl Experiment {
             "worst_rise_minus_bound_on_world": if check.worst_overshoot.is_finite() { json!(check.worst_overshoot) } else { serde_json::Value::Null },
         });
         let mut summary = summary;
+        // Exploration that ends: when the stop rule fired, when the last window ended, and how
+        // long μ then took to bring V back under max(V(x(0)), 1 % of its peak) for good.
+        let last_window_end = records
+            .iter()
+            .rposition(|r| r.mode == kle3_core::explore::Mode::Exploring)
+            .map(|i| records[i].t + self.explore.dt);
+        let v_settle = records.first().map_or(f64::NAN, |r| r.v).max(0.01 * max_v);
+        let settled_from = records
+            .iter()
+            .rposition(|r| r.v.is_nan() || r.v > v_settle)
+            .map_or(records.first().map(|r| r.t), |i| {
+                records.get(i + 1).map(|r| r.t)
+            });
+        summary["exploration_stopped_at"] = finite(tr.controller.stopped_at().unwrap_or(f64::NAN));
+        summary["last_window_end"] = finite(last_window_end.unwrap_or(f64::NAN));
+        summary["v_settle_threshold"] = finite(v_settle);
+        summary["settle_time_after_last_window"] = match (last_window_end, settled_from) {
+            (Some(end), Some(from)) => json!((from - end).max(0.0)),
+            _ => serde_json::Value::Null,
+        };
         if let Some(g) = &tr.learner {
             let d: serde_json::Map<String, serde_json::Value> = g
                 .diagnostics()
@@ -177,7 +198,9 @@ impl Experiment {
 }
 
 /// Per-run numbers of the learning experiments that the aggregate summarises (when present).
-const LEARNING_KEYS: [&str; 11] = [
+const LEARNING_KEYS: [&str; 13] = [
+    "final_v",
+    "settle_time_after_last_window",
     "model_error_initial",
     "model_error_final",
     "min_stored_delta",

@@ -72,6 +72,9 @@ pub enum Fallback {
     NonFiniteObjective,
     /// The adjoint pass produced NaN/∞ (a Jacobian or gradient returned one).
     NonFiniteAdjoint,
+    /// A stop rule ended exploration ([`Kle3Settings::stop_importance`],
+    /// [`Kle3Settings::stop_after`]); μ applies from then on.
+    Stopped,
 }
 
 impl std::fmt::Display for Fallback {
@@ -87,6 +90,7 @@ impl std::fmt::Display for Fallback {
                 write!(f, "the planning rollout gave a non-finite objective")
             }
             Fallback::NonFiniteAdjoint => write!(f, "the adjoint pass gave non-finite values"),
+            Fallback::Stopped => write!(f, "a stop rule ended exploration"),
         }
     }
 }
@@ -214,6 +218,10 @@ pub struct Kle3Controller {
     /// The committed window (preallocated; meaningful while `window_active`).
     win: Window,
     window_active: bool,
+    /// When a stop rule ended exploration \[s\] (never restarted).
+    stopped_at: Option<f64>,
+    /// Trial windows refused by the state limits.
+    limit_refusals: usize,
     guard: Guard,
     diag: CycleDiagnostics,
 }
@@ -311,6 +319,7 @@ impl Kle3Controller {
             nx,
             nu,
             barrier_weight: settings.barrier_weight,
+            state_limits: Vec::new(),
             linear_step,
             constant_jacobians,
         };
@@ -343,6 +352,8 @@ impl Kle3Controller {
                 beta: 0.0,
             },
             window_active: false,
+            stopped_at: None,
+            limit_refusals: 0,
             guard: Guard {
                 in_window: false,
                 tau: f64::NAN,
@@ -503,6 +514,16 @@ impl Kle3Controller {
             }
             self.window_active = false;
         }
+        if self.stopped_at.is_none() && self.settings.stop_after.is_some_and(|s| t >= s - 0.5 * dt)
+        {
+            self.stopped_at = Some(t);
+        }
+        if self.stopped_at.is_some() {
+            self.reset_diag(0.0);
+            self.diag.fallback = Some(Fallback::Stopped);
+            self.diag.mode = self.mode_at(t);
+            return Ok(&self.diag);
+        }
         self.plan_now(t, x, importance);
         self.cycle += 1;
         self.diag.mode = self.mode_at(t);
@@ -535,6 +556,13 @@ impl Kle3Controller {
             self.diag.fallback = Some(Fallback::InvalidImportance { index, value });
             return;
         }
+        if let Some(threshold) = self.settings.stop_importance {
+            if self.p_tilde.iter().all(|p| *p < threshold) {
+                self.stopped_at = Some(t);
+                self.diag.fallback = Some(Fallback::Stopped);
+                return;
+            }
+        }
         // Line 3: simulate x(t) under μ on the model, and the objective J (eq. 5).
         let Some(j0) = self.rollout_under_mu(x, w_kl) else {
             return;
@@ -560,6 +588,15 @@ impl Kle3Controller {
             return;
         }
         // Line 6: λ by backtracking with re-simulation; then the window is committed.
+        // A window may not start at or after a stop time.
+        let tau = t + k_tau as f64 * self.p.dt;
+        if self
+            .settings
+            .stop_after
+            .is_some_and(|s| tau >= s - 0.5 * self.p.dt)
+        {
+            return;
+        }
         if let Some((j, lambda, beta)) = self.line_search_lambda(x, w_kl, j0, k_tau, mig_tau) {
             self.commit_window(t, k_tau, j, lambda, beta);
         }
@@ -700,6 +737,9 @@ impl Kle3Controller {
                 Some(window),
                 Some(&self.nom),
             );
+            if self.trial.hit_limit {
+                self.limit_refusals += 1;
+            }
             let lam = steps as f64 * dt;
             let beta = self.trial.beta.max(0.0);
             let beta_ok = self.settings.beta_max.is_none_or(|b| beta <= b);
@@ -787,6 +827,38 @@ impl Kle3Controller {
         self.diag.mode = mode;
         self.remember(x, u);
         Ok(&self.diag)
+    }
+
+    /// Limits the exploration windows may not cross: (state index, lower, upper) boxes. A trial
+    /// window whose predicted path (on the planning model, over the horizon) leaves one is
+    /// refused, and none is planned while the measured state is outside. Refuses an index
+    /// ≥ nx or bounds that are not lower < upper.
+    pub fn set_state_limits(&mut self, limits: &[(usize, f64, f64)]) -> Result<(), String> {
+        for &(i, lo, hi) in limits {
+            if i >= self.p.nx {
+                return Err(format!(
+                    "state limit on component {i}: the model has {} states",
+                    self.p.nx
+                ));
+            }
+            if lo.is_nan() || hi.is_nan() || lo >= hi {
+                return Err(format!(
+                    "state limit on component {i}: [{lo}, {hi}] is not lower < upper"
+                ));
+            }
+        }
+        self.p.state_limits = limits.to_vec();
+        Ok(())
+    }
+
+    /// Trial windows refused so far because their predicted path left a state limit.
+    pub fn windows_refused_by_limits(&self) -> usize {
+        self.limit_refusals
+    }
+
+    /// When a stop rule ended exploration \[s\], if one did.
+    pub fn stopped_at(&self) -> Option<f64> {
+        self.stopped_at
     }
 
     /// Windows the guard has ended early so far.

@@ -85,6 +85,9 @@ pub(crate) struct Problem {
     pub nx: usize,
     pub nu: usize,
     pub barrier_weight: f64,
+    /// (state index, lower, upper): a trial window whose predicted path leaves one of these
+    /// boxes is refused (J = +∞). Empty: no limits.
+    pub state_limits: Vec<(usize, f64, f64)>,
     /// (f_x, f_u) when the model's Jacobians are constant.
     pub constant_jacobians: Option<(Matrix, Matrix)>,
     /// The step as an affine map, for a linear model.
@@ -169,6 +172,8 @@ pub(crate) struct Traj {
     pub beta: f64,
     /// D_KL of the last evaluation.
     pub kl: f64,
+    /// The last trial was refused because its predicted path left a state limit.
+    pub hit_limit: bool,
     k: [Vector; 4],
     side_stages: [Vector; 3],
     x_mu: Vector,
@@ -189,6 +194,7 @@ impl Traj {
             cum: vec![0.0; h + 1],
             beta: f64::NEG_INFINITY,
             kl: 0.0,
+            hit_limit: false,
             k: [z(), z(), z(), z()],
             side_stages: [z(), z(), z()],
             x_mu: z(),
@@ -211,6 +217,17 @@ impl Traj {
     ) -> f64 {
         let dt = p.dt;
         self.beta = f64::NEG_INFINITY;
+        self.hit_limit = false;
+        let outside = |x: &Vector| {
+            p.state_limits
+                .iter()
+                .any(|&(i, lo, hi)| !(x[i] >= lo && x[i] <= hi))
+        };
+        if window.is_some() && outside(x0) {
+            self.hit_limit = true;
+            self.kl = f64::NAN;
+            return f64::INFINITY;
+        }
         let lyap = p.policy.lyapunov();
         let beta_cap = window.and_then(|w| w.beta_cap);
         let first = match (window, prefix) {
@@ -257,6 +274,11 @@ impl Traj {
             }
             self.cum[k + 1] = self.cum[k] + dt * p.cost.running(x, &self.mus[k]);
             p.advance(x, u, next, &mut self.kd[k], &mut self.stages[k]);
+            if window.is_some() && outside(next) {
+                self.hit_limit = true;
+                self.kl = f64::NAN;
+                return f64::INFINITY;
+            }
             // β: the largest rate of the extra rise of V caused by u instead of μ over a window
             // step, [V(Φ(x, u)) − V(Φ(x, μ(x)))]/dt — the discrete form of the paper's
             // sup V_x h (u − μ) (Theorem 1), to which it tends as dt → 0. Summed over the window

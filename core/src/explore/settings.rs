@@ -93,6 +93,13 @@ pub struct Kle3Settings {
     /// exceed βλ. βλ is certified for the planning model; the guard carries the bound to the real
     /// system up to one step's model error. Needs a Lyapunov function (no-op without). Default true.
     pub window_guard: bool,
+    /// Stop rule: exploration ends for good (μ only from then on) at the first planning cycle
+    /// whose largest importance p̃ over the samples is below this value (the importance's
+    /// units: for the GP's linear independence, those of its signal variance). Default none.
+    pub stop_importance: Option<f64>,
+    /// Stop rule: no window starts at or after this time \[s\] (one that started before runs
+    /// to its end; exploration then stops for good). Default none.
+    pub stop_after: Option<f64>,
 }
 
 impl Default for Kle3Settings {
@@ -122,6 +129,8 @@ impl Default for Kle3Settings {
             window_control: WindowControl::Feedback,
             mig_threshold: 0.0,
             window_guard: true,
+            stop_importance: None,
+            stop_after: None,
         }
     }
 }
@@ -219,6 +228,12 @@ impl Kle3Settings {
         }
         if !nonneg(self.armijo) {
             return err("armijo", self.armijo, "a finite value ≥ 0");
+        }
+        if let Some(v) = self.stop_importance.filter(|v| !nonneg(*v)) {
+            return err("stop_importance", v, "a finite value ≥ 0");
+        }
+        if let Some(v) = self.stop_after.filter(|v| !nonneg(*v)) {
+            return err("stop_after", v, "a finite time ≥ 0 [s]");
         }
         if !nonneg(self.mig_threshold) {
             return err("mig_threshold", self.mig_threshold, "a finite value ≥ 0");
