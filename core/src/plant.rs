@@ -19,6 +19,11 @@ pub struct Dims {
     /// position coordinates nq (the first nq components of x; v is the rest). `None` for a
     /// general first-order plant. Semi-implicit Euler needs it.
     pub nq: Option<usize>,
+    /// The unit of each state component (length nx; `""` when unknown), for plots and reports:
+    /// `m`, `rad`, `m/s`, `rad/s`, …
+    pub state_units: Vec<String>,
+    /// The unit of each control component (length nu; `""` when unknown).
+    pub control_units: Vec<String>,
 }
 
 impl Dims {
@@ -30,6 +35,8 @@ impl Dims {
             state_names: (0..nx).map(|i| format!("x{i}")).collect(),
             control_names: (0..nu).map(|i| format!("u{i}")).collect(),
             nq: None,
+            state_units: vec![String::new(); nx],
+            control_units: vec![String::new(); nu],
         }
     }
 
@@ -43,10 +50,30 @@ impl Dims {
         Self {
             nx: state_names.len(),
             nu: control_names.len(),
+            state_units: vec![String::new(); state_names.len()],
+            control_units: vec![String::new(); control_names.len()],
             state_names,
             control_names,
             nq: None,
         }
+    }
+
+    /// With units for the states and controls (each list as long as the names; panics
+    /// otherwise — a programming error of the plant that calls it).
+    pub fn with_units<S: Into<String>>(
+        mut self,
+        states: impl IntoIterator<Item = S>,
+        controls: impl IntoIterator<Item = S>,
+    ) -> Self {
+        let su: Vec<String> = states.into_iter().map(Into::into).collect();
+        let cu: Vec<String> = controls.into_iter().map(Into::into).collect();
+        assert!(
+            su.len() == self.nx && cu.len() == self.nu,
+            "one unit per component"
+        );
+        self.state_units = su;
+        self.control_units = cu;
+        self
     }
 
     /// Marks the state as x = (q, v) with `nq` position coordinates (needs `nq ≤ nx`).

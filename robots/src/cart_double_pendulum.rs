@@ -126,7 +126,8 @@ impl CartDoublePendulum {
             ["x", "theta1", "theta2", "x_dot", "theta1_dot", "theta2_dot"],
             ["force"],
         )
-        .second_order(3);
+        .second_order(3)
+        .with_units(["m", "rad", "rad", "m/s", "rad/s", "rad/s"], ["N"]);
         let bounds = Bounds::symmetric(1, p.force_limit).expect("force_limit checked ≥ 0");
         Ok(Self {
             m_total: p.cart_mass + m1 + m2,

@@ -100,10 +100,19 @@ impl Quadrotor {
         bounds: Bounds,
     ) -> Self {
         let nu = w.ncols();
+        // g's rotation entries are dimensionless, its position column in m; u is a squared
+        // rotor speed in the thruster config's units.
+        let units = (0..22).map(|i| match i {
+            3 | 7 | 11 => "m",
+            16..=18 => "rad/s",
+            19..=21 => "m/s",
+            _ => "",
+        });
         let dims = Dims::named(
             STATE_NAMES.iter().map(|s| s.to_string()),
             (1..=nu).map(|i| format!("u{i}")),
-        );
+        )
+        .with_units(units, (0..nu).map(|_| "(rotor speed)²"));
         Self {
             mass,
             j_inv: j.try_inverse().expect("inertia checked positive definite"),

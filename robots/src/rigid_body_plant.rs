@@ -101,7 +101,21 @@ impl RigidBodyPlant {
             .iter()
             .map(|(i, _, _)| format!("{}_effort", names[*i]))
             .collect();
-        let dims = Dims::named(states, controls).second_order(n);
+        let revolute: Vec<bool> = model
+            .bodies
+            .iter()
+            .map(|b| matches!(b.kind, crate::model::JointKind::Revolute(_)))
+            .collect();
+        let units = revolute
+            .iter()
+            .map(|&r| if r { "rad" } else { "m" })
+            .chain(revolute.iter().map(|&r| if r { "rad/s" } else { "m/s" }));
+        let control_units = actuation
+            .iter()
+            .map(|(i, _, _)| if revolute[*i] { "N·m" } else { "N" });
+        let dims = Dims::named(states, controls)
+            .second_order(n)
+            .with_units(units, control_units);
         let bounds = Bounds::new(
             Vector::from_iterator(nu, actuation.iter().map(|a| a.2[0])),
             Vector::from_iterator(nu, actuation.iter().map(|a| a.2[1])),

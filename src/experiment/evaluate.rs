@@ -193,6 +193,7 @@ impl Experiment {
             shape,
             model_error: Vec::new(),
             curves: Default::default(),
+            target_1d: None,
         })
     }
 }

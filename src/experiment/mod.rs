@@ -25,6 +25,7 @@ pub mod params;
 pub mod plugins;
 pub mod reflect;
 pub mod registry;
+pub mod report;
 pub mod run;
 pub mod trial;
 

@@ -7,7 +7,6 @@ use serde_json::json;
 
 use super::build::Experiment;
 use super::run::{Report, RunError};
-use super::trial::RunResult;
 
 impl Experiment {
     /// The default output folder: `runs/<name>-<unix seconds>`.
@@ -25,7 +24,9 @@ impl Experiment {
     }
 
     /// Writes config.toml, trajectory.csv (trial 0's KL-E3 run), `baseline_<label>.csv` (trial 0's
-    /// run of each baseline), dataset.csv, summary.json and the SVG plots.
+    /// run of each baseline), dataset.csv, the SVG plots of trial 0, the same for every trial in
+    /// `trial_NN/` when there are several, curves.csv, comparison.svg, curves.svg, summary.json
+    /// and report.html.
     pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<(), RunError> {
         let io = |p: &Path| {
             let path = p.display().to_string();
@@ -44,84 +45,21 @@ impl Experiment {
             ),
         )
         .map_err(io(out))?;
-        let (dims_s, dims_c) = {
-            let (w, _) = self.world()?;
-            (w.dims().state_names.clone(), w.dims().control_names.clone())
-        };
-        let a = &report.trials[0].kl_e3;
-        let files: Vec<(String, &RunResult)> = std::iter::once(("trajectory.csv".to_string(), a))
-            .chain(
-                report.trials[0]
-                    .baselines
-                    .iter()
-                    .map(|(l, r)| (format!("baseline_{l}.csv"), r)),
-            )
-            .collect();
-        for (name, r) in files {
-            let path = out.join(name);
-            let mut w = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io(&path))?);
-            writeln!(
-                w,
-                "t,{},{},mode,V,MIG,tau,lambda,beta,bound,min_delta",
-                dims_s.join(","),
-                dims_c.join(",")
-            )
-            .map_err(io(&path))?;
-            for rec in &r.records {
-                let xs: Vec<String> = rec.x.iter().map(|v| format!("{v:.6e}")).collect();
-                let us: Vec<String> = rec.u.iter().map(|v| format!("{v:.6e}")).collect();
-                writeln!(
-                    w,
-                    "{:.4},{},{},{},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{:.6e},{:.6e}",
-                    rec.t,
-                    xs.join(","),
-                    us.join(","),
-                    rec.mode.as_str(),
-                    rec.v,
-                    rec.mig,
-                    rec.tau,
-                    rec.lambda,
-                    rec.beta,
-                    rec.bound,
-                    rec.min_delta
-                )
-                .map_err(io(&path))?;
+        let dims = self.world()?.0.dims().clone();
+        // Trial 0's files at the top (the README's promise), every trial's in trial_NN/ when
+        // there are several.
+        self.write_trial_files(report, 0, out, &dims)?;
+        if report.trials.len() > 1 {
+            for k in 0..report.trials.len() {
+                let dir = out.join(format!("trial_{k:02}"));
+                std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+                self.write_trial_files(report, k, &dir, &dims)?;
             }
-            w.flush().map_err(io(&path))?;
         }
-        std::fs::write(out.join("dataset.csv"), &a.dataset_csv).map_err(io(out))?;
-        let c0 = &self.coverage.domain[0];
-        let comp = dims_s
-            .iter()
-            .position(|n| *n == c0.name)
-            .unwrap_or(usize::MAX);
-        crate::plots::write_plots(
-            out,
-            &a.records,
-            &dims_s,
-            (comp, c0.lower, c0.upper, &c0.name),
-        )
-        .map_err(|message| RunError::Io {
-            path: out.display().to_string(),
-            message,
-        })?;
         let plot_err = |message| RunError::Io {
             path: out.display().to_string(),
             message,
         };
-        // The learned shape of trial 0's every run: shape.svg (KL-E3), shape_<label>.svg.
-        let shapes = std::iter::once(("shape.svg".to_string(), "KL-E3", a)).chain(
-            report.trials[0]
-                .baselines
-                .iter()
-                .map(|(l, r)| (format!("shape_{l}.svg"), l.as_str(), r)),
-        );
-        for (file, label, r) in shapes {
-            if let Some((curve, pts)) = &r.shape {
-                crate::plots::shape_plot(&out.join(file), curve, pts, &c0.name, label)
-                    .map_err(plot_err)?;
-            }
-        }
         // Coverage and RMSE (when there is one) of every run, over the trials.
         let agg = report.aggregate();
         let rows: Vec<(String, Vec<crate::plots::MetricStats>)> = report
@@ -165,6 +103,8 @@ impl Experiment {
             serde_json::to_string_pretty(&summary).expect("serialisable"),
         )
         .map_err(io(out))?;
+        let html = super::report::html(self, report, out);
+        std::fs::write(out.join("report.html"), html).map_err(io(out))?;
         Ok(())
     }
 }
@@ -244,5 +184,100 @@ impl Experiment {
                 path: out.display().to_string(),
                 message,
             })
+    }
+}
+
+impl Experiment {
+    /// One trial's trajectories (`trajectory.csv`, `baseline_<label>.csv`), its KL-E3 data set
+    /// and its plots, into `dir`.
+    fn write_trial_files(
+        &self,
+        report: &Report,
+        k: usize,
+        dir: &Path,
+        dims: &kle3_core::Dims,
+    ) -> Result<(), RunError> {
+        let io = |p: &Path| {
+            let path = p.display().to_string();
+            move |e: std::io::Error| RunError::Io {
+                path: path.clone(),
+                message: e.to_string(),
+            }
+        };
+        let trial = &report.trials[k];
+        let a = &trial.kl_e3;
+        let files = std::iter::once(("trajectory.csv".to_string(), a)).chain(
+            trial
+                .baselines
+                .iter()
+                .map(|(l, r)| (format!("baseline_{l}.csv"), r)),
+        );
+        for (name, r) in files {
+            let path = dir.join(name);
+            let mut w = std::io::BufWriter::new(std::fs::File::create(&path).map_err(io(&path))?);
+            writeln!(
+                w,
+                "t,{},{},mode,V,MIG,tau,lambda,beta,bound,min_delta",
+                dims.state_names.join(","),
+                dims.control_names.join(",")
+            )
+            .map_err(io(&path))?;
+            for rec in &r.records {
+                let xs: Vec<String> = rec.x.iter().map(|v| format!("{v:.6e}")).collect();
+                let us: Vec<String> = rec.u.iter().map(|v| format!("{v:.6e}")).collect();
+                writeln!(
+                    w,
+                    "{:.4},{},{},{},{:.6e},{:.6e},{:.4},{:.4},{:.6e},{:.6e},{:.6e}",
+                    rec.t,
+                    xs.join(","),
+                    us.join(","),
+                    rec.mode.as_str(),
+                    rec.v,
+                    rec.mig,
+                    rec.tau,
+                    rec.lambda,
+                    rec.beta,
+                    rec.bound,
+                    rec.min_delta
+                )
+                .map_err(io(&path))?;
+            }
+            w.flush().map_err(io(&path))?;
+        }
+        std::fs::write(dir.join("dataset.csv"), &a.dataset_csv).map_err(io(dir))?;
+        let plot_err = |message| RunError::Io {
+            path: dir.display().to_string(),
+            message,
+        };
+        let c0 = &self.coverage.domain[0];
+        let comp = dims
+            .state_names
+            .iter()
+            .position(|n| *n == c0.name)
+            .unwrap_or(usize::MAX);
+        let unit = dims.state_units.get(comp).map_or("", |u| u.as_str());
+        let view = crate::plots::CoverageView {
+            component: comp,
+            lower: c0.lower,
+            upper: c0.upper,
+            name: &c0.name,
+            unit,
+            target: a.target_1d.clone(),
+        };
+        crate::plots::write_plots(dir, &a.records, dims, &view).map_err(plot_err)?;
+        // The learned shape of every run: shape.svg (KL-E3), shape_<label>.svg.
+        let shapes = std::iter::once(("shape.svg".to_string(), "KL-E3", a)).chain(
+            trial
+                .baselines
+                .iter()
+                .map(|(l, r)| (format!("shape_{l}.svg"), l.as_str(), r)),
+        );
+        for (file, label, r) in shapes {
+            if let Some((curve, pts)) = &r.shape {
+                crate::plots::shape_plot(&dir.join(file), curve, pts, &c0.name, label)
+                    .map_err(plot_err)?;
+            }
+        }
+        Ok(())
     }
 }

@@ -95,6 +95,8 @@ pub struct RunResult {
     pub model_error: Vec<(f64, f64)>,
     /// The learning curves on the evaluation grid ([`super::curves`]).
     pub curves: super::curves::Curves,
+    /// For a 1-D search domain: the coverage metrics' target along it, (s, p̃(s)).
+    pub target_1d: Option<Vec<(f64, f64)>>,
 }
 
 /// Samples of the search domain → learner inputs z: domain components from the sample, other
@@ -443,6 +445,16 @@ impl Experiment {
             dt,
         );
         result.model_error = model_error;
+        if dom.len() == 1 {
+            result.target_1d = Some(
+                coverage
+                    .points()
+                    .iter()
+                    .zip(&eval_importance)
+                    .map(|(s, p)| (s[0], *p))
+                    .collect(),
+            );
+        }
         Ok(result)
     }
 }

@@ -55,7 +55,12 @@ impl PlantSpec for PointMassSpec {
             .collect();
         let controls: Vec<String> = (0..d).map(|i| format!("a{}", axes[i])).collect();
         let plant = LinearPlant::new(a, b)
-            .and_then(|pl| pl.with_dims(Dims::named(states, controls).second_order(d)))
+            .and_then(|pl| {
+                pl.with_dims(Dims::named(states, controls).second_order(d).with_units(
+                    (0..2 * d).map(|i| if i < d { "m" } else { "m/s" }),
+                    (0..d).map(|_| "m/s²"),
+                ))
+            })
             .and_then(|pl| pl.with_bounds(Bounds::symmetric(d, self.accel_limit).expect("checked")))
             .map_err(|e| ctx.error(e))?;
         Ok((
