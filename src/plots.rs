@@ -593,10 +593,11 @@ pub fn comparison_plot(path: &Path, rows: &[(String, Vec<MetricStats>)]) -> Plot
     if metrics.is_empty() {
         return Ok(());
     }
-    let root = SVGBackend::new(path, (450 * metrics.len() as u32, 380)).into_drawing_area();
+    let root = SVGBackend::new(path, (330 * metrics.len() as u32, 400)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let panels = root.split_evenly((1, metrics.len()));
     let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
     for (mi, (panel, metric)) in panels.iter().zip(&metrics).enumerate() {
         let vals: Vec<(f64, f64, f64)> = rows
             .iter()
@@ -607,28 +608,35 @@ pub fn comparison_plot(path: &Path, rows: &[(String, Vec<MetricStats>)]) -> Plot
             .collect();
         let hi = vals
             .iter()
-            .map(|v| v.2)
+            .flat_map(|v| [v.1, v.2])
             .filter(|v| v.is_finite())
             .fold(0.0, f64::max);
-        let hi = if hi > 0.0 { 1.1 * hi } else { 1.0 };
+        let hi = if hi > 0.0 { 1.15 * hi } else { 1.0 };
         let n = rows.len();
         let mut chart = ChartBuilder::on(panel)
-            .caption(
-                format!("{metric} (mean, min–max over trials)"),
-                ("sans-serif", 16),
-            )
-            .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.0..n as f64, 0.0..hi)
+            .caption(metric.to_string(), ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..hi)
             .map_err(err)?;
+        let labels = labels.clone();
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_labels(0)
+            .x_labels(n)
+            .x_label_formatter(&move |x| {
+                let k = x.round();
+                if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() {
+                    labels[k as usize].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("mean ± 95 % CI over trials")
             .draw()
             .map_err(err)?;
-        for (k, (lo, mean, max)) in vals.iter().enumerate() {
+        for (k, (lo, mean, high)) in vals.iter().enumerate() {
             if !mean.is_finite() {
                 continue;
             }
@@ -636,28 +644,25 @@ pub fn comparison_plot(path: &Path, rows: &[(String, Vec<MetricStats>)]) -> Plot
             let x = k as f64;
             chart
                 .draw_series(std::iter::once(Rectangle::new(
-                    [(x + 0.2, 0.0), (x + 0.8, *mean)],
+                    [(x - 0.3, 0.0), (x + 0.3, *mean)],
                     c.mix(0.5).filled(),
                 )))
-                .map_err(err)?
-                .label(format!("{} {mean:.4}", rows[k].0))
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 16, y + 5)], c.mix(0.5).filled())
-                });
+                .map_err(err)?;
             chart
                 .draw_series(std::iter::once(PathElement::new(
-                    vec![(x + 0.5, *lo), (x + 0.5, *max)],
+                    vec![(x, lo.max(0.0)), (x, *high)],
                     BLACK.stroke_width(2),
                 )))
                 .map_err(err)?;
+            for y in [lo.max(0.0), *high] {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(x - 0.08, y), (x + 0.08, y)],
+                        BLACK.stroke_width(2),
+                    )))
+                    .map_err(err)?;
+            }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
     }
     root.present().map_err(err)
 }
@@ -697,7 +702,12 @@ pub fn learning_curves_plot(
                 .flat_map(|c| c.3.iter().chain(c.4.iter()).chain(c.2.iter()).copied())
                 .filter(|v| v.is_finite() && (!*log || *v > 0.0))
         };
-        let caption = format!("{title} (mean, 95% CI over {trials} trials)");
+        let empty = vals().next().is_none();
+        let caption = if empty {
+            format!("{title}: no data in this experiment")
+        } else {
+            format!("{title} (mean, 95% CI over {trials} trials)")
+        };
         if *log {
             let (lo, hi) = vals().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
                 (a.min(v), b.max(v))
