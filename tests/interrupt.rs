@@ -39,3 +39,14 @@ fn an_interrupted_run_says_so_and_keeps_what_ran() {
     assert!(!full.table().contains("INTERRUPTED"));
     assert_eq!(full.trials[0].kl_e3.summary["steps_run"], steps);
 }
+
+#[test]
+fn kle3_bench_of_an_experiment_with_a_stop_rule_times_full_planning_cycles() {
+    // The shipped cart experiment stops exploring at 15 s; the bench plans at later times and
+    // timed only the stop check (0.1 µs) until the rule was lifted for it.
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/cart_double_pendulum.toml");
+    let exp = Experiment::load(&path).unwrap();
+    let b = exp.bench_cycles(30).unwrap();
+    assert_eq!(b.times_us.len(), 30);
+    assert_eq!(b.cycles_that_planned, 30);
+}

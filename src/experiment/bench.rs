@@ -13,7 +13,11 @@ impl Experiment {
     /// plans: no window is pending), with the experiment's importance measure, after 20 cycles
     /// of warm-up.
     pub fn bench_cycles(&self, n: usize) -> Result<BenchReport, RunError> {
-        let mut tr = self.build_trial(0)?;
+        // Stop rules would end planning at the bench's times: the cycle is timed without them.
+        let mut me = self.clone();
+        me.explore.stop_after = None;
+        me.explore.stop_importance = None;
+        let mut tr = me.build_trial(0)?;
         let x = tr.x0.clone();
         let learner: &dyn Learner = match &tr.learner {
             Some(g) => g.as_ref(),
@@ -22,16 +26,22 @@ impl Experiment {
         let measure = &tr.measure;
         let mut imp = |s: &[Vector], out: &mut [f64]| measure.evaluate(learner, s, out);
         let mut times = Vec::with_capacity(n);
+        let mut planned = 0;
         for i in 0..n + 20 {
             let t = 1e6 * (i + 1) as f64;
             let start = Instant::now();
-            tr.controller
+            let d = tr
+                .controller
                 .plan(t, &x, &mut imp)
                 .map_err(|e| RunError::Control {
                     trial: 0,
                     t,
                     message: e.to_string(),
                 })?;
+            let stopped = d.fallback == Some(kle3_core::explore::Fallback::Stopped);
+            if i >= 20 && d.planned && !stopped {
+                planned += 1;
+            }
             if i >= 20 {
                 times.push(start.elapsed().as_secs_f64() * 1e6);
             }
@@ -41,6 +51,7 @@ impl Experiment {
             times_us: times,
             control_period_us: tr.controller.settings().dt * 1e6,
             horizon_steps: tr.controller.horizon_steps(),
+            cycles_that_planned: planned,
         })
     }
 }
@@ -54,6 +65,8 @@ pub struct BenchReport {
     pub control_period_us: f64,
     /// Planning steps H of each cycle.
     pub horizon_steps: usize,
+    /// Timed cycles that ran the whole plan (not cut short by a stop rule): all of them.
+    pub cycles_that_planned: usize,
 }
 
 impl BenchReport {

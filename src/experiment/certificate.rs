@@ -21,9 +21,26 @@ pub(super) struct CertificateCheck {
     pub worst_ratio: f64,
     /// The largest (V − V_μ) − βλ on the world.
     pub worst_overshoot: f64,
+    /// Per window: (start time τ [s], βλ, the largest rise over V_μ on the model's
+    /// counterfactual minus one step's model error, the largest rise over V_μ on the world's).
+    pub windows: Vec<WindowCheck>,
     x_mu: Vector,
     m_mu: Vector,
     m_u: Vector,
+}
+
+/// The bound checked over one exploration window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowCheck {
+    /// Start τ \[s\].
+    pub tau: f64,
+    /// The certified bound βλ (on the planning model).
+    pub bound: f64,
+    /// max over the window of Σ[V(x⁺) − V(model(x, μ))] less the last step's model error: what
+    /// the window guard bounds by βλ from measured states.
+    pub rise_model: f64,
+    /// max over the window of V(x) − V_μ(x) with V_μ from the world's counterfactual under μ.
+    pub rise_world: f64,
 }
 
 impl CertificateCheck {
@@ -37,6 +54,7 @@ impl CertificateCheck {
             violations: 0,
             worst_ratio: 0.0,
             worst_overshoot: f64::NEG_INFINITY,
+            windows: Vec::new(),
             x_mu: Vector::zeros(nx),
             m_mu: Vector::zeros(nx),
             m_u: Vector::zeros(nx),
@@ -48,6 +66,7 @@ impl CertificateCheck {
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
+        t: f64,
         window_start: bool,
         bound: f64,
         world: &dyn Plant,
@@ -61,6 +80,12 @@ impl CertificateCheck {
             self.v_mu = v(x);
             self.window_bound = bound;
             self.excess_model = 0.0;
+            self.windows.push(WindowCheck {
+                tau: t,
+                bound,
+                rise_model: f64::NEG_INFINITY,
+                rise_world: f64::NEG_INFINITY,
+            });
         }
         model.step(x, mu, dt, &mut self.m_mu);
         model.step(x, u, dt, &mut self.m_u);
@@ -72,6 +97,7 @@ impl CertificateCheck {
         if self.excess_model - wb - last_error > 1e-9 * (1.0 + wb.abs()) {
             self.violations_model += 1;
         }
+        let model_rise = self.excess_model - last_error;
         world.step(x, mu, dt, &mut self.x_mu);
         self.v_mu += v(&self.x_mu) - v(x);
         let excess = v(next) - self.v_mu;
@@ -81,6 +107,10 @@ impl CertificateCheck {
         }
         if excess > wb * (1.0 + 1e-9) + 1e-12 {
             self.violations += 1;
+        }
+        if let Some(w) = self.windows.last_mut() {
+            w.rise_model = w.rise_model.max(model_rise);
+            w.rise_world = w.rise_world.max(excess);
         }
     }
 }

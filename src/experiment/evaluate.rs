@@ -125,6 +125,14 @@ impl Experiment {
             "bound_violations_on_world": check.violations,
             "worst_rise_over_bound_on_world": check.worst_ratio,
             "worst_rise_minus_bound_on_world": if check.worst_overshoot.is_finite() { json!(check.worst_overshoot) } else { serde_json::Value::Null },
+            // Per window: what is certified (βλ, on the planning model) next to what is measured.
+            "window_certificates": check.windows.iter().map(|w| json!({
+                "tau": w.tau, "bound": w.bound,
+                "rise_on_model": finite(w.rise_model), "rise_on_world": finite(w.rise_world),
+            })).collect::<Vec<_>>(),
+            "windows_within_bound_on_model": check.windows.iter().filter(|w| w.rise_model <= w.bound * (1.0 + 1e-9) + 1e-12).count(),
+            "windows_within_bound_on_world": check.windows.iter().filter(|w| w.rise_world <= w.bound * (1.0 + 1e-9) + 1e-12).count(),
+            "windows_checked": check.windows.len(),
         });
         let mut summary = summary;
         // Exploration that ends: when the stop rule fired, when the last window ended, and how

@@ -345,6 +345,7 @@ impl Experiment {
                 let window_start =
                     prev_mode != Mode::Exploring || (lambda > 0.0 && (tau - t).abs() < 0.5 * dt);
                 check.step(
+                    t,
                     window_start,
                     bound,
                     tr.world.as_ref(),
