@@ -614,7 +614,7 @@ pub fn comparison_plot(path: &Path, rows: &[(String, Vec<MetricStats>)]) -> Plot
         let hi = if hi > 0.0 { 1.15 * hi } else { 1.0 };
         let n = rows.len();
         let mut chart = ChartBuilder::on(panel)
-            .caption(metric.to_string(), ("sans-serif", 16))
+            .caption(metric, ("sans-serif", 16))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(60)
