@@ -564,3 +564,27 @@ fn baselines_are_listed_labelled_and_checked() {
         "{e}"
     );
 }
+
+#[test]
+fn urdf_joint_limits_and_explore_within_enter_the_planning() {
+    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
+        .unwrap()
+        .replace("duration = 20.0", "duration = 0.2");
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&text, &root().join("examples/cdp_limits.toml")).unwrap(),
+    )
+    .unwrap();
+    let report = exp.run(Some(1), Some(0)).unwrap();
+    let limits = report.trials[0].kl_e3.summary["limits_in_planning"]
+        .as_array()
+        .unwrap()
+        .clone();
+    let has = |state: &str, lo: f64, hi: f64| {
+        limits
+            .iter()
+            .any(|l| l["state"] == state && l["lower"] == lo && l["upper"] == hi)
+    };
+    // explore_within of the example, and the URDF's rail (<limit lower="-5" upper="5">).
+    assert!(has("cart_slider", -0.8, 0.8), "{limits:?}");
+    assert!(has("cart_slider", -5.0, 5.0), "{limits:?}");
+}

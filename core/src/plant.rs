@@ -250,6 +250,12 @@ pub trait Plant: Send + Sync {
         self.jacobians(x, u, fx, fu);
     }
 
+    /// Position limits of the robot as (state index, lower, upper), e.g. a URDF's joint limits:
+    /// an experiment keeps every exploration window's predicted path inside them. Default: none.
+    fn state_limits(&self) -> Vec<(usize, f64, f64)> {
+        Vec::new()
+    }
+
     /// True when f_x and f_u do not depend on (x, u) (linear plants): callers may then evaluate
     /// [`Plant::jacobians`] once and reuse them.
     fn has_constant_jacobians(&self) -> bool {

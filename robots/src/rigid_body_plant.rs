@@ -269,6 +269,19 @@ impl Plant for RigidBodyPlant {
     fn dims(&self) -> &Dims {
         &self.dims
     }
+    /// The URDF's finite joint position limits (continuous and unlimited joints have none).
+    fn state_limits(&self) -> Vec<(usize, f64, f64)> {
+        self.model
+            .bodies
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| {
+                let l = &b.limits;
+                l.lower.is_finite() && l.upper.is_finite() && l.lower < l.upper
+            })
+            .map(|(i, b)| (i, b.limits.lower, b.limits.upper))
+            .collect()
+    }
     fn control_bounds(&self) -> &Bounds {
         &self.bounds
     }

@@ -493,8 +493,12 @@ impl Experiment {
         )
         .map_err(|e| f.error("coverage", format!("controller: {e}")))?;
         let mut controller = controller;
+        // Windows stay inside `[run] explore_within` and the world's own position limits (a
+        // URDF's joint limits).
+        let mut limits = self.explore_within.clone();
+        limits.extend(world.state_limits());
         controller
-            .set_state_limits(&self.explore_within)
+            .set_state_limits(&limits)
             .map_err(|e| f.error("run", format!("[run] explore_within: {e}")))?;
         let learner = self.build_learner()?;
         Ok(Trial {

@@ -120,6 +120,9 @@ impl Experiment {
             "bound_certified_on": self.model_kind(),
             "windows_cut_by_guard": tr.controller.windows_cut(),
             "windows_refused_by_limits": tr.controller.windows_refused_by_limits(),
+            "limits_in_planning": self.explore_within.iter().cloned().chain(tr.world.state_limits())
+                .map(|(i, lo, hi)| json!({ "state": names[i], "lower": lo, "upper": hi }))
+                .collect::<Vec<_>>(),
             "bound_held_with_model_counterfactual": check.violations_model == 0,
             "bound_held_on_world": check.violations == 0,
             "bound_violations_on_world": check.violations,
