@@ -1,6 +1,7 @@
 //! Gaussian-process learners: kernels, the incremental sparse GP, its marginal likelihood, the
 //! data-set record, and a plant whose dynamics are a GP's mean.
 
+mod cholesky;
 mod dataset;
 mod gp_plant;
 mod kernel;

@@ -19,6 +19,7 @@
 //! outright, below budget too — the insertion test of Nguyen-Tuong & Peters. Without it, data at
 //! a high rate (500 Hz) fills the budget with near-copies of the first positions visited.
 
+use crate::gp::cholesky::{backward, forward, forward_columns, rank_one_update};
 use crate::gp::dataset::Dataset;
 use crate::gp::kernel::{Kernel, Rbf};
 use crate::learner::{Learner, LearnerError, Observed, Prediction};
@@ -648,92 +649,6 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
     ) -> std::io::Result<()> {
         self.dataset
             .write_csv(&mut &mut *w, Some(input_names), None)
-    }
-}
-
-/// Solves L y = x in place for the leading m×m block of the lower-triangular `l`.
-fn forward(l: &Matrix, m: usize, x: &mut Vector) {
-    let rows = l.nrows();
-    let x = &mut x.as_mut_slice()[..m];
-    for c in 0..m {
-        let xc = x[c] / l[(c, c)];
-        x[c] = xc;
-        let col = &l.as_slice()[c * rows + c + 1..c * rows + m];
-        for (xr, lv) in x[c + 1..].iter_mut().zip(col) {
-            *xr -= lv * xc;
-        }
-    }
-}
-
-/// Solves L Y = B in place for every column of `b` (m rows), blocked: a small triangular solve
-/// per block of 16 rows, then one gemm that removes the block from the rows below (most of
-/// the flops in the gemm).
-fn forward_columns(l: &Matrix, m: usize, b: &mut Matrix) {
-    const BLOCK: usize = 16;
-    let rows = b.nrows();
-    let n = b.ncols();
-    let mut k0 = 0;
-    while k0 < m {
-        let k1 = (k0 + BLOCK).min(m);
-        // The diagonal block, four right-hand sides at a time (the loads of L shared).
-        let data = b.as_mut_slice();
-        let mut j = 0;
-        while j < n {
-            let w = (n - j).min(4);
-            for c in k0..k1 {
-                let inv = 1.0 / l[(c, c)];
-                let lc = &l.as_slice()[c * l.nrows()..c * l.nrows() + k1];
-                let mut xc = [0.0; 4];
-                for q in 0..w {
-                    let x = &mut data[(j + q) * rows + c];
-                    *x *= inv;
-                    xc[q] = *x;
-                }
-                for r in c + 1..k1 {
-                    let lv = lc[r];
-                    for q in 0..w {
-                        data[(j + q) * rows + r] -= lv * xc[q];
-                    }
-                }
-            }
-            j += w;
-        }
-        if k1 < m {
-            let x_k = b.view((k0, 0), (k1 - k0, n)).clone_owned();
-            let l_rk = l.view((k1, k0), (m - k1, k1 - k0));
-            b.view_mut((k1, 0), (m - k1, n))
-                .gemm(-1.0, &l_rk, &x_k, 1.0);
-        }
-        k0 = k1;
-    }
-}
-
-/// Solves Lᵀ y = x in place for the leading m×m block of the lower-triangular `l`.
-fn backward(l: &Matrix, m: usize, x: &mut Vector) {
-    let rows = l.nrows();
-    for c in (0..m).rev() {
-        let col = &l.as_slice()[c * rows + c + 1..c * rows + m];
-        let dot = crate::fast_exp::sum_products(col, &x.as_slice()[c + 1..m]);
-        x[c] = (x[c] - dot) / l[(c, c)];
-    }
-}
-
-/// L ← chol(L Lᵀ + x xᵀ) on the trailing block rows/columns `start..m` of the lower-triangular
-/// `l`, x = `x[..m − start]` (consumed): Givens-like rotations, O((m − start)²), no subtraction
-/// of squares.
-fn rank_one_update(l: &mut Matrix, start: usize, m: usize, x: &mut Vector) {
-    for k in 0..m - start {
-        let kk = start + k;
-        let lkk = l[(kk, kk)];
-        let r = lkk.hypot(x[k]);
-        let (c, s) = (r / lkk, x[k] / lkk);
-        l[(kk, kk)] = r;
-        for i in k + 1..m - start {
-            let ii = start + i;
-            let lik = (l[(ii, kk)] + s * x[i]) / c;
-            x[i] = c * x[i] - s * lik;
-            l[(ii, kk)] = lik;
-        }
     }
 }
 

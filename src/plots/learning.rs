@@ -1,0 +1,165 @@
+//! The learning curves in four panels with 95 % bands (the paper's quadrotor figure).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::common::*;
+
+/// One run's aggregated learning curve: (label, t, mean, 95 % low, 95 % high).
+pub type BandCurve = (String, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// The paper's quadrotor figure: four panels — (a) model error, (b) the data set's smallest
+/// importance (log scale), (c) MIG(τ), (d) λ — each with every run's mean across trials and its
+/// 95 % interval as a band; legends below the panels, outside the data.
+/// `panels[k]` = (title, y-axis label, log scale, curves).
+pub fn learning_curves_plot(
+    path: &Path,
+    panels: &[(String, String, bool, Vec<BandCurve>)],
+    trials: usize,
+) -> PlotResult {
+    let root = SVGBackend::new(path, (1100, 820)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (top, legend_area) = root.split_vertically(770);
+    let areas = top.split_evenly((2, 2));
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+    ];
+    let mut labels: Vec<String> = Vec::new();
+    for (area, (title, ylabel, log, curves)) in areas.iter().zip(panels) {
+        let t_end = curves
+            .iter()
+            .flat_map(|c| c.1.iter().copied())
+            .fold(0.0, f64::max)
+            .max(1e-9);
+        let vals = || {
+            curves
+                .iter()
+                .flat_map(|c| c.3.iter().chain(c.4.iter()).chain(c.2.iter()).copied())
+                .filter(|v| v.is_finite() && (!*log || *v > 0.0))
+        };
+        let empty = vals().next().is_none();
+        let caption = if empty {
+            format!("{title}: no data in this experiment")
+        } else {
+            format!("{title} (mean, 95% CI over {trials} trials)")
+        };
+        if *log {
+            let (lo, hi) = vals().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+            let (lo, hi) = if lo.is_finite() {
+                (lo / 1.5, hi * 1.5)
+            } else {
+                (1e-6, 1.0)
+            };
+            let mut chart = ChartBuilder::on(area)
+                .caption(caption, ("sans-serif", 16))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(75)
+                .build_cartesian_2d(0.0..t_end, (lo..hi).log_scale())
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc(ylabel.as_str())
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .y_max_light_lines(1)
+                .draw()
+                .map_err(err)?;
+            for (k, c) in curves.iter().enumerate() {
+                let color = colors[k % colors.len()];
+                let band: Vec<(f64, f64)> =
+                    c.1.iter()
+                        .zip(&c.4)
+                        .chain(c.1.iter().zip(&c.3).rev())
+                        .filter(|(_, v)| v.is_finite() && **v > 0.0)
+                        .map(|(t, v)| (*t, *v))
+                        .collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))
+                    .map_err(err)?;
+                chart
+                    .draw_series(LineSeries::new(
+                        c.1.iter()
+                            .zip(&c.2)
+                            .filter(|(_, v)| v.is_finite() && **v > 0.0)
+                            .map(|(t, v)| (*t, *v)),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(err)?;
+            }
+        } else {
+            let (lo, hi) = range(vals());
+            let mut chart = ChartBuilder::on(area)
+                .caption(caption, ("sans-serif", 16))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(75)
+                .build_cartesian_2d(0.0..t_end, lo..hi)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc(ylabel.as_str())
+                .draw()
+                .map_err(err)?;
+            for (k, c) in curves.iter().enumerate() {
+                let color = colors[k % colors.len()];
+                let band: Vec<(f64, f64)> =
+                    c.1.iter()
+                        .zip(&c.4)
+                        .chain(c.1.iter().zip(&c.3).rev())
+                        .filter(|(_, v)| v.is_finite())
+                        .map(|(t, v)| (*t, *v))
+                        .collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))
+                    .map_err(err)?;
+                chart
+                    .draw_series(LineSeries::new(
+                        c.1.iter()
+                            .zip(&c.2)
+                            .filter(|(_, v)| v.is_finite())
+                            .map(|(t, v)| (*t, *v)),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(err)?;
+            }
+        }
+        for c in curves {
+            if !labels.contains(&c.0) {
+                labels.push(c.0.clone());
+            }
+        }
+    }
+    // The legend, in its own strip below the panels.
+    for (k, label) in labels.iter().enumerate() {
+        let color = colors[k % colors.len()];
+        let x = 80 + 260 * k as i32;
+        legend_area
+            .draw(&Rectangle::new(
+                [(x, 18), (x + 28, 32)],
+                color.mix(0.35).filled(),
+            ))
+            .map_err(err)?;
+        legend_area
+            .draw(&PathElement::new(
+                vec![(x, 25), (x + 28, 25)],
+                color.stroke_width(3),
+            ))
+            .map_err(err)?;
+        legend_area
+            .draw(&Text::new(
+                format!("{label} (line: mean, band: 95% CI)"),
+                (x + 36, 18),
+                ("sans-serif", 15),
+            ))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
