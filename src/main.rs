@@ -210,7 +210,6 @@ fn main() -> ExitCode {
                 }
             }
             out!("{}", x::registry::list_text(&loaded).trim_end_matches('\n'));
-            out!("[coverage] domain = [{{ name, lower, upper }}], sigma, r;  [explore] = Kle3Settings;  [run] name, duration, seed, trials, state_limits = {{ state = bound }}");
             ExitCode::SUCCESS
         }
         Command::Explore { steps, out } => match kle3::explore_demo::compare(steps, &out) {

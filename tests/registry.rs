@@ -95,3 +95,31 @@ fn a_misspelt_type_in_a_file_is_answered_with_the_registered_name() {
         }
     }
 }
+
+#[test]
+fn kle3_list_documents_every_field_of_the_plain_sections() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .arg("list")
+        .output()
+        .expect("kle3 runs");
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    let sections = kle3::experiment::registry::sections();
+    assert_eq!(
+        sections.iter().map(|s| s.0).collect::<Vec<_>>(),
+        ["coverage", "explore", "run", "evaluation"]
+    );
+    for (section, names, docs) in sections {
+        assert_eq!(names.len(), docs.len());
+        let body = text
+            .split(&format!("[{section}]\n"))
+            .nth(1)
+            .unwrap_or_else(|| panic!("no [{section}]"));
+        for (n, d) in names.iter().zip(docs) {
+            assert!(!d.trim().is_empty(), "[{section}] {n} has no doc");
+            assert!(
+                body.contains(&format!("      {n:<18} ")),
+                "[{section}] {n} not listed"
+            );
+        }
+    }
+}

@@ -33,7 +33,7 @@ pub struct DomainEntry {
 }
 
 /// `[coverage]`: the search domain, Σ (diagonal) and the μ⋆ weight R (diagonal).
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, documented::DocumentedFields)]
 #[serde(deny_unknown_fields)]
 pub struct CoverageSpec {
     /// Search-domain components and bounds.
@@ -47,7 +47,7 @@ pub struct CoverageSpec {
 }
 
 /// `[run]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, documented::DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunSpec {
     /// Experiment name (output folder prefix). Default: the file's stem.

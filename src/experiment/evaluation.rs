@@ -15,7 +15,7 @@ use super::file::{ConfigError, ExperimentFile};
 use super::measurement::Measurement;
 
 /// The `[evaluation]` section as written.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, documented::DocumentedFields)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluationSpec {
     /// Test points per trial. Default 10.

@@ -272,7 +272,39 @@ where
     })
 }
 
-/// `kle3 list`: every role's built-in types with their fields, then the loaded plugins' types.
+/// The plain sections (not roles) with their fields' documentation, for `kle3 list`.
+pub fn sections() -> Vec<(
+    &'static str,
+    &'static [&'static str],
+    &'static [&'static str],
+)> {
+    use documented::DocumentedFields;
+    vec![
+        (
+            "coverage",
+            super::CoverageSpec::FIELD_NAMES,
+            super::CoverageSpec::FIELD_DOCS,
+        ),
+        (
+            "explore",
+            kle3_core::explore::Kle3Settings::FIELD_NAMES,
+            kle3_core::explore::Kle3Settings::FIELD_DOCS,
+        ),
+        (
+            "run",
+            super::RunSpec::FIELD_NAMES,
+            super::RunSpec::FIELD_DOCS,
+        ),
+        (
+            "evaluation",
+            super::EvaluationSpec::FIELD_NAMES,
+            super::EvaluationSpec::FIELD_DOCS,
+        ),
+    ]
+}
+
+/// `kle3 list`: every role's built-in types with their fields, then the loaded plugins' types,
+/// then the plain sections' fields.
 pub fn list_text(plugins: &[kle3_core::plugin::LoadedPlugin]) -> String {
     let mut s = String::new();
     for (title, role, types) in catalogue() {
@@ -290,6 +322,12 @@ pub fn list_text(plugins: &[kle3_core::plugin::LoadedPlugin]) -> String {
             for (n, params) in p.types(role) {
                 s.push_str(&format!("  {n:<22} {params} (plugin `{}`)\n", p.name));
             }
+        }
+    }
+    for (section, names, docs) in sections() {
+        s.push_str(&format!("[{section}]\n"));
+        for (n, d) in names.iter().zip(docs.iter()) {
+            s.push_str(&format!("      {n:<18} {}\n", one_paragraph(d)));
         }
     }
     s

@@ -38,7 +38,7 @@ pub enum QpMethod {
 }
 
 /// Settings of [`super::Kle3Controller`]. Times in seconds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, documented::DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct Kle3Settings {
     /// Control period and planning step dt \[s\] (the model is integrated with this step). Default 0.01.
