@@ -53,6 +53,11 @@ pub struct CoverageMetrics {
     steps: usize,
     outside: usize,
     p_floor: f64,
+    /// The normalised target p on the evaluation set and its coefficients φₖ (set once).
+    p: Vec<f64>,
+    phi: Vec<f64>,
+    /// Scratch: normalised distances to the current point.
+    dist: Vec<f64>,
 }
 
 impl CoverageMetrics {
@@ -123,6 +128,9 @@ impl CoverageMetrics {
             steps: 0,
             outside: 0,
             p_floor,
+            p: vec![1.0 / n as f64; n],
+            phi: Vec::new(),
+            dist: vec![0.0; n],
         }
     }
 
@@ -139,8 +147,9 @@ impl CoverageMetrics {
             self.outside += 1;
         }
         self.exps.fill(0.0);
+        self.dist.fill(0.0);
         let r2 = VISIT_RADIUS * VISIT_RADIUS;
-        let mut dist = vec![0.0; self.points.len()];
+        let dist = &mut self.dist;
         for i in 0..d {
             let (xi, w, s) = (
                 x[i],
@@ -158,7 +167,7 @@ impl CoverageMetrics {
             .sums
             .iter_mut()
             .zip(&self.exps)
-            .zip(self.visited.iter_mut().zip(&dist))
+            .zip(self.visited.iter_mut().zip(self.dist.iter()))
         {
             *s += e;
             *v |= *dj <= r2;
@@ -201,36 +210,65 @@ impl CoverageMetrics {
         w.into_iter().map(|x| x / total).collect()
     }
 
-    /// D(p‖q) with p from `importance` (values at [`Self::points`]); NaN before any visit.
-    pub fn kl_divergence(&self, importance: &[f64]) -> f64 {
-        if self.steps == 0 {
-            return f64::NAN;
+    /// Sets the target from the importance values at [`Self::points`] (normalised with the
+    /// relative floor) and precomputes its coefficients φₖ = Σⱼ pⱼFₖ(sⱼ) — φ is the density
+    /// p/volume, so ∫φFₖ over the box ≈ Σⱼ pⱼFₖ(sⱼ). Default: uniform.
+    pub fn set_target(&mut self, importance: &[f64]) {
+        self.p = self.normalise(importance);
+        let d = self.axes.len();
+        let k_max = self.cos.first().map_or(0, |c| c.len());
+        // cos(kπu) per point, axis and k, once.
+        let n = self.points.len();
+        let mut table = vec![0.0; n * d * k_max];
+        for j in 0..n {
+            for i in 0..d {
+                let u = (self.axes[i][j] - self.lower[i]) / self.span[i];
+                for k in 0..k_max {
+                    table[(j * d + i) * k_max + k] = (k as f64 * std::f64::consts::PI * u).cos();
+                }
+            }
         }
-        let p = self.normalise(importance);
-        let q = self.normalise(&self.sums);
-        p.iter().zip(&q).map(|(pj, qj)| pj * (pj / qj).ln()).sum()
+        self.phi = self
+            .basis
+            .iter()
+            .map(|(k, inv_h, _)| {
+                let mut phi = 0.0;
+                for (j, pj) in self.p.iter().enumerate() {
+                    let mut f = *inv_h;
+                    for (i, &ki) in k.iter().enumerate() {
+                        f *= table[(j * d + i) * k_max + ki];
+                    }
+                    phi += pj * f;
+                }
+                phi
+            })
+            .collect();
     }
 
-    /// The ergodic metric against the target p (values at [`Self::points`]).
-    pub fn ergodic(&self, importance: &[f64]) -> f64 {
+    /// D(p‖q) against the target ([`Self::set_target`]); NaN before any visit.
+    pub fn kl_divergence(&self) -> f64 {
         if self.steps == 0 {
             return f64::NAN;
         }
-        let p = self.normalise(importance);
-        let d = self.axes.len();
+        let q = self.normalise(&self.sums);
+        self.p
+            .iter()
+            .zip(&q)
+            .map(|(pj, qj)| pj * (pj / qj).ln())
+            .sum()
+    }
+
+    /// The ergodic metric against the target ([`Self::set_target`]); NaN before any visit.
+    pub fn ergodic(&mut self) -> f64 {
+        if self.steps == 0 {
+            return f64::NAN;
+        }
+        if self.phi.is_empty() {
+            let uniform = vec![1.0; self.points.len()];
+            self.set_target(&uniform);
+        }
         let mut total = 0.0;
-        for ((k, inv_h, lam), c_sum) in self.basis.iter().zip(&self.c_sums) {
-            // φₖ = Σⱼ pⱼ Fₖ(sⱼ) (a quadrature of ∫φFₖ over the box with Σ pⱼ = 1, times 1/|box|
-            // folded into p: φ is the density p/volume, ∫ φ Fₖ ≈ Σ pⱼ Fₖ(sⱼ)).
-            let mut phi = 0.0;
-            for (j, pj) in p.iter().enumerate() {
-                let mut f = *inv_h;
-                for i in 0..d {
-                    let u = (self.axes[i][j] - self.lower[i]) / self.span[i];
-                    f *= (k[i] as f64 * std::f64::consts::PI * u).cos();
-                }
-                phi += pj * f;
-            }
+        for (((_, _, lam), c_sum), phi) in self.basis.iter().zip(&self.c_sums).zip(&self.phi) {
             let c = c_sum / self.steps as f64;
             total += lam * (c - phi) * (c - phi);
         }

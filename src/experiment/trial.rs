@@ -282,6 +282,7 @@ impl Experiment {
                 tr.measure.evaluate(learner_ref, &zs, &mut eval_importance);
             }
         }
+        coverage.set_target(&eval_importance);
         for i in 0..steps {
             if INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
                 tally.interrupted = true;
@@ -414,8 +415,8 @@ impl Experiment {
             coverage.visit(&visited);
             if (i + 1) % grid_every == 0 || i + 1 == steps {
                 let t_end = (i + 1) as f64 * dt;
-                kl_series.push((t_end, coverage.kl_divergence(&eval_importance)));
-                ergodic_series.push((t_end, coverage.ergodic(&eval_importance)));
+                kl_series.push((t_end, coverage.kl_divergence()));
+                ergodic_series.push((t_end, coverage.ergodic()));
             }
             std::mem::swap(&mut x, &mut next);
             if (i + 1) % eval_every == 0 || i + 1 == steps {
