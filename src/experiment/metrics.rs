@@ -312,6 +312,8 @@ mod tests {
             sweep.visit(&[x, -1.0 + 2.0 * row as f64 / 39.0]);
         }
         let (u_still, u_sweep) = (uniform(&still), uniform(&sweep));
+        still.set_target(&u_still);
+        sweep.set_target(&u_sweep);
         assert!(
             still.visited_fraction() < 0.01,
             "{}",
@@ -322,17 +324,9 @@ mod tests {
             "{}",
             sweep.visited_fraction()
         );
-        assert!(
-            still.kl_divergence(&u_still) > 2.0,
-            "{}",
-            still.kl_divergence(&u_still)
-        );
-        assert!(
-            sweep.kl_divergence(&u_sweep) < 0.05,
-            "{}",
-            sweep.kl_divergence(&u_sweep)
-        );
-        assert!(still.ergodic(&u_still) > 20.0 * sweep.ergodic(&u_sweep));
+        assert!(still.kl_divergence() > 2.0, "{}", still.kl_divergence());
+        assert!(sweep.kl_divergence() < 0.05, "{}", sweep.kl_divergence());
+        assert!(still.ergodic() > 20.0 * sweep.ergodic());
         assert_eq!(still.time_outside(), 0.0);
     }
 
@@ -365,6 +359,7 @@ mod tests {
             .zip(&q)
             .map(|(a, b)| (a / sp) * ((a / sp) / (b / sq)).ln())
             .sum();
-        assert!((m.kl_divergence(&p) - direct).abs() < 1e-12 * direct.abs().max(1.0));
+        m.set_target(&p);
+        assert!((m.kl_divergence() - direct).abs() < 1e-12 * direct.abs().max(1.0));
     }
 }
