@@ -73,24 +73,12 @@ pub fn learning_curves_plot(
                 .map_err(err)?;
             for (k, c) in curves.iter().enumerate() {
                 let color = colors[k % colors.len()];
-                let band: Vec<(f64, f64)> =
-                    c.1.iter()
-                        .zip(&c.4)
-                        .chain(c.1.iter().zip(&c.3).rev())
-                        .filter(|(_, v)| v.is_finite() && **v > 0.0)
-                        .map(|(t, v)| (*t, *v))
-                        .collect();
+                let (band, line) = band_and_line(c, *log);
                 chart
                     .draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))
                     .map_err(err)?;
                 chart
-                    .draw_series(LineSeries::new(
-                        c.1.iter()
-                            .zip(&c.2)
-                            .filter(|(_, v)| v.is_finite() && **v > 0.0)
-                            .map(|(t, v)| (*t, *v)),
-                        color.stroke_width(2),
-                    ))
+                    .draw_series(LineSeries::new(line, color.stroke_width(2)))
                     .map_err(err)?;
             }
         } else {
@@ -110,24 +98,12 @@ pub fn learning_curves_plot(
                 .map_err(err)?;
             for (k, c) in curves.iter().enumerate() {
                 let color = colors[k % colors.len()];
-                let band: Vec<(f64, f64)> =
-                    c.1.iter()
-                        .zip(&c.4)
-                        .chain(c.1.iter().zip(&c.3).rev())
-                        .filter(|(_, v)| v.is_finite())
-                        .map(|(t, v)| (*t, *v))
-                        .collect();
+                let (band, line) = band_and_line(c, *log);
                 chart
                     .draw_series(std::iter::once(Polygon::new(band, color.mix(0.2).filled())))
                     .map_err(err)?;
                 chart
-                    .draw_series(LineSeries::new(
-                        c.1.iter()
-                            .zip(&c.2)
-                            .filter(|(_, v)| v.is_finite())
-                            .map(|(t, v)| (*t, *v)),
-                        color.stroke_width(2),
-                    ))
+                    .draw_series(LineSeries::new(line, color.stroke_width(2)))
                     .map_err(err)?;
             }
         }
@@ -162,4 +138,27 @@ pub fn learning_curves_plot(
             .map_err(err)?;
     }
     root.present().map_err(err)
+}
+
+/// (t, value) points of a polygon or a line.
+type Points = Vec<(f64, f64)>;
+
+/// A curve's 95 % band (upper edge forward, lower edge back) and its mean line, keeping finite
+/// values (and positive ones on a log axis).
+fn band_and_line(c: &BandCurve, log: bool) -> (Points, Points) {
+    let keep = |v: &f64| v.is_finite() && (!log || *v > 0.0);
+    let band =
+        c.1.iter()
+            .zip(&c.4)
+            .chain(c.1.iter().zip(&c.3).rev())
+            .filter(|(_, v)| keep(v))
+            .map(|(t, v)| (*t, *v))
+            .collect();
+    let line =
+        c.1.iter()
+            .zip(&c.2)
+            .filter(|(_, v)| keep(v))
+            .map(|(t, v)| (*t, *v))
+            .collect();
+    (band, line)
 }

@@ -3,15 +3,15 @@
 mod adjoint;
 mod controller;
 mod coverage;
+mod cycle;
 mod domain;
 mod mu_star;
 mod rollout;
 mod settings;
 
-pub use controller::{
-    ControlError, ControllerError, CycleDiagnostics, Fallback, Kle3Controller, Mode, Window,
-};
+pub use controller::Kle3Controller;
 pub use coverage::{Coverage, ImportanceError};
+pub use cycle::{ControlError, ControllerError, CycleDiagnostics, Fallback, Mode, Window};
 pub use domain::{closest, Component, DomainError, SearchDomain};
 pub use mu_star::{clamp_solution, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus};
 pub use settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};

@@ -1,0 +1,237 @@
+//! One planning cycle of [`Kle3Controller`] as the named steps of the paper's Algorithm 1:
+//! the rollout under μ, the adjoint, μ⋆ and τ, the λ line search, the commit.
+
+use super::*;
+
+impl Kle3Controller {
+    /// One planning cycle: Algorithm 1, lines 3–6 of the paper (steps 1–9 of `docs/design.md`).
+    pub(super) fn plan_now(
+        &mut self,
+        t: f64,
+        x: &Vector,
+        importance: &mut dyn FnMut(&[Vector], &mut [f64]),
+    ) {
+        let w_kl = self.kl_weight();
+        self.reset_diag(w_kl);
+        if let Err(ImportanceError::Invalid { index, value }) = self.begin_cycle(importance) {
+            self.diag.fallback = Some(Fallback::InvalidImportance { index, value });
+            return;
+        }
+        if let Some(threshold) = self.settings.stop_importance {
+            if self.p_tilde.iter().all(|p| *p < threshold) {
+                self.stopped_at = Some(t);
+                self.diag.fallback = Some(Fallback::Stopped);
+                return;
+            }
+        }
+        // Line 3: simulate x(t) under μ on the model, and the objective J (eq. 5).
+        let Some(j0) = self.rollout_under_mu(x, w_kl) else {
+            return;
+        };
+        // Line 4: the adjoint ρ(t) (eq. 7) and with it ∂J/∂λ.
+        if !self.adj.run(&self.p, &mut self.coverage, w_kl, &self.nom) {
+            self.diag.fallback = Some(Fallback::NonFiniteAdjoint);
+            return;
+        }
+        // Lines 5–6: μ⋆(t) over the horizon (eq. 13, saturated), the mode insertion gradient
+        // (eq. 6) and τ = argmin MIG.
+        let use_clamp = self.settings.qp == QpMethod::Auto
+            && self.r_diag.is_some()
+            && self.settings.beta_max.is_none();
+        let k_tau = self.mu_star_and_tau(use_clamp);
+        if !use_clamp {
+            self.mu_star_qp_at(k_tau);
+        }
+        let mig_tau = self.mig[k_tau];
+        self.diag.mig_tau = mig_tau;
+        self.diag.delta_norm = self.delta.norm();
+        if !mig_tau.is_finite() || mig_tau >= -self.settings.mig_threshold {
+            return;
+        }
+        // Line 6: λ by backtracking with re-simulation; then the window is committed.
+        // A window may not start at or after a stop time.
+        let tau = t + k_tau as f64 * self.p.dt;
+        if self
+            .settings
+            .stop_after
+            .is_some_and(|s| tau >= s - 0.5 * self.p.dt)
+        {
+            return;
+        }
+        if let Some((j, lambda, beta)) = self.line_search_lambda(x, w_kl, j0, k_tau, mig_tau) {
+            self.commit_window(t, k_tau, j, lambda, beta);
+        }
+    }
+
+    /// The nominal rollout under μ from `x` and its objective J(0); `None` (with the fallback
+    /// recorded) when J is not finite.
+    fn rollout_under_mu(&mut self, x: &Vector, w_kl: f64) -> Option<f64> {
+        let j0 = self
+            .nom
+            .simulate(&self.p, &mut self.coverage, w_kl, x, None, None);
+        self.diag.j0 = j0;
+        self.diag.j_lambda = j0;
+        self.diag.kl = self.nom.kl;
+        if !j0.is_finite() {
+            self.diag.fallback = Some(Fallback::NonFiniteObjective);
+            return None;
+        }
+        Some(j0)
+    }
+
+    /// δμ⋆ = μ⋆ − μ at every step (exact clamp, or the saturated unconstrained proxy for the QP
+    /// path), MIG(t) = ρᵀh δμ⋆ (eq. 6 for a control-affine model), and the step of τ: the argmin
+    /// of MIG (with SAC's optional (t − tᵢ)^β penalty) or now. Leaves δμ⋆(τ) in `self.delta`.
+    fn mu_star_and_tau(&mut self, use_clamp: bool) -> usize {
+        let (dt, h) = (self.p.dt, self.p.h);
+        let mut best = (f64::INFINITY, 0usize);
+        let k_range = match self.settings.tau_rule {
+            TauRule::Argmin => h,
+            TauRule::Now => 1,
+        };
+        for k in 0..h {
+            self.lo.copy_from(&self.p.bounds.lower);
+            self.lo -= &self.nom.mus[k];
+            self.hi.copy_from(&self.p.bounds.upper);
+            self.hi -= &self.nom.mus[k];
+            let g = &self.adj.g[k];
+            match &self.r_diag {
+                Some(rd) if use_clamp => {
+                    clamp_solution(rd, g, &self.lo, &self.hi, &mut self.delta_k[k])
+                }
+                _ => {
+                    let prob = MuStarProblem {
+                        r: &self.r,
+                        g,
+                        lower: &self.lo,
+                        upper: &self.hi,
+                        cap: None,
+                    };
+                    saturated_unconstrained(&self.r_inv, &prob, &mut self.delta_k[k]);
+                }
+            }
+            // MIG = ρᵀ(f(x, μ⋆) − f(x, μ)) = ρᵀ h δ for a control-affine model.
+            self.mig[k] = g.dot(&self.delta_k[k]);
+            if k < k_range {
+                let score = if self.settings.tau_penalty == 0.0 {
+                    self.mig[k]
+                } else {
+                    self.mig[k]
+                        + self.settings.tau_penalty
+                            * (k as f64 * dt).powf(self.settings.tau_penalty_power)
+                };
+                if score < best.0 {
+                    best = (score, k);
+                }
+            }
+        }
+        let k_tau = best.1;
+        self.delta.copy_from(&self.delta_k[k_tau]);
+        self.diag.qp_status = QpStatus::Clamp;
+        k_tau
+    }
+
+    /// μ⋆(τ) as the QP of step 6 (box bounds and, if set, the Lyapunov-rate cap
+    /// V_x h (u − μ) ≤ β_max); updates δμ⋆(τ) and MIG(τ).
+    fn mu_star_qp_at(&mut self, k_tau: usize) {
+        let xk = &self.nom.xs[k_tau];
+        self.lo.copy_from(&self.p.bounds.lower);
+        self.lo -= &self.nom.mus[k_tau];
+        self.hi.copy_from(&self.p.bounds.upper);
+        self.hi -= &self.nom.mus[k_tau];
+        let cap = match (self.settings.beta_max, self.p.policy.lyapunov()) {
+            (Some(beta_max), Some(v)) => {
+                v.gradient(xk, &mut self.vx);
+                self.p.model.control_matrix(xk, &mut self.hx);
+                self.cap_c.gemv_tr(1.0, &self.hx, &self.vx, 0.0);
+                Some((&self.cap_c, beta_max))
+            }
+            _ => None,
+        };
+        let prob = MuStarProblem {
+            r: &self.r,
+            g: &self.adj.g[k_tau],
+            lower: &self.lo,
+            upper: &self.hi,
+            cap,
+        };
+        self.diag.qp_status = solve_qp(&prob, &self.r_inv, &mut self.delta);
+        self.mig[k_tau] = self.adj.g[k_tau].dot(&self.delta);
+        self.delta_k[k_tau].copy_from(&self.delta);
+    }
+
+    /// Backtracking on λ = λ₀ωᵏ ≤ λ_max: each trial re-simulates with u = μ(x) + δμ⋆(τ) on
+    /// [τ, τ + λ] until J(λ) − J(0) < armijo·λ·MIG(τ) and β ≤ β_max. Returns (J(λ), λ, β) of the
+    /// accepted trial, or `None` (μ is applied).
+    fn line_search_lambda(
+        &mut self,
+        x: &Vector,
+        w_kl: f64,
+        j0: f64,
+        k_tau: usize,
+        mig_tau: f64,
+    ) -> Option<(f64, f64, f64)> {
+        let (dt, h) = (self.p.dt, self.p.h);
+        let hold = self.settings.window_control == WindowControl::Hold;
+        let mut lambda = self.settings.lambda0.min(self.settings.lambda_max);
+        let mut last_steps = 0;
+        for it in 1..=self.settings.k_max {
+            let steps = ((lambda / dt).round() as usize).clamp(1, h - k_tau);
+            lambda *= self.settings.omega;
+            if steps == last_steps {
+                continue;
+            }
+            last_steps = steps;
+            self.diag.line_search_iterations = it;
+            let window = TrialWindow {
+                start: k_tau,
+                steps,
+                delta: &self.delta,
+                hold,
+                beta_cap: self.settings.beta_max,
+            };
+            let j = self.trial.simulate(
+                &self.p,
+                &mut self.coverage,
+                w_kl,
+                x,
+                Some(window),
+                Some(&self.nom),
+            );
+            if self.trial.hit_limit {
+                self.limit_refusals += 1;
+            }
+            let lam = steps as f64 * dt;
+            let beta = self.trial.beta.max(0.0);
+            let beta_ok = self.settings.beta_max.is_none_or(|b| beta <= b);
+            if j.is_finite() && j - j0 < self.settings.armijo * lam * mig_tau && beta_ok {
+                return Some((j, lam, beta));
+            }
+            if steps == 1 {
+                break;
+            }
+        }
+        None
+    }
+
+    /// Step 9: the window (τ, λ, δμ⋆(τ)) is scheduled and runs to its end before the next plan;
+    /// records J(λ), τ, λ, β and the bound βλ.
+    fn commit_window(&mut self, t: f64, k_tau: usize, j: f64, lambda: f64, beta: f64) {
+        let tau = t + k_tau as f64 * self.p.dt;
+        let w = &mut self.win;
+        w.u_star.copy_from(&self.nom.mus[k_tau]);
+        w.u_star += &self.delta;
+        self.p.bounds.clamp(&mut w.u_star);
+        w.delta.copy_from(&self.delta);
+        w.tau = tau;
+        w.lambda = lambda;
+        w.beta = beta;
+        self.window_active = true;
+        let d = &mut self.diag;
+        d.j_lambda = j;
+        d.tau = tau;
+        d.lambda = lambda;
+        d.beta = beta;
+        d.bound = beta * lambda;
+    }
+}
