@@ -82,6 +82,12 @@ pub trait Learner: Send {
     fn diagnostics(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }
+    /// The learner as a file a planning model can load again (JSON; for the sparse GP with an
+    /// RBF kernel a [`crate::gp::GpFile`]), its inputs and outputs named as given. Default:
+    /// `None` (the learner cannot be saved).
+    fn save_json(&self, _input_names: &[String], _output_names: &[String]) -> Option<String> {
+        None
+    }
     fn write_dataset_csv(
         &self,
         w: &mut dyn std::io::Write,

@@ -17,6 +17,7 @@
 // Index loops mirror the subscripts of the equations they implement (Σ_j p_j …).
 #![allow(clippy::needless_range_loop)]
 
+pub mod ars;
 pub mod cost;
 pub mod explore;
 pub mod fast_exp;
@@ -25,6 +26,7 @@ pub mod importance;
 pub mod integrate;
 pub mod jacobian;
 pub mod learner;
+pub mod least_squares;
 pub mod linalg;
 pub mod linear;
 pub mod lqr;

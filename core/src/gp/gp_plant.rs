@@ -29,7 +29,7 @@ pub struct GpPlantError {
     pub expected_out: usize,
 }
 
-impl<K: Kernel + Clone> GpPlant<K> {
+impl<K: Kernel + Clone + 'static> GpPlant<K> {
     /// Wraps a GP over (x, u) ↦ ẋ with the plant's names and control bounds.
     pub fn new(gp: SparseGp<K>, dims: Dims, bounds: Bounds) -> Result<Self, GpPlantError> {
         use crate::learner::Learner;
@@ -59,7 +59,7 @@ impl<K: Kernel + Clone> GpPlant<K> {
     }
 }
 
-impl<K: Kernel + Clone> Plant for GpPlant<K> {
+impl<K: Kernel + Clone + 'static> Plant for GpPlant<K> {
     fn dims(&self) -> &Dims {
         &self.dims
     }

@@ -3,12 +3,16 @@
 
 mod cholesky;
 mod dataset;
+mod gp_file;
+mod gp_model;
 mod gp_plant;
 mod kernel;
 mod marginal_likelihood;
 mod sparse_gp;
 
 pub use dataset::{Dataset, Record};
+pub use gp_file::{GpFile, GP_FORMAT};
+pub use gp_model::{GpModel, Rate};
 pub use gp_plant::GpPlant;
 pub use kernel::{Kernel, KernelError, Rbf};
 pub use marginal_likelihood::{FitReport, FitSettings, FitStatus};

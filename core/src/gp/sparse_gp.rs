@@ -598,7 +598,7 @@ impl<K: Kernel + Clone> SparseGp<K> {
     }
 }
 
-impl<K: Kernel + Clone> Learner for SparseGp<K> {
+impl<K: Kernel + Clone + 'static> Learner for SparseGp<K> {
     fn input_dim(&self) -> usize {
         self.kernel.dim()
     }
@@ -633,6 +633,11 @@ impl<K: Kernel + Clone> Learner for SparseGp<K> {
     }
     fn min_stored_novelty(&self) -> Option<f64> {
         self.min_stored_delta().map(|v| v.1)
+    }
+    fn save_json(&self, input_names: &[String], output_names: &[String]) -> Option<String> {
+        let any: &dyn std::any::Any = self;
+        let gp = any.downcast_ref::<SparseGp<super::kernel::Rbf>>()?;
+        serde_json::to_string(&super::GpFile::of(gp, input_names, output_names)).ok()
     }
     fn diagnostics(&self) -> Vec<(&'static str, f64)> {
         vec![
