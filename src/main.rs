@@ -73,6 +73,39 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
+    /// Train a linear policy by augmented random search (ARS V2-t) from a training file
+    /// (`[world]`, `[reward]`, `[train]`); writes policy.json (for `[policy] type =
+    /// "ars_linear"`), dataset.csv (for `[model] type = "least_squares"`), training.csv/.svg,
+    /// evaluation.csv and summary.json.
+    Train {
+        /// The training file (TOML).
+        config: PathBuf,
+        /// Output folder (default runs/<name>-<time>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// One column of several runs' trajectories, mean ± std over each series' runs: writes
+    /// OUT.svg and OUT.json (the final value's mean, std and every run's) and prints them.
+    Compare {
+        /// Output path without extension.
+        out: PathBuf,
+        /// The column (e.g. `rootx`, `min_delta`).
+        #[arg(long)]
+        column: String,
+        /// Subtract each run's first value (an integrated velocity from a position).
+        #[arg(long)]
+        relative: bool,
+        /// Log-scale y axis.
+        #[arg(long)]
+        log: bool,
+        /// The figure's title.
+        #[arg(long, default_value = "")]
+        title: String,
+        /// A series `LABEL=DIR:FILE` (DIR/trial_*/FILE, or DIR/FILE without trial folders);
+        /// give one per series.
+        #[arg(long = "series", required = true)]
+        series: Vec<String>,
+    },
     /// Build everything an experiment file describes, run nothing.
     Validate {
         /// The experiment (TOML).
@@ -175,6 +208,89 @@ fn main() -> ExitCode {
                     } else {
                         out!("{}", t.line(&name));
                     }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Train { config, out } => {
+            let result = kle3::experiment::train::TrainJob::load(&config).map_err(|e| e.to_string()).and_then(|job| {
+                let out = out.unwrap_or_else(|| job.default_out());
+                let _ = ctrlc::set_handler(|| kle3::experiment::INTERRUPT.store(true, std::sync::atomic::Ordering::Relaxed));
+                let bar = indicatif::ProgressBar::new(job.settings.iterations as u64);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} iteration {pos}/{len} ({eta} left) {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                let report = job.run(&mut |it| {
+                    bar.set_message(format!("reward {:.3}", it.eval_reward));
+                    bar.inc(1);
+                    !kle3::experiment::INTERRUPT.load(std::sync::atomic::Ordering::Relaxed)
+                })?;
+                bar.finish_and_clear();
+                let s = job.write(&report, &out)?;
+                Ok(format!(
+                    "{}: {} ARS iterations in {:.2} s wall; reward of the policy {:.4} → {:.4} (survived {} of {} steps); {} data rows\n  written: {}",
+                    config.display(),
+                    s["iterations"],
+                    report.wall_seconds,
+                    s["first_eval_reward"].as_f64().unwrap_or(f64::NAN),
+                    s["final_eval_reward"].as_f64().unwrap_or(f64::NAN),
+                    s["final_eval_steps"],
+                    s["episode_steps"],
+                    s["dataset_rows"],
+                    out.display()
+                ))
+            });
+            match result {
+                Ok(text) => {
+                    out!("{text}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Compare {
+            out,
+            column,
+            relative,
+            log,
+            title,
+            series,
+        } => {
+            let r = series
+                .iter()
+                .map(|s| kle3::experiment::compare::Series::parse(s))
+                .collect::<Result<Vec<_>, _>>()
+                .and_then(|ss| {
+                    kle3::experiment::compare::compare(&out, &title, &column, relative, log, &ss)
+                });
+            match r {
+                Ok(v) => {
+                    let mut text = format!(
+                        "{title}: {column}{} at the end (mean ± std over runs)",
+                        if relative { " − its start" } else { "" }
+                    );
+                    if let Some(m) = v["series"].as_object() {
+                        for (label, s) in m {
+                            text.push_str(&format!(
+                                "\n  {label:<28} {:>10.4} ± {:<8.4} ({} runs)",
+                                s["final_mean"].as_f64().unwrap_or(f64::NAN),
+                                s["final_std"].as_f64().unwrap_or(f64::NAN),
+                                s["runs"]
+                            ));
+                        }
+                    }
+                    out!(
+                        "{text}\n  written: {}.svg, {}.json",
+                        out.display(),
+                        out.display()
+                    );
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

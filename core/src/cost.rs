@@ -154,3 +154,29 @@ impl TaskCost for QuadraticCost {
         self.qf.gradient(x, &self.x_ref, mx);
     }
 }
+
+/// ℓ = ℓ₀(x, u) + gᵀx (a cost plus a linear reward or penalty on the state, e.g. −2·v_fwd to
+/// reward forward speed), m = m₀(x). g has length nx, in cost units per state unit.
+#[derive(Debug, Clone)]
+pub struct WithLinearTerm<C> {
+    /// ℓ₀, m₀.
+    pub cost: C,
+    /// g (length nx).
+    pub g: Vector,
+}
+
+impl<C: TaskCost> TaskCost for WithLinearTerm<C> {
+    fn running(&self, x: &Vector, u: &Vector) -> f64 {
+        self.cost.running(x, u) + self.g.dot(x)
+    }
+    fn running_gradient(&self, x: &Vector, u: &Vector, lx: &mut Vector, lu: &mut Vector) {
+        self.cost.running_gradient(x, u, lx, lu);
+        *lx += &self.g;
+    }
+    fn terminal(&self, x: &Vector) -> f64 {
+        self.cost.terminal(x)
+    }
+    fn terminal_gradient(&self, x: &Vector, mx: &mut Vector) {
+        self.cost.terminal_gradient(x, mx);
+    }
+}

@@ -37,7 +37,7 @@ pub mod policy;
 pub mod small;
 pub mod splitmix;
 
-pub use cost::{QuadraticCost, TaskCost};
+pub use cost::{QuadraticCost, TaskCost, WithLinearTerm};
 pub use explore::{CycleDiagnostics, Kle3Controller, Kle3Settings, Mode, SearchDomain};
 pub use importance::ImportanceMeasure;
 pub use integrate::{Integrator, IntegratorWorkspace};

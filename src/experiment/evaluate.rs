@@ -73,6 +73,12 @@ impl Experiment {
                     message: e.to_string(),
                 })?;
         }
+        let learned_model = match (&tr.learner, &self.learner, &self.measurement) {
+            (Some(g), Some(spec), Some(m)) => {
+                g.save_json(&spec.inputs, &m.output_names(tr.world.dims()))
+            }
+            _ => None,
+        };
         let names = &tr.world.dims().state_names;
         let max_abs_state: serde_json::Map<String, serde_json::Value> = names
             .iter()
@@ -200,6 +206,7 @@ impl Experiment {
             mean_perturbation,
             records,
             dataset_csv: String::from_utf8(dataset_csv).unwrap_or_default(),
+            learned_model,
             summary,
             shape,
             model_error: Vec::new(),

@@ -113,6 +113,27 @@ impl ExperimentFile {
 
     /// Parses experiment text; `path` names it and anchors relative paths.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        Self::parse_with_sections(text, path, &SECTIONS)
+    }
+
+    /// Reads and parses a file whose top-level sections must be among `sections` (a training
+    /// file has its own).
+    pub fn load_with_sections(path: &Path, sections: &[&str]) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: path.display().to_string(),
+            line: 1,
+            column: 1,
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::parse_with_sections(&text, path, sections)
+    }
+
+    /// As [`Self::parse`], with the allowed top-level sections given.
+    pub fn parse_with_sections(
+        text: &str,
+        path: &Path,
+        sections: &[&str],
+    ) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
         let spanned: Table = toml::from_str(text).map_err(|e: toml::de::Error| {
             let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
@@ -142,15 +163,15 @@ impl ExperimentFile {
             spans,
         };
         for key in me.root.keys() {
-            if !SECTIONS.contains(&key.as_str()) {
-                let hint = kle3_core::explore::closest(key, SECTIONS.iter().copied())
+            if !sections.contains(&key.as_str()) {
+                let hint = kle3_core::explore::closest(key, sections.iter().copied())
                     .map(|c| format!(" (did you mean `[{c}]`?)"))
                     .unwrap_or_default();
                 return Err(me.error(
                     key,
                     format!(
                         "unknown section `[{key}]`{hint}; expected one of {}",
-                        SECTIONS.join(", ")
+                        sections.join(", ")
                     ),
                 ));
             }

@@ -13,6 +13,11 @@ pub trait Measurement: Send + Sync + std::fmt::Debug {
     /// What the learner should predict at state x under control u, exactly (without the
     /// finite-difference error of a step): the reference of `[evaluation]`'s model error.
     fn exact(&self, world: &dyn kle3_core::Plant, x: &Vector, u: &Vector) -> Vector;
+    /// The outputs' names (length `outputs()`), for the saved learner: `<state>_rate` for a
+    /// state's rate. Default `y0, y1, …`.
+    fn output_names(&self, _dims: &kle3_core::Dims) -> Vec<String> {
+        (0..self.outputs()).map(|i| format!("y{i}")).collect()
+    }
     /// For a shape under one state component (the learner's only input): that component.
     fn shape_component(&self) -> Option<usize> {
         None

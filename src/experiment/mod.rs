@@ -14,6 +14,7 @@ pub mod bench;
 pub mod build;
 pub mod builtin;
 pub mod certificate;
+pub mod compare;
 pub mod curves;
 pub mod evaluate;
 pub mod evaluation;
@@ -27,6 +28,7 @@ pub mod reflect;
 pub mod registry;
 pub mod report;
 pub mod run;
+pub mod train;
 pub mod trial;
 
 pub use baselines::Baseline;

@@ -245,6 +245,19 @@ impl Experiment {
             w.flush().map_err(io(&path))?;
         }
         std::fs::write(dir.join("dataset.csv"), &a.dataset_csv).map_err(io(dir))?;
+        // The learners as planning models (`[model] type = "gp"`): learned_model.json (KL-E3),
+        // learned_model_<label>.json (each baseline's).
+        let models = std::iter::once(("learned_model.json".to_string(), a)).chain(
+            trial
+                .baselines
+                .iter()
+                .map(|(l, r)| (format!("learned_model_{l}.json"), r)),
+        );
+        for (name, r) in models {
+            if let Some(json) = &r.learned_model {
+                std::fs::write(dir.join(name), json).map_err(io(dir))?;
+            }
+        }
         let plot_err = |message| RunError::Io {
             path: dir.display().to_string(),
             message,

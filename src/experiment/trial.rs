@@ -85,6 +85,9 @@ pub struct RunResult {
     pub records: Vec<StepRecord>,
     /// The learner's data-set CSV.
     pub dataset_csv: String,
+    /// The learner saved as a planning model (JSON, [`kle3_core::Learner::save_json`]), when it
+    /// can be.
+    pub learned_model: Option<String>,
     /// Summary numbers.
     pub summary: serde_json::Value,
     /// For a shape measurement: (s, true height, GP mean, GP std) over the domain, and the

@@ -18,15 +18,50 @@ pub fn learning_curves_plot(
     panels: &[(String, String, bool, Vec<BandCurve>)],
     trials: usize,
 ) -> PlotResult {
-    let root = SVGBackend::new(path, (1100, 820)).into_drawing_area();
+    band_panels(path, panels, trials, "t [s]", "95% CI")
+}
+
+/// Panels of mean lines with bands: one panel at 900×560, more in a 2-column grid; `x_desc`
+/// labels the x axis, `band` says what the band is (`95% CI`, `±1 std`).
+pub fn band_panels(
+    path: &Path,
+    panels: &[(String, String, bool, Vec<BandCurve>)],
+    trials: usize,
+    x_desc: &str,
+    band: &str,
+) -> PlotResult {
+    let rows = panels.len().div_ceil(2).max(1);
+    let (w, h) = if panels.len() == 1 {
+        (900, 560)
+    } else {
+        (1100, 20 + 375 * rows as u32)
+    };
+    let mut names: Vec<&str> = Vec::new();
+    for c in panels.iter().flat_map(|p| p.3.iter()) {
+        if !names.contains(&c.0.as_str()) {
+            names.push(&c.0);
+        }
+    }
+    let legend_h = if names.len() <= 2 {
+        50
+    } else {
+        14 + 22 * names.len().div_ceil(2) as u32
+    };
+    let root = SVGBackend::new(path, (w, h + legend_h)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let (top, legend_area) = root.split_vertically(770);
-    let areas = top.split_evenly((2, 2));
+    let (top, legend_area) = root.split_vertically(h);
+    let areas = if panels.len() == 1 {
+        vec![top]
+    } else {
+        top.split_evenly((rows, 2))
+    };
     let colors = [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
         RGBColor(44, 160, 44),
         RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(127, 127, 127),
     ];
     let mut labels: Vec<String> = Vec::new();
     for (area, (title, ylabel, log, curves)) in areas.iter().zip(panels) {
@@ -45,7 +80,7 @@ pub fn learning_curves_plot(
         let caption = if empty {
             format!("{title}: no data in this experiment")
         } else {
-            format!("{title} (mean, 95% CI over {trials} trials)")
+            format!("{title} (mean, {band} over {trials} runs)")
         };
         if *log {
             let (lo, hi) = vals().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -65,7 +100,7 @@ pub fn learning_curves_plot(
                 .map_err(err)?;
             chart
                 .configure_mesh()
-                .x_desc("t [s]")
+                .x_desc(x_desc)
                 .y_desc(ylabel.as_str())
                 .y_label_formatter(&|v| format!("{v:.0e}"))
                 .y_max_light_lines(1)
@@ -92,7 +127,7 @@ pub fn learning_curves_plot(
                 .map_err(err)?;
             chart
                 .configure_mesh()
-                .x_desc("t [s]")
+                .x_desc(x_desc)
                 .y_desc(ylabel.as_str())
                 .draw()
                 .map_err(err)?;
@@ -116,23 +151,28 @@ pub fn learning_curves_plot(
     // The legend, in its own strip below the panels.
     for (k, label) in labels.iter().enumerate() {
         let color = colors[k % colors.len()];
-        let x = 80 + 260 * k as i32;
+        // One row for up to two runs (as the quadrotor figure has), two columns beyond.
+        let (x, y) = if labels.len() <= 2 {
+            (80 + 260 * k as i32, 18)
+        } else {
+            (80 + 440 * (k % 2) as i32, 4 + 22 * (k / 2) as i32)
+        };
         legend_area
             .draw(&Rectangle::new(
-                [(x, 18), (x + 28, 32)],
+                [(x, y), (x + 28, y + 14)],
                 color.mix(0.35).filled(),
             ))
             .map_err(err)?;
         legend_area
             .draw(&PathElement::new(
-                vec![(x, 25), (x + 28, 25)],
+                vec![(x, y + 7), (x + 28, y + 7)],
                 color.stroke_width(3),
             ))
             .map_err(err)?;
         legend_area
             .draw(&Text::new(
-                format!("{label} (line: mean, band: 95% CI)"),
-                (x + 36, 18),
+                format!("{label} (line: mean, band: {band})"),
+                (x + 36, y),
                 ("sans-serif", 15),
             ))
             .map_err(err)?;

@@ -7,6 +7,6 @@ mod run;
 mod shape;
 
 pub use comparison::{comparison_plot, MetricStats};
-pub use learning::{learning_curves_plot, BandCurve};
+pub use learning::{band_panels, learning_curves_plot, BandCurve};
 pub use run::{write_plots, CoverageView};
 pub use shape::shape_plot;

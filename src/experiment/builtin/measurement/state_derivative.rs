@@ -41,6 +41,12 @@ impl Measurement for StateDerivative {
     fn noise(&self) -> f64 {
         self.noise
     }
+    fn output_names(&self, dims: &Dims) -> Vec<String> {
+        self.components
+            .iter()
+            .map(|&c| format!("{}_rate", dims.state_names[c]))
+            .collect()
+    }
     fn exact(&self, world: &dyn kle3_core::Plant, x: &Vector, u: &Vector) -> Vector {
         let mut xdot = Vector::zeros(x.len());
         world.dynamics(x, u, &mut xdot);

@@ -2,14 +2,14 @@
 
 use documented::{Documented, DocumentedFields};
 use kle3_core::linalg::diag;
-use kle3_core::{Plant, QuadraticCost, TaskCost, Vector};
+use kle3_core::{Plant, QuadraticCost, TaskCost, Vector, WithLinearTerm};
 use serde::Deserialize;
 
 use crate::experiment::params::{check_len, vector_or_zeros};
 use crate::experiment::registry::{BuildContext, TaskSpec};
 use crate::experiment::ConfigError;
 
-/// ℓ = ½(x − x_ref)ᵀQ(x − x_ref) + ½uᵀRu, m = ½(x − x_ref)ᵀQf(x − x_ref).
+/// ℓ = ½(x − x_ref)ᵀQ(x − x_ref) + ½uᵀRu + gᵀx, m = ½(x − x_ref)ᵀQf(x − x_ref).
 #[derive(Debug, Deserialize, Documented, DocumentedFields)]
 #[serde(deny_unknown_fields)]
 pub struct QuadraticSpec {
@@ -24,6 +24,10 @@ pub struct QuadraticSpec {
     /// Reference state (nx numbers). Default: zeros.
     #[serde(default)]
     pub x_ref: Option<Vec<f64>>,
+    /// g: a linear term gᵀx (nx numbers; a negative entry rewards that state, e.g. −2 on a
+    /// forward velocity). Default: zeros.
+    #[serde(default)]
+    pub linear: Option<Vec<f64>>,
 }
 
 #[typetag::deserialize(name = "quadratic")]
@@ -40,8 +44,14 @@ impl TaskSpec for QuadraticSpec {
         let qf = self.qf.clone().unwrap_or_else(|| vec![0.0; nx]);
         check_len(ctx, "qf", &qf, nx)?;
         let x_ref = vector_or_zeros(ctx, "x_ref", self.x_ref.as_deref(), nx)?;
-        QuadraticCost::new(diag(&self.q), diag(&r), diag(&qf), x_ref, Vector::zeros(nu))
-            .map(|c| Box::new(c) as Box<dyn TaskCost>)
-            .map_err(|e| ctx.error(format!("quadratic: {e}")))
+        let cost = QuadraticCost::new(diag(&self.q), diag(&r), diag(&qf), x_ref, Vector::zeros(nu))
+            .map_err(|e| ctx.error(format!("quadratic: {e}")))?;
+        Ok(match &self.linear {
+            None => Box::new(cost),
+            Some(g) => {
+                let g = vector_or_zeros(ctx, "linear", Some(g), nx)?;
+                Box::new(WithLinearTerm { cost, g })
+            }
+        })
     }
 }
