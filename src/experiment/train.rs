@@ -112,7 +112,7 @@ impl TrainJob {
         };
         for (name, [lo, hi]) in &terminate {
             let i = state_index(&ctx, "terminate", name, &dims)?;
-            if !(lo < hi) {
+            if lo.partial_cmp(hi) != Some(std::cmp::Ordering::Less) {
                 return Err(ctx.error(format!(
                     "terminate: {name} = [{lo}, {hi}]: expected lower < upper"
                 )));

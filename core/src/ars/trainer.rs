@@ -108,7 +108,7 @@ impl ArsSettings {
                 return e(f, v.to_string(), "a finite value > 0");
             }
         }
-        if !(self.episode / self.dt <= MAX_EPISODE_STEPS as f64) {
+        if self.episode / self.dt > MAX_EPISODE_STEPS as f64 {
             return e(
                 "episode",
                 self.episode.to_string(),

@@ -172,7 +172,7 @@ fn fit(
                 header.join(", ")
             ))
         })?;
-        if !(lo < hi) {
+        if lo.partial_cmp(hi) != Some(std::cmp::Ordering::Less) {
             return Err(ctx.error(format!(
                 "within: {name} = [{lo}, {hi}]: expected lower < upper"
             )));
