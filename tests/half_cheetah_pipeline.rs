@@ -64,13 +64,8 @@ fn the_shortened_half_cheetah_pipeline_runs_end_to_end() {
         summary["final_eval_steps"], 300,
         "the standing policy stands the whole episode"
     );
-    // 2. KL-E3 and noise, 2 s (shipped: 20 s).
-    let explore = stage(
-        &tmp,
-        &runs,
-        "explore.toml",
-        &[("duration = 20.0", "duration = 2.0")],
-    );
+    // 2. KL-E3 and noise as shipped (20 s; 1 s wall in release).
+    let explore = stage(&tmp, &runs, "explore.toml", &[]);
     kle3(&["run", &explore, "--out", &r("explore")]);
     for f in ["learned_model.json", "learned_model_noise.json"] {
         assert!(runs.join("explore").join(f).exists(), "{f}");
@@ -121,8 +116,8 @@ fn the_shortened_half_cheetah_pipeline_runs_end_to_end() {
         a["series"]["KL-E3"]["final_mean"].as_f64().unwrap(),
         a["series"]["noise"]["final_mean"].as_f64().unwrap(),
     );
-    // The full run: 99.98 against 4.25 at 20 s; at 2 s the figure shows ≈ 95 against ≈ 2.3.
-    // Asserted: KL-E3's data set's smallest importance is more than twice the noise's.
+    // The shipped run (seed 0): 99.98 against 4.25. Asserted: KL-E3's data set's smallest
+    // importance is more than twice the noise's (at 2 s it already is: ≈ 95 against ≈ 2.3).
     assert!(ke > 2.0 * no, "min δ: KL-E3 {ke}, noise {no}");
     let fb = r("figure_b");
     kle3(&[

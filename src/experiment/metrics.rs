@@ -12,7 +12,9 @@
 //! - **Ergodic metric** (Mathew & Mezić 2011): Σₖ Λₖ (cₖ − φₖ)² with the normalised cosine
 //!   basis Fₖ of the box, cₖ the time average of Fₖ along the trajectory (points outside the box
 //!   projected onto it), φₖ = Σⱼ pⱼFₖ(sⱼ) the target's coefficients on the evaluation set,
-//!   Λₖ = (1 + ‖k‖²)^(−(d+1)/2), k = 0 … K−1 per axis (K = 10 for d ≤ 2, 6 for d = 3, 3 above).
+//!   Λₖ = (1 + ‖k‖²)^(−(d+1)/2), k = 0 … K−1 per axis (K = 10 for d ≤ 2, 6 for d = 3, 3 for
+//!   d ≤ 6, 2 above: Kᵈ functions are updated every step, and 3¹² = 531 441 made the 12-D
+//!   half-cheetah exploration 170× slower than its simulation; 2¹² = 4096).
 //!   Lower is better; a motionless robot scores high.
 //! - **Visited fraction**: the fraction of the evaluation set within a normalised distance
 //!   r = 0.02 (‖(s − x)/L‖₂, L the axes' spans) of some visited point. A motionless robot scores
@@ -94,7 +96,8 @@ impl CoverageMetrics {
         let k_max: usize = match d {
             1 | 2 => 10,
             3 => 6,
-            _ => 3,
+            4..=6 => 3,
+            _ => 2,
         };
         let mut basis = Vec::new();
         let terms = k_max.pow(d as u32);
