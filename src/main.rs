@@ -72,6 +72,10 @@ enum Command {
         /// Seed of trial 0 (overrides [run] seed).
         #[arg(long)]
         seed: Option<u64>,
+        /// Set a value as if written in the file: `--set model.file=other.json`,
+        /// `--set explore.kl_weight=50` (TOML values; paths relative to the file). Repeatable.
+        #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
+        set: Vec<String>,
     },
     /// Train a linear policy by augmented random search (ARS V2-t) from a training file
     /// (`[world]`, `[reward]`, `[train]`); writes policy.json (for `[policy] type =
@@ -110,6 +114,9 @@ enum Command {
     Validate {
         /// The experiment (TOML).
         config: PathBuf,
+        /// Set a value as if written in the file (as `kle3 run --set`). Repeatable.
+        #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
+        set: Vec<String>,
     },
     /// Every type of every role, with its parameters (built-in, and from the plugins given).
     List {
@@ -159,8 +166,9 @@ fn main() -> ExitCode {
             out,
             trials,
             seed,
+            set,
         } => {
-            let result = kle3::experiment::Experiment::load(&config).map_err(|e| e.to_string()).and_then(|exp| {
+            let result = kle3::experiment::Experiment::load_with(&config, &set).map_err(|e| e.to_string()).and_then(|exp| {
                 let out = out.unwrap_or_else(|| exp.default_out());
                 // Ctrl-C stops the trials at the next step; what ran is written as usual.
                 let _ = ctrlc::set_handler(|| kle3::experiment::INTERRUPT.store(true, std::sync::atomic::Ordering::Relaxed));
@@ -279,10 +287,12 @@ fn main() -> ExitCode {
                     if let Some(m) = v["series"].as_object() {
                         for (label, s) in m {
                             text.push_str(&format!(
-                                "\n  {label:<28} {:>10.4} ± {:<8.4} ({} runs)",
+                                "\n  {label:<28} {:>10.4} ± {:<8.4} ({} runs; range over the runs {:.4} … {:.4})",
                                 s["final_mean"].as_f64().unwrap_or(f64::NAN),
                                 s["final_std"].as_f64().unwrap_or(f64::NAN),
-                                s["runs"]
+                                s["runs"],
+                                s["min"].as_f64().unwrap_or(f64::NAN),
+                                s["max"].as_f64().unwrap_or(f64::NAN)
                             ));
                         }
                     }
@@ -299,16 +309,18 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Validate { config } => match kle3::experiment::Experiment::load(&config) {
-            Ok(_) => {
-                out!("{}: valid", config.display());
-                ExitCode::SUCCESS
+        Command::Validate { config, set } => {
+            match kle3::experiment::Experiment::load_with(&config, &set) {
+                Ok(_) => {
+                    out!("{}: valid", config.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        }
         Command::List { plugins } => {
             use kle3::experiment as x;
             let mut loaded: Vec<kle3::kle3_core::plugin::LoadedPlugin> = Vec::new();

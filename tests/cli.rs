@@ -179,3 +179,59 @@ fn a_closed_stdout_ends_the_program_quietly_instead_of_panicking() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(out.status.success(), "{:?}: {err}", out.status);
 }
+
+#[test]
+fn set_overrides_a_value_as_if_written_in_the_file_and_is_recorded() {
+    let dir = std::env::temp_dir().join(format!("kle3-set-{}", std::process::id()));
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/point_coverage.toml");
+    let out = kle3()
+        .args([
+            "run",
+            file,
+            "--set",
+            "run.duration=0.5",
+            "--set",
+            "run.name=\"short\"",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let steps = std::fs::read_to_string(dir.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    let dt = summary["explore"]["dt"].as_f64().unwrap_or(0.02);
+    assert_eq!(
+        steps as f64,
+        (0.5 / dt).round(),
+        "the run lasted the duration set"
+    );
+    let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    assert!(config.contains("# with --set run.duration=0.5"), "{config}");
+    // A misspelt section, and a value out of range, are refused by name.
+    for (set, expect) in [
+        (
+            "rn.duration=1",
+            "unknown section `rn` (did you mean `run`?)",
+        ),
+        ("explore.kl_weight=-1", "`kl_weight` = -1"),
+    ] {
+        let out = kle3()
+            .args(["validate", file, "--set", set])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expect), "{set}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -170,6 +170,16 @@ impl Experiment {
         Self::from_file(ExperimentFile::load(path)?)
     }
 
+    /// As [`Self::load`], with `section.field=value` assignments applied first
+    /// ([`ExperimentFile::set`]).
+    pub fn load_with(path: &Path, set: &[String]) -> Result<Self, ConfigError> {
+        let mut f = ExperimentFile::load(path)?;
+        for a in set {
+            f.set(a, &super::file::SECTIONS)?;
+        }
+        Self::from_file(f)
+    }
+
     /// From parsed text.
     pub fn from_file(file: ExperimentFile) -> Result<Self, ConfigError> {
         let run: RunSpec = file.section("run")?;

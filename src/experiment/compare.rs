@@ -47,7 +47,8 @@ impl Series {
 }
 
 /// Reads `column` (and `t`) of every file of every series; writes `<out>.svg` and `<out>.json`
-/// (per series: the final value's mean, standard deviation and every run's); `relative`
+/// (per series: the final value's mean, standard deviation and every run's, and the smallest
+/// and largest value of any run at any time); `relative`
 /// subtracts each run's first value (∫v dt from a position). Returns the JSON.
 pub fn compare(
     out: &Path,
@@ -88,6 +89,12 @@ pub fn compare(
             })
             .collect();
         let finals: Vec<f64> = runs.iter().map(|r| r.1[n - 1]).collect();
+        let (lo_all, hi_all) = runs
+            .iter()
+            .flat_map(|r| r.1.iter())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
         summary.insert(
             s.label.clone(),
             json!({
@@ -95,6 +102,8 @@ pub fn compare(
                 "final_mean": mean[n - 1],
                 "final_std": std[n - 1],
                 "final_per_run": finals,
+                "min": lo_all,
+                "max": hi_all,
                 "files": s.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
             }),
         );

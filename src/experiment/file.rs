@@ -29,6 +29,8 @@ pub struct ExperimentFile {
     pub text: String,
     root: Table,
     spans: Vec<(String, std::ops::Range<usize>)>,
+    /// Values set on the command line (`--set section.field=value`), in order.
+    pub overrides: Vec<String>,
 }
 
 /// The sections an experiment file may have.
@@ -161,6 +163,7 @@ impl ExperimentFile {
             text: text.to_string(),
             root: spanned,
             spans,
+            overrides: Vec::new(),
         };
         for key in me.root.keys() {
             if !sections.contains(&key.as_str()) {
@@ -177,6 +180,52 @@ impl ExperimentFile {
             }
         }
         Ok(me)
+    }
+
+    /// Sets `section.field` (or `section.table.field`, `field` at the top level) to `value`
+    /// as if it were written in the file (paths in it are relative to the file): `value` is TOML
+    /// (`0.5`, `[1, 2]`, `"text"`), or a bare string when it does not parse as TOML. A section
+    /// that is not in the file is created; an unknown section is refused as in the file.
+    pub fn set(&mut self, assignment: &str, sections: &[&str]) -> Result<(), ConfigError> {
+        let err = |m: String| ConfigError {
+            file: self.path.display().to_string(),
+            line: 1,
+            column: 1,
+            message: format!("--set {assignment}: {m}"),
+        };
+        let (key, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| err("expected SECTION.FIELD=VALUE".into()))?;
+        let value: Value = match toml::from_str::<Table>(&format!("v = {value}")) {
+            Ok(mut t) => t.remove("v").expect("the key just written"),
+            Err(_) => Value::String(value.to_string()),
+        };
+        let path: Vec<&str> = key.trim().split('.').collect();
+        if path.iter().any(|p| p.is_empty()) {
+            return Err(err(format!("`{key}` is not a dotted key")));
+        }
+        if path.len() > 1 && !sections.contains(&path[0]) {
+            let hint = kle3_core::explore::closest(path[0], sections.iter().copied())
+                .map(|c| format!(" (did you mean `{c}`?)"))
+                .unwrap_or_default();
+            return Err(err(format!(
+                "unknown section `{}`{hint}; expected one of {}",
+                path[0],
+                sections.join(", ")
+            )));
+        }
+        let mut table = &mut self.root;
+        for p in &path[..path.len() - 1] {
+            let entry = table
+                .entry(p.to_string())
+                .or_insert_with(|| Value::Table(Table::new()));
+            table = entry
+                .as_table_mut()
+                .ok_or_else(|| err(format!("`{p}` is not a table")))?;
+        }
+        table.insert(path[path.len() - 1].to_string(), value);
+        self.overrides.push(assignment.to_string());
+        Ok(())
     }
 
     /// An error located at section `section`.

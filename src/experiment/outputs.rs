@@ -39,8 +39,13 @@ impl Experiment {
         std::fs::write(
             out.join("config.toml"),
             format!(
-                "# resolved from {}\n{}",
+                "# resolved from {}\n{}{}",
                 self.file.path.display(),
+                self.file
+                    .overrides
+                    .iter()
+                    .map(|o| format!("# with --set {o} (overrides the file below)\n"))
+                    .collect::<String>(),
                 self.file.text
             ),
         )
