@@ -169,7 +169,12 @@ fn main() -> ExitCode {
             set,
         } => {
             let result = kle3::experiment::Experiment::load_with(&config, &set).map_err(|e| e.to_string()).and_then(|exp| {
-                let out = out.unwrap_or_else(|| exp.default_out());
+                // The output folder exists and is writable before anything is simulated.
+                let out = match out {
+                    Some(o) => kle3::experiment::outputs::reserve_out(&o, false),
+                    None => kle3::experiment::outputs::reserve_out(&exp.default_out(), true),
+                }
+                .map_err(|e| e.to_string())?;
                 // Ctrl-C stops the trials at the next step; what ran is written as usual.
                 let _ = ctrlc::set_handler(|| kle3::experiment::INTERRUPT.store(true, std::sync::atomic::Ordering::Relaxed));
                 let n = trials.unwrap_or(exp.run.trials).max(1);
@@ -226,7 +231,11 @@ fn main() -> ExitCode {
         }
         Command::Train { config, out } => {
             let result = kle3::experiment::train::TrainJob::load(&config).map_err(|e| e.to_string()).and_then(|job| {
-                let out = out.unwrap_or_else(|| job.default_out());
+                let out = match out {
+                    Some(o) => kle3::experiment::outputs::reserve_out(&o, false),
+                    None => kle3::experiment::outputs::reserve_out(&job.default_out(), true),
+                }
+                .map_err(|e| e.to_string())?;
                 let _ = ctrlc::set_handler(|| kle3::experiment::INTERRUPT.store(true, std::sync::atomic::Ordering::Relaxed));
                 let bar = indicatif::ProgressBar::new(job.settings.iterations as u64);
                 bar.set_style(

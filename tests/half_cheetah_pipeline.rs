@@ -70,6 +70,26 @@ fn the_shortened_half_cheetah_pipeline_runs_end_to_end() {
     for f in ["learned_model.json", "learned_model_noise.json"] {
         assert!(runs.join("explore").join(f).exists(), "{f}");
     }
+    // A run's data set is a data set the least-squares model fits (its rate columns are named).
+    let fit = Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .args([
+            "validate",
+            &explore,
+            "--set",
+            "policy.certify=false",
+            "--set",
+        ])
+        .arg(format!(
+            "model.data=\"{}\"",
+            runs.join("explore/dataset.csv").display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&fit.stderr);
+    assert!(
+        fit.status.success() && err.contains("9 rates fitted"),
+        "{err}"
+    );
     // Both stand: the worst pitch and height of either run (the full run: pitch −0.12–0.13 rad,
     // height −0.21 to −0.04 m about the rest pose's −0.12).
     for f in ["trajectory.csv", "baseline_noise.csv"] {

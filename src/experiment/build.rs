@@ -71,6 +71,10 @@ pub struct RunSpec {
     /// and no window starts while the robot is outside one (μ brings it back). Unlike
     /// `state_limits` (checked and reported), these act. Default: none.
     pub explore_within: std::collections::BTreeMap<String, [f64; 2]>,
+    /// The most memory a run may take [GiB], estimated from the file before anything is
+    /// allocated (horizon, memory window, samples, budget, duration × trials). Default: half
+    /// this machine's memory.
+    pub memory_limit_gib: Option<f64>,
 }
 
 /// A bound of `[run] state_limits`: |x| ≤ b, or [lower, upper].
@@ -103,6 +107,7 @@ impl Default for RunSpec {
             state_limits: Default::default(),
             initial_uniform: Default::default(),
             explore_within: Default::default(),
+            memory_limit_gib: None,
         }
     }
 }
@@ -314,6 +319,15 @@ impl Experiment {
                 "[learner] and [measurement] go together: give both or neither".into(),
             ));
         }
+        if let Some(g) = me.run.memory_limit_gib {
+            if !(g.is_finite() && g > 0.0) {
+                return Err(me.file.error(
+                    "run",
+                    format!("[run] memory_limit_gib = {g}: expected a finite value > 0"),
+                ));
+            }
+        }
+        me.check_memory(dims.nx, dims.nu, me.run.trials)?;
         me.build_trial(0)?;
         Ok(me)
     }
@@ -467,7 +481,7 @@ impl Experiment {
         let measure = match f.role("measure")? {
             None => Box::new(kle3_core::UniformImportance) as Box<dyn ImportanceMeasure>,
             Some((k, t)) => match registry::parse::<dyn MeasureSpec>(f, "measure", &k, &t)? {
-                Some(spec) => spec.build(&self.ctx("measure"))?,
+                Some(spec) => spec.build(&self.ctx("measure"), self.coverage.domain.len())?,
                 None => super::plugins::measure(&self.plugins, f, &k, &t)?
                     .ok_or_else(|| self.unknown_type::<dyn MeasureSpec>("measure", &k))?,
             },

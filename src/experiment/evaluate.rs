@@ -73,6 +73,23 @@ impl Experiment {
                     message: e.to_string(),
                 })?;
         }
+        // Name the outputs as the measurement does (`<state>_rate`), so that a run's data set
+        // is a data set `[model] type = "least_squares"` can fit.
+        if let (Some(m), Ok(text)) = (&self.measurement, std::str::from_utf8(&dataset_csv)) {
+            let names = m.output_names(tr.world.dims());
+            if let Some((header, rest)) = text.split_once('\n') {
+                let header: Vec<String> = header
+                    .split(',')
+                    .map(|c| {
+                        c.strip_prefix('y')
+                            .and_then(|i| i.parse::<usize>().ok())
+                            .and_then(|i| names.get(i).cloned())
+                            .unwrap_or_else(|| c.to_string())
+                    })
+                    .collect();
+                dataset_csv = format!("{}\n{rest}", header.join(",")).into_bytes();
+            }
+        }
         let learned_model = match (&tr.learner, &self.learner, &self.measurement) {
             (Some(g), Some(spec), Some(m)) => {
                 g.save_json(&spec.inputs, &m.output_names(tr.world.dims()))

@@ -170,10 +170,15 @@ impl ExperimentFile {
                 let hint = kle3_core::explore::closest(key, sections.iter().copied())
                     .map(|c| format!(" (did you mean `[{c}]`?)"))
                     .unwrap_or_default();
+                let training = if sections == SECTIONS && (key == "train" || key == "reward") {
+                    " ([train] and [reward] make a training file: run it with `kle3 train`)"
+                } else {
+                    ""
+                };
                 return Err(me.error(
                     key,
                     format!(
-                        "unknown section `[{key}]`{hint}; expected one of {}",
+                        "unknown section `[{key}]`{hint}; expected one of {}{training}",
                         sections.join(", ")
                     ),
                 ));
@@ -248,6 +253,83 @@ impl ExperimentFile {
         }
     }
 
+    /// Deserializes `value` (read from `section`), locating an error at the value of the field
+    /// it concerns: the message names the field's path (`q`, `domain[1].lower`), says what was
+    /// given and what is expected, and the line and column are those of the field's value (its
+    /// first line for a nested one). `skip` leading path segments are dropped (an externally
+    /// tagged type's name); `context` starts the message (`[policy] type "lqr"`).
+    pub fn deserialize_located<T: DeserializeOwned>(
+        &self,
+        section: &str,
+        value: Value,
+        context: &str,
+        skip: usize,
+    ) -> Result<T, ConfigError> {
+        serde_path_to_error::deserialize(value).map_err(
+            |e: serde_path_to_error::Error<toml::de::Error>| {
+                let mut path = String::new();
+                let mut top: Option<String> = None;
+                for seg in e.path().iter().skip(skip) {
+                    use serde_path_to_error::Segment;
+                    match seg {
+                        Segment::Seq { index } => path.push_str(&format!("[{index}]")),
+                        Segment::Map { key } | Segment::Enum { variant: key } => {
+                            if top.is_none() {
+                                top = Some(key.clone());
+                            }
+                            if !path.is_empty() {
+                                path.push('.');
+                            }
+                            path.push_str(key);
+                        }
+                        Segment::Unknown => {}
+                    }
+                }
+                let inner = e.into_inner();
+                let first = inner
+                    .message()
+                    .lines()
+                    .map(str::trim)
+                    .find(|l| !l.is_empty())
+                    .unwrap_or("")
+                    .to_string();
+                let msg = with_hint(&first);
+                // serde's own "unknown field"/"missing field" name the field already.
+                let message = if path.is_empty()
+                    || msg.contains("unknown field")
+                    || msg.contains("missing field")
+                {
+                    format!("{context}: {msg}")
+                } else {
+                    format!("{context} `{path}`: {msg}")
+                };
+                let mut err = self.error(section, message);
+                if let Some(key) = top.filter(|_| !msg.contains("unknown field")) {
+                    if let Some(off) = self.value_offset(section, &key) {
+                        let (line, column) = line_col(&self.text, off);
+                        err.line = line;
+                        err.column = column;
+                    }
+                }
+                err
+            },
+        )
+    }
+
+    /// Byte offset of the value of `key = value` in `section` (after `=` and spaces).
+    fn value_offset(&self, section: &str, key: &str) -> Option<usize> {
+        let start = self
+            .spans
+            .iter()
+            .find(|(k, _)| k == section)
+            .map(|(_, s)| s.start)?;
+        let k = self.find_key(start, key)?;
+        let rest = &self.text[k..];
+        let eq = rest.find('=')?;
+        let after = &rest[eq + 1..];
+        Some(k + eq + 1 + (after.len() - after.trim_start().len()))
+    }
+
     /// Byte offset of `key = …` inside the section starting at `start` (before the next header).
     fn find_key(&self, start: usize, key: &str) -> Option<usize> {
         let mut offset = start;
@@ -285,9 +367,7 @@ impl ExperimentFile {
     pub fn section<T: DeserializeOwned + Default>(&self, section: &str) -> Result<T, ConfigError> {
         match self.root.get(section) {
             None => Ok(T::default()),
-            Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
-                self.error(section, format!("[{section}]: {}", with_hint(e.message())))
-            }),
+            Some(v) => self.deserialize_located(section, v.clone(), &format!("[{section}]"), 0),
         }
     }
 
@@ -298,9 +378,7 @@ impl ExperimentFile {
             .get(section)
             .cloned()
             .unwrap_or(Value::Table(Table::new()));
-        v.try_into().map_err(|e: toml::de::Error| {
-            self.error(section, format!("[{section}]: {}", with_hint(e.message())))
-        })
+        self.deserialize_located(section, v, &format!("[{section}]"), 0)
     }
 
     /// A role section `{ type = "...", ... }`: its type and the remaining parameters.

@@ -20,6 +20,7 @@ pub mod evaluate;
 pub mod evaluation;
 pub mod file;
 pub mod measurement;
+pub mod memory;
 pub mod metrics;
 pub mod outputs;
 pub mod params;

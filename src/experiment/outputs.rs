@@ -9,7 +9,9 @@ use super::build::Experiment;
 use super::run::{Report, RunError};
 
 impl Experiment {
-    /// The default output folder: `runs/<name>-<unix seconds>`.
+    /// The default output folder: `runs/<name>-<UTC time>` (ISO 8601, e.g.
+    /// `runs/cart-20261215T081502Z`), not yet created: [`reserve_out`] creates it exclusively
+    /// (adding `-2`, `-3`, … when a run started in the same second holds the name).
     pub fn default_out(&self) -> PathBuf {
         let name = self.run.name.clone().unwrap_or_else(|| {
             self.file
@@ -17,17 +19,33 @@ impl Experiment {
                 .file_stem()
                 .map_or("experiment".into(), |s| s.to_string_lossy().into_owned())
         });
-        let secs = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
-        PathBuf::from("runs").join(format!("{name}-{secs}"))
+        PathBuf::from("runs").join(format!("{name}-{}", iso_now()))
     }
 
     /// Writes config.toml, trajectory.csv (trial 0's KL-E3 run), `baseline_<label>.csv` (trial 0's
     /// run of each baseline), dataset.csv, the SVG plots of trial 0, the same for every trial in
     /// `trial_NN/` when there are several, curves.csv, comparison.svg, curves.svg, summary.json
     /// and report.html.
+    ///
+    /// Every file is written into a staging folder inside `out` and then renamed into place, so
+    /// a reader never sees half a file.
     pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<(), RunError> {
+        let io_err = |p: &Path, e: std::io::Error| RunError::Io {
+            path: p.display().to_string(),
+            message: e.to_string(),
+        };
+        std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
+        let stage = out.join(format!(".writing-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&stage);
+        let written = self.write_outputs_into(report, &stage);
+        if written.is_ok() {
+            move_into(&stage, out).map_err(|e| io_err(out, e))?;
+        }
+        let _ = std::fs::remove_dir_all(&stage);
+        written
+    }
+
+    fn write_outputs_into(&self, report: &Report, out: &Path) -> Result<(), RunError> {
         let io = |p: &Path| {
             let path = p.display().to_string();
             move |e: std::io::Error| RunError::Io {
@@ -298,4 +316,78 @@ impl Experiment {
         }
         Ok(())
     }
+}
+
+/// Renames every file under `from` to the same place under `to` (folders created as needed).
+fn move_into(from: &Path, to: &Path) -> std::io::Result<()> {
+    for entry in std::fs::read_dir(from)? {
+        let entry = entry?;
+        let target = to.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            std::fs::create_dir_all(&target)?;
+            move_into(&entry.path(), &target)?;
+        } else {
+            std::fs::rename(entry.path(), &target)?;
+        }
+    }
+    Ok(())
+}
+
+/// The current UTC time as `YYYYMMDDTHHMMSSZ` (civil date from days since 1970, Hinnant's
+/// algorithm).
+pub fn iso_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// Creates the output folder before anything is simulated. A default folder is created
+/// exclusively (`-2`, `-3`, … appended while the name is taken, so concurrent runs never share
+/// one); a folder given with `--out` may exist. Either way a probe file is written and removed,
+/// so an unwritable folder is an error now, not after the simulation. Returns the folder.
+pub fn reserve_out(out: &Path, exclusive: bool) -> Result<PathBuf, RunError> {
+    let io_err = |p: &Path, e: std::io::Error| RunError::Io {
+        path: p.display().to_string(),
+        message: e.to_string(),
+    };
+    let dir = if exclusive {
+        let parent = out.parent().unwrap_or(Path::new("."));
+        std::fs::create_dir_all(parent).map_err(|e| io_err(parent, e))?;
+        let mut k = 1;
+        loop {
+            let candidate = if k == 1 {
+                out.to_path_buf()
+            } else {
+                PathBuf::from(format!("{}-{k}", out.display()))
+            };
+            match std::fs::create_dir(&candidate) {
+                Ok(()) => break candidate,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && k < 10_000 => k += 1,
+                Err(e) => return Err(io_err(&candidate, e)),
+            }
+        }
+    } else {
+        std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
+        out.to_path_buf()
+    };
+    let probe = dir.join(format!(".probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| io_err(&dir, e))?;
+    std::fs::remove_file(&probe).map_err(|e| io_err(&dir, e))?;
+    Ok(dir)
 }

@@ -77,3 +77,14 @@ pub fn state_index(
         .position(|s| s == name)
         .ok_or_else(|| unknown_component(ctx, field, name, dims))
 }
+
+/// A noise amplitude is finite and ≥ 0.
+pub fn check_noise(ctx: &BuildContext<'_>, noise: f64) -> Result<(), ConfigError> {
+    if noise.is_finite() && noise >= 0.0 {
+        Ok(())
+    } else {
+        Err(ctx.error(format!(
+            "noise = {noise}: expected a finite amplitude ≥ 0 (of the uniform noise U[−a, a])"
+        )))
+    }
+}

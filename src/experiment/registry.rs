@@ -13,7 +13,7 @@ use serde::de::DeserializeOwned;
 use toml::{Table, Value};
 
 use super::baselines::Baseline;
-use super::file::{with_hint, ConfigError, ExperimentFile};
+use super::file::{ConfigError, ExperimentFile};
 use super::measurement::Measurement;
 use super::reflect;
 
@@ -92,7 +92,12 @@ pub trait TaskSpec: SpecDoc + std::fmt::Debug {
 #[typetag::deserialize]
 pub trait MeasureSpec: SpecDoc + std::fmt::Debug {
     /// The measure.
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn ImportanceMeasure>, ConfigError>;
+    /// The measure over a search domain of `dim` components.
+    fn build(
+        &self,
+        ctx: &BuildContext<'_>,
+        dim: usize,
+    ) -> Result<Box<dyn ImportanceMeasure>, ConfigError>;
 }
 
 /// `[learner]` (without `inputs`, which the runner reads for every learner type).
@@ -226,15 +231,13 @@ where
     }
     let mut tagged = Table::new();
     tagged.insert(kind.to_string(), Value::Table(params.clone()));
-    Value::Table(tagged)
-        .try_into::<Box<T>>()
-        .map(Some)
-        .map_err(|e: toml::de::Error| {
-            file.error(
-                section,
-                format!("[{section}] type \"{kind}\": {}", with_hint(e.message())),
-            )
-        })
+    file.deserialize_located::<Box<T>>(
+        section,
+        Value::Table(tagged),
+        &format!("[{section}] type \"{kind}\""),
+        1,
+    )
+    .map(Some)
 }
 
 /// The "unknown type" error, with the closest name and the list.

@@ -84,6 +84,10 @@ impl Experiment {
         if let Some(s) = seed {
             me.run.seed = s;
         }
+        {
+            let (w, _) = me.world()?;
+            me.check_memory(w.dims().nx, w.dims().nu, me.run.trials)?;
+        }
         let started = Instant::now();
         let n = me.run.trials;
         let threads = std::thread::available_parallelism()

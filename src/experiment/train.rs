@@ -161,17 +161,14 @@ impl TrainJob {
         &self.file.path
     }
 
-    /// The default output folder `runs/<file stem>-train-<unix seconds>`.
+    /// The default output folder `runs/<file stem>-<UTC time>` (not yet created).
     pub fn default_out(&self) -> PathBuf {
         let stem = self
             .file
             .path
             .file_stem()
             .map_or("train".into(), |s| s.to_string_lossy().into_owned());
-        let secs = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
-        PathBuf::from("runs").join(format!("{stem}-{secs}"))
+        PathBuf::from("runs").join(format!("{stem}-{}", super::outputs::iso_now()))
     }
 
     /// Trains; `progress` sees every iteration (false stops).

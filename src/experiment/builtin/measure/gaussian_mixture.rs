@@ -22,7 +22,28 @@ pub struct GaussianMixtureSpec {
 
 #[typetag::deserialize(name = "gaussian_mixture")]
 impl MeasureSpec for GaussianMixtureSpec {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
+    fn build(
+        &self,
+        ctx: &BuildContext<'_>,
+        dim: usize,
+    ) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
+        // The means first: a mean of the wrong length is the means' error, not the covariances'.
+        for (i, m) in self.means.iter().enumerate() {
+            if m.len() != dim {
+                return Err(ctx.error(format!(
+                    "means[{i}]: {} numbers given, expected {dim} (one per search-domain component of [coverage] domain)",
+                    m.len()
+                )));
+            }
+        }
+        for (i, c) in self.covariances.iter().enumerate() {
+            if c.len() != dim {
+                return Err(ctx.error(format!(
+                    "covariances[{i}]: {} numbers given, expected {dim} (the diagonal over the search domain)",
+                    c.len()
+                )));
+            }
+        }
         let m = GaussianMixture::new(
             self.weights.clone(),
             self.means

@@ -14,7 +14,11 @@ pub struct GpVarianceSpec {}
 
 #[typetag::deserialize(name = "gp_variance")]
 impl MeasureSpec for GpVarianceSpec {
-    fn build(&self, _: &BuildContext<'_>) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
+    fn build(
+        &self,
+        _: &BuildContext<'_>,
+        _: usize,
+    ) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
         Ok(Box::new(GpVariance))
     }
 }

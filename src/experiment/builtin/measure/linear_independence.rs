@@ -14,7 +14,11 @@ pub struct LinearIndependenceSpec {}
 
 #[typetag::deserialize(name = "linear_independence")]
 impl MeasureSpec for LinearIndependenceSpec {
-    fn build(&self, _: &BuildContext<'_>) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
+    fn build(
+        &self,
+        _: &BuildContext<'_>,
+        _: usize,
+    ) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
         Ok(Box::new(LinearIndependence))
     }
 }

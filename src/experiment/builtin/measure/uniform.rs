@@ -14,7 +14,11 @@ pub struct UniformSpec {}
 
 #[typetag::deserialize(name = "uniform")]
 impl MeasureSpec for UniformSpec {
-    fn build(&self, _: &BuildContext<'_>) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
+    fn build(
+        &self,
+        _: &BuildContext<'_>,
+        _: usize,
+    ) -> Result<Box<dyn ImportanceMeasure>, ConfigError> {
         Ok(Box::new(UniformImportance))
     }
 }

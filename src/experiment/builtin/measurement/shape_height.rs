@@ -62,6 +62,19 @@ impl MeasurementSpec for ShapeHeightSpec {
         ctx: &BuildContext<'_>,
         dims: &Dims,
     ) -> Result<Arc<dyn Measurement>, ConfigError> {
+        if !(self.wavelength.is_finite() && self.wavelength > 0.0) {
+            return Err(ctx.error(format!(
+                "wavelength = {}: expected a finite value > 0 [m]",
+                self.wavelength
+            )));
+        }
+        if !self.amplitude.is_finite() {
+            return Err(ctx.error(format!(
+                "amplitude = {}: expected a finite value",
+                self.amplitude
+            )));
+        }
+        crate::experiment::params::check_noise(ctx, self.noise)?;
         Ok(Arc::new(ShapeHeight {
             component: state_index(ctx, "component", &self.component, dims)?,
             amplitude: self.amplitude,

@@ -64,6 +64,7 @@ impl MeasurementSpec for StateDerivativeSpec {
         ctx: &BuildContext<'_>,
         dims: &Dims,
     ) -> Result<Arc<dyn Measurement>, ConfigError> {
+        crate::experiment::params::check_noise(ctx, self.noise)?;
         let components = self
             .components
             .iter()

@@ -42,7 +42,7 @@ fn cache() -> &'static Mutex<HashMap<Key, Arc<Fitted>>> {
     C.get_or_init(Default::default)
 }
 
-/// A CSV of numbers: header names and rows.
+/// A CSV of numbers: header names and rows (NaN for a cell that is not a number).
 pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut lines = text.lines();
@@ -57,21 +57,12 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
         if line.trim().is_empty() {
             continue;
         }
-        let row: Result<Vec<f64>, String> = line
+        // A cell that is not a number (a text column such as `kept`) reads as NaN; the fit
+        // names the row and column if it uses one.
+        let row: Vec<f64> = line
             .split(',')
-            .enumerate()
-            .map(|(j, s)| {
-                s.trim().parse::<f64>().map_err(|_| {
-                    format!(
-                        "{}:{}: column `{}`: `{s}` is not a number",
-                        path.display(),
-                        i + 2,
-                        header.get(j).map_or("?", |h| h.as_str())
-                    )
-                })
-            })
+            .map(|c| c.trim().parse::<f64>().unwrap_or(f64::NAN))
             .collect();
-        let row = row?;
         if row.len() != header.len() {
             return Err(format!(
                 "{}:{}: {} fields, the header has {}",
@@ -218,6 +209,16 @@ fn fit(
         })?;
         rows.push(i);
         ycols.push(c);
+    }
+    for (i, r) in data.iter().enumerate() {
+        if let Some(&c) = zcols.iter().chain(&ycols).find(|&&c| !r[c].is_finite()) {
+            return Err(ctx.error(format!(
+                "data: {}: row {} of those used: column `{}` is not a finite number",
+                path.display(),
+                i + 1,
+                header[c]
+            )));
+        }
     }
     let z: Vec<Vec<f64>> = data
         .iter()

@@ -1,0 +1,302 @@
+//! Experiment files and runs that must not hurt the user: each failure once seen (a panic, an
+//! abort in an allocator, a bad value accepted, an error at the wrong place, lost output) has a
+//! regression test named after it.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use kle3::experiment::{ConfigError, Experiment, ExperimentFile};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shipped example `name` with each `(old, new)` replaced (each must occur).
+fn edited(name: &str, edits: &[(&str, &str)]) -> (String, PathBuf) {
+    let path = root().join("examples").join(name);
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{name} has no `{a}`");
+        text = text.replacen(a, b, 1);
+    }
+    (text, path)
+}
+
+fn refused(name: &str, edits: &[(&str, &str)]) -> ConfigError {
+    let (text, path) = edited(name, edits);
+    match ExperimentFile::parse(&text, &path).and_then(Experiment::from_file) {
+        Ok(_) => panic!("{edits:?} was accepted"),
+        Err(e) => e,
+    }
+}
+
+/// (line, column) of the first occurrence of `needle` in `text`, 1-based.
+fn position(text: &str, needle: &str) -> (usize, usize) {
+    let off = text.find(needle).unwrap();
+    let line = text[..off].matches('\n').count() + 1;
+    let col = off - text[..off].rfind('\n').map_or(0, |i| i + 1) + 1;
+    (line, col)
+}
+
+const POINT: &str = "point_coverage.toml";
+
+#[test]
+fn a_3d_gaussian_mixture_on_a_2d_domain_is_refused_by_validate_not_a_panic_in_run() {
+    let e = refused(
+        POINT,
+        &[
+            (
+                "means = [[0.5, 0.5], [-0.5, -0.5]]",
+                "means = [[0.5, 0.5, 0.1], [-0.5, -0.5, 0.1]]",
+            ),
+            (
+                "covariances = [[0.025, 0.025], [0.025, 0.025]]",
+                "covariances = [[0.025, 0.025, 0.02], [0.025, 0.025, 0.02]]",
+            ),
+        ],
+    );
+    assert!(
+        e.message.contains("means[0]: 3 numbers given, expected 2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_mixture_mean_of_the_wrong_length_is_blamed_on_the_means_not_the_covariances() {
+    let e = refused(
+        POINT,
+        &[(
+            "means = [[0.5, 0.5], [-0.5, -0.5]]",
+            "means = [[0.5, 0.5, 0.3], [-0.5, -0.5]]",
+        )],
+    );
+    assert!(e.message.contains("[measure] means[0]"), "{e}");
+}
+
+#[test]
+fn sizes_that_would_abort_an_allocator_are_refused_with_the_memory_they_would_take() {
+    for (old, new, field) in [
+        (
+            "duration = 40.0",
+            "duration = 1e18",
+            "[run] duration = 1000000000000000000",
+        ),
+        (
+            "horizon = 0.6",
+            "horizon = 1e9",
+            "[explore] horizon = 1000000000",
+        ),
+        (
+            "memory = 2.0",
+            "memory = 1e9",
+            "[explore] memory = 1000000000",
+        ),
+        (
+            "samples = 100",
+            "samples = 1000000000000",
+            "[explore] samples = 1000000000000",
+        ),
+        (
+            "trials = 1",
+            "trials = 100000000000",
+            "[run] trials = 100000000000",
+        ),
+    ] {
+        let e = refused(POINT, &[(old, new)]);
+        assert!(
+            e.message.contains(field)
+                && e.message.contains("would need about")
+                && e.message.contains("the limit is"),
+            "{new}: {e}"
+        );
+    }
+    let e = refused(
+        "quadrotor_dynamics.toml",
+        &[("budget = 80", "budget = 1000000000")],
+    );
+    assert!(e.message.contains("[learner] budget = 1000000000"), "{e}");
+    // The limit is stated and can be raised.
+    let e = refused(
+        POINT,
+        &[("trials = 1", "trials = 1\nmemory_limit_gib = 1e-6")],
+    );
+    assert!(e.message.contains("memory_limit_gib = 0.000001"), "{e}");
+}
+
+#[test]
+fn a_zero_wavelength_and_a_negative_noise_are_refused() {
+    let cart = "cart_double_pendulum.toml";
+    let e = refused(cart, &[("wavelength = 1.2", "wavelength = 0.0")]);
+    assert!(
+        e.message
+            .contains("wavelength = 0: expected a finite value > 0"),
+        "{e}"
+    );
+    let e = refused(cart, &[("noise = 0.01", "noise = -0.01")]);
+    assert!(
+        e.message
+            .contains("noise = -0.01: expected a finite amplitude ≥ 0"),
+        "{e}"
+    );
+    let e = refused(
+        "quadrotor_dynamics.toml",
+        &[("components = [\"wx\"", "noise = -1.0\ncomponents = [\"wx\"")],
+    );
+    assert!(e.message.contains("noise = -1"), "{e}");
+}
+
+#[test]
+fn type_errors_name_the_field_and_point_at_its_value() {
+    for (old, new, value, expect) in [
+        (
+            "dt = 0.02",
+            "dt = \"fast\"",
+            "\"fast\"",
+            "[explore] `dt`: invalid type: string \"fast\", expected f64",
+        ),
+        (
+            "trials = 1",
+            "trials = 2.5",
+            "2.5",
+            "[run] `trials`: invalid type: floating point `2.5`",
+        ),
+        (
+            "seed = 3",
+            "seed = -1",
+            "-1",
+            "[explore] `seed`: invalid value: integer `-1`",
+        ),
+        (
+            "q = [10.0, 10.0, 10.0, 10.0]",
+            "q = 50.0",
+            "50.0",
+            "[policy] type \"lqr\" `q`: invalid type: floating point `50.0`, expected a sequence",
+        ),
+        (
+            "initial_state = [0.05, -0.05, 0.0, 0.0]",
+            "initial_state = \"upright\"",
+            "\"upright\"",
+            "`initial_state`: invalid type: string \"upright\"",
+        ),
+        (
+            "trials = 1",
+            "trials = 1\nstate_limits = [1.0, 2.0]",
+            "[1.0, 2.0]",
+            "[run] `state_limits`: invalid type: sequence",
+        ),
+    ] {
+        let (text, _) = edited(POINT, &[(old, new)]);
+        let e = refused(POINT, &[(old, new)]);
+        assert!(e.message.contains(expect), "{new}: {}", e.message);
+        let last = new.lines().last().unwrap();
+        let want = position(&text, last);
+        let col = want.1 + last.find(value).unwrap();
+        assert_eq!((e.line, e.column), (want.0, col), "{new}: {e}");
+    }
+    let e = refused(
+        "quadrotor_dynamics.toml",
+        &[("budget = 80", "budget = -50")],
+    );
+    assert!(
+        e.message.contains("`budget`: invalid value: integer `-50`"),
+        "{e}"
+    );
+}
+
+fn kle3() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_kle3"))
+}
+
+fn csv_is_whole(path: &Path) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let n = lines.next().unwrap().split(',').count();
+    let mut rows = 0;
+    for l in lines {
+        assert_eq!(
+            l.split(',').count(),
+            n,
+            "{}: a row with the wrong field count",
+            path.display()
+        );
+        rows += 1;
+    }
+    assert!(rows > 0, "{}", path.display());
+}
+
+#[test]
+fn two_simultaneous_runs_of_the_same_file_keep_both_results_intact() {
+    let cwd = std::env::temp_dir().join(format!("kle3-concurrent-{}", std::process::id()));
+    std::fs::create_dir_all(&cwd).unwrap();
+    let file = root().join("examples").join(POINT);
+    let spawn = || {
+        kle3()
+            .current_dir(&cwd)
+            .arg("run")
+            .arg(&file)
+            .args(["--set", "run.duration=4"])
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    let outs: Vec<String> = [a, b]
+        .into_iter()
+        .map(|c| {
+            let o = c.wait_with_output().unwrap();
+            assert!(o.status.success());
+            let text = String::from_utf8_lossy(&o.stdout).into_owned();
+            let line = text
+                .lines()
+                .find(|l| l.contains("written: "))
+                .unwrap()
+                .to_string();
+            line.split("written: ")
+                .nth(1)
+                .unwrap()
+                .split(' ')
+                .next()
+                .unwrap()
+                .to_string()
+        })
+        .collect();
+    assert_ne!(outs[0], outs[1], "both runs wrote into {}", outs[0]);
+    for o in &outs {
+        let dir = cwd.join(o);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert!(s.is_object());
+        for f in ["trajectory.csv", "baseline_policy_only.csv"] {
+            csv_is_whole(&dir.join(f));
+        }
+        assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with(".writing")));
+    }
+    let _ = std::fs::remove_dir_all(&cwd);
+}
+
+#[test]
+fn an_unwritable_output_folder_is_refused_before_simulating() {
+    // A file where the folder's parent should be: no folder can be made there. The run asked
+    // for would simulate 10⁵ s (minutes); the error comes before any of it.
+    let blocker = std::env::temp_dir().join(format!("kle3-blocker-{}", std::process::id()));
+    std::fs::write(&blocker, b"").unwrap();
+    let out = kle3()
+        .arg("run")
+        .arg(root().join("examples").join(POINT))
+        .args(["--set", "run.duration=1e5", "--out"])
+        .arg(blocker.join("out"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&blocker.join("out").display().to_string()),
+        "{err}"
+    );
+    let _ = std::fs::remove_file(&blocker);
+}
