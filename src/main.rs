@@ -110,6 +110,9 @@ enum Command {
         #[arg(long = "series", required = true)]
         series: Vec<String>,
     },
+    /// Print a JSON Schema of the experiment file (for TOML editors: taplo / Even Better TOML
+    /// complete and check fields as you type), generated from the structs the parser reads.
+    Schema,
     /// Build everything an experiment file describes, run nothing.
     Validate {
         /// The experiment (TOML).
@@ -271,6 +274,14 @@ fn main() -> ExitCode {
                     ExitCode::FAILURE
                 }
             }
+        }
+        Command::Schema => {
+            let schema = kle3::experiment::schema::experiment_schema();
+            out!(
+                "{}",
+                serde_json::to_string_pretty(&schema).unwrap_or_default()
+            );
+            ExitCode::SUCCESS
         }
         Command::Compare {
             out,

@@ -6,7 +6,9 @@ use crate::linalg::Vector;
 use crate::plant::Plant;
 
 /// A fixed-step integration scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// x⁺ = x + dt·f(x, u). First order.

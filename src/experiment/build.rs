@@ -21,7 +21,7 @@ use super::registry::{
 };
 
 /// One entry of the search domain.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DomainEntry {
     /// State or control component name.
@@ -33,7 +33,9 @@ pub struct DomainEntry {
 }
 
 /// `[coverage]`: the search domain, Σ (diagonal) and the μ⋆ weight R (diagonal).
-#[derive(Debug, Clone, Default, Deserialize, documented::DocumentedFields)]
+#[derive(
+    Debug, Clone, Default, Deserialize, documented::DocumentedFields, schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields)]
 pub struct CoverageSpec {
     /// Search-domain components and bounds.
@@ -47,7 +49,7 @@ pub struct CoverageSpec {
 }
 
 /// `[run]`.
-#[derive(Debug, Clone, Deserialize, documented::DocumentedFields)]
+#[derive(Debug, Clone, Deserialize, documented::DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunSpec {
     /// Experiment name (output folder prefix). Default: the file's stem.
@@ -78,7 +80,7 @@ pub struct RunSpec {
 }
 
 /// A bound of `[run] state_limits`: |x| ≤ b, or [lower, upper].
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum Limit {
     /// |x| ≤ b.

@@ -15,7 +15,7 @@ use super::file::{ConfigError, ExperimentFile};
 use super::measurement::Measurement;
 
 /// The `[evaluation]` section as written.
-#[derive(Debug, Clone, Deserialize, documented::DocumentedFields)]
+#[derive(Debug, Clone, Deserialize, documented::DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluationSpec {
     /// Test points per trial. Default 10.

@@ -29,6 +29,7 @@ pub mod reflect;
 pub mod registry;
 pub mod report;
 pub mod run;
+pub mod schema;
 pub mod train;
 pub mod trial;
 

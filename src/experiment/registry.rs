@@ -44,14 +44,21 @@ pub trait SpecDoc {
     fn summary(&self) -> &'static str;
     /// The fields' doc comments, in declaration order.
     fn field_docs(&self) -> &'static [&'static str];
+    /// The JSON Schema of the spec's table (from the same struct serde reads).
+    fn schema(&self, generator: &mut schemars::SchemaGenerator) -> serde_json::Value;
 }
 
-impl<T: documented::Documented + documented::DocumentedFields> SpecDoc for T {
+impl<T: documented::Documented + documented::DocumentedFields + schemars::JsonSchema> SpecDoc
+    for T
+{
     fn summary(&self) -> &'static str {
         T::DOCS
     }
     fn field_docs(&self) -> &'static [&'static str] {
         T::FIELD_DOCS
+    }
+    fn schema(&self, generator: &mut schemars::SchemaGenerator) -> serde_json::Value {
+        T::json_schema(generator).to_value()
     }
 }
 

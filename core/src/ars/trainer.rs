@@ -11,7 +11,15 @@ use crate::plant::Plant;
 use crate::splitmix::SplitMix64;
 
 /// ARS hyper-parameters and the rollouts they run. Times in seconds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, documented::DocumentedFields)]
+#[derive(
+    Debug,
+    Clone,
+    PartialEq,
+    Serialize,
+    Deserialize,
+    documented::DocumentedFields,
+    schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields, default)]
 pub struct ArsSettings {
     /// Iterations (updates of M). Default 30.

@@ -5,7 +5,9 @@ use serde::{Deserialize, Serialize};
 use crate::integrate::Integrator;
 
 /// How τ (the start of an exploratory window) is chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum TauRule {
     /// τ = argmin over the horizon of MIG(t) + penalty·(t − tᵢ)^power.
@@ -16,7 +18,9 @@ pub enum TauRule {
 }
 
 /// How the control is applied inside a window.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum WindowControl {
     /// u = sat(μ(x(t)) + δμ⋆(τ)): the deviation planned at τ, on top of the feedback.
@@ -27,7 +31,9 @@ pub enum WindowControl {
 }
 
 /// How μ⋆ is computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum QpMethod {
     /// The exact clamp when R is diagonal and there is no Lyapunov cap, clarabel otherwise.
@@ -38,7 +44,15 @@ pub enum QpMethod {
 }
 
 /// Settings of [`super::Kle3Controller`]. Times in seconds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, documented::DocumentedFields)]
+#[derive(
+    Debug,
+    Clone,
+    PartialEq,
+    Serialize,
+    Deserialize,
+    documented::DocumentedFields,
+    schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields, default)]
 pub struct Kle3Settings {
     /// Control period and planning step dt \[s\] (the model is integrated with this step). Default 0.01.

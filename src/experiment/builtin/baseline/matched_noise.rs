@@ -9,7 +9,7 @@ use crate::experiment::ConfigError;
 
 /// The policy plus uniform noise with the trial's KL-E3 mean |u| per control (re-run until within
 /// 1 %) or its mean |u − μ(x)|.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MatchedNoiseSpec {
     /// What is matched: "effort" (mean |u|) or "perturbation" (mean |u − μ(x)|). Default "effort".

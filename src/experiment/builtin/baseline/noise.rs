@@ -8,7 +8,7 @@ use crate::experiment::registry::{BaselineSpec, BuildContext};
 use crate::experiment::ConfigError;
 
 /// The policy plus uniform noise of ± fraction·(range/2) on each bounded control ("motor babble").
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseSpec {
     /// The noise amplitude as a fraction of half the control range, in [0, 1].

@@ -8,7 +8,7 @@ use crate::experiment::registry::{BaselineSpec, BuildContext};
 use crate::experiment::ConfigError;
 
 /// The equilibrium policy alone (the default when no `[baseline]` is given).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PolicyOnlySpec {}
 

@@ -11,7 +11,7 @@ use crate::experiment::ConfigError;
 
 /// Incremental sparse GP with an RBF-ARD kernel and a budget of stored points, replaced by
 /// linear independence δ (max–min).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SparseGpSpec {
     /// RBF lengthscales (one per input, or one for all) [input units].

@@ -9,7 +9,7 @@ use crate::experiment::registry::{BuildContext, MeasureSpec};
 use crate::experiment::ConfigError;
 
 /// A fixed target: p̃(s) = Σᵢ wᵢ 𝒩(s; mᵢ, Σᵢ) over the search domain.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GaussianMixtureSpec {
     /// Component weights wᵢ (≥ 0).

@@ -8,7 +8,7 @@ use crate::experiment::registry::{BuildContext, MeasureSpec};
 use crate::experiment::ConfigError;
 
 /// The learner's predictive variance at s.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GpVarianceSpec {}
 

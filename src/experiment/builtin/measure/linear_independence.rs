@@ -8,7 +8,7 @@ use crate::experiment::registry::{BuildContext, MeasureSpec};
 use crate::experiment::ConfigError;
 
 /// δ(s) = k(s,s) − kᵀK⁻¹k from the learner: how linearly independent s is of the stored set.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LinearIndependenceSpec {}
 

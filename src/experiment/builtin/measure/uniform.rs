@@ -8,7 +8,7 @@ use crate::experiment::registry::{BuildContext, MeasureSpec};
 use crate::experiment::ConfigError;
 
 /// p̃(s) = 1 everywhere in the domain (the default when `[measure]` is absent).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UniformSpec {}
 

@@ -12,7 +12,7 @@ use crate::experiment::registry::{BuildContext, MeasurementSpec};
 use crate::experiment::ConfigError;
 
 /// y = amplitude·sin(2π s / wavelength) + noise, s the state component `component` after the step.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ShapeHeightSpec {
     /// The state component s the shape lies under (a state name of the world).

@@ -12,7 +12,7 @@ use crate::experiment::registry::{BuildContext, MeasurementSpec};
 use crate::experiment::ConfigError;
 
 /// y = Δx/Δt of the state components `components` over each step, + noise (exactly: ẋ of them).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StateDerivativeSpec {
     /// The state components (names of the world's states) whose rates are measured.

@@ -10,7 +10,7 @@ use crate::experiment::ConfigError;
 use kle3_core::Plant;
 
 /// Closed-form cart double pendulum (6 states: x, θ₁, θ₂ from upright and their rates; 1 force).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CartDoublePendulumSpec {
     /// Cart mass m₀ \[kg\]. Default 1.5.

@@ -15,7 +15,7 @@ use crate::experiment::ConfigError;
 /// (outputs `<state>_rate`) is its mean at the inputs it was trained on (the world's states and
 /// controls by name); a mechanical world's positions that it did not learn move with their
 /// velocities (q̇ = v). Jacobians are exact (the kernel's derivatives).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GpModelSpec {
     /// The GP file, relative to the experiment file.

@@ -16,7 +16,7 @@ use crate::experiment::ConfigError;
 /// control (by the world's names) and a `<state>_rate` column per learned rate — the data set
 /// `kle3 train` writes. For a mechanical world the positions' rates are q̇ = v exactly. The fit's
 /// RMS residual and R² per rate are printed once when the model is built.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LeastSquaresSpec {
     /// The data set (CSV), relative to the experiment file.

@@ -9,7 +9,7 @@ use crate::experiment::registry::{BuildContext, BuiltPlant, PlantSpec};
 use crate::experiment::ConfigError;
 
 /// (model only) The world linearised about (x0, u0): ẋ ≈ f(x0,u0) + A(x − x0) + B(u − u0).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LinearizedSpec {
     /// Linearisation state (nx numbers). Default: zeros.

@@ -9,7 +9,7 @@ use crate::experiment::registry::{BuildContext, BuiltPlant, PlantSpec};
 use crate::experiment::ConfigError;
 
 /// A point mass (double integrator): states x, y, z and their rates, controls the accelerations.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PointMassSpec {
     /// Dimensions, 1–3. Default 2.

@@ -9,7 +9,7 @@ use crate::experiment::registry::{BuildContext, BuiltPlant, PlantSpec};
 use crate::experiment::ConfigError;
 
 /// Quadrotor on SE(3): 22 states (g as a flattened 4×4, ω, v), 4 squared rotor speeds.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QuadrotorSpec {
     /// The URDF file (mass, inertia), relative to the experiment file.

@@ -10,7 +10,7 @@ use crate::experiment::registry::{BuildContext, BuiltPlant, PlantSpec};
 use crate::experiment::ConfigError;
 
 /// A URDF robot: rigid-body dynamics (ABA) with the actuation, damping and contacts of its config.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UrdfSpec {
     /// The URDF file, relative to the experiment file.

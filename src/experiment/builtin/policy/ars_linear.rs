@@ -17,7 +17,7 @@ fn yes() -> bool {
 /// policy (A_y: the observed states' block) about the closed loop's equilibrium. It certifies
 /// the unsaturated linearised closed loop on the model, not the world, saturation or the
 /// unobserved states.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ArsLinearSpec {
     /// The policy file (JSON from `kle3 train`), relative to the experiment file.

@@ -10,7 +10,7 @@ use crate::experiment::registry::{BuildContext, PolicySpec};
 use crate::experiment::ConfigError;
 
 /// Continuous LQR on the model linearised at (x0, u0); V(x) = (x − x0)ᵀP(x − x0).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LqrSpec {
     /// Q, diagonal (nx numbers).

@@ -11,7 +11,7 @@ use crate::experiment::registry::{BuildContext, PolicySpec};
 use crate::experiment::ConfigError;
 
 /// LQR on the quadrotor's 12-D hover linearisation (position, rotation error, ω, v) at `position`.
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QuadrotorLqrSpec {
     /// Q, diagonal (12 numbers: position, rotation, ω, v).

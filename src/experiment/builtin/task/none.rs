@@ -8,7 +8,7 @@ use crate::experiment::registry::{BuildContext, TaskSpec};
 use crate::experiment::ConfigError;
 
 /// No task cost (pure coverage): ℓ = m = 0. The default when `[task]` is absent.
-#[derive(Debug, Default, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Default, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NoTaskSpec {}
 

@@ -10,7 +10,7 @@ use crate::experiment::registry::{BuildContext, TaskSpec};
 use crate::experiment::ConfigError;
 
 /// ℓ = ½(x − x_ref)ᵀQ(x − x_ref) + ½uᵀRu + gᵀx, m = ½(x − x_ref)ᵀQf(x − x_ref).
-#[derive(Debug, Deserialize, Documented, DocumentedFields)]
+#[derive(Debug, Deserialize, Documented, DocumentedFields, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QuadraticSpec {
     /// Q, diagonal (nx numbers).

@@ -1,0 +1,136 @@
+//! `kle3 schema`: a JSON Schema (draft 2020-12) of the experiment file, generated from the
+//! structs the parser reads (schemars) and the types registered with typetag — so that TOML
+//! editors (taplo, Even Better TOML) complete and check fields as the user types, and the schema
+//! cannot drift from the parser (`tests/schema.rs` validates every shipped example with it).
+
+use schemars::generate::SchemaSettings;
+use schemars::SchemaGenerator;
+use serde::de::DeserializeOwned;
+use serde_json::{json, Map, Value};
+
+use super::reflect;
+use super::registry::{
+    BaselineSpec, LearnerSpec, MeasureSpec, MeasurementSpec, PlantSpec, PolicySpec, SpecDoc,
+    TaskSpec,
+};
+
+/// One branch per registered type of role `T` (its table with `type = "<name>"` and, for the
+/// learner, `inputs`), and one for a plugin's type (any other name, parameters unchecked).
+fn role<T: ?Sized + SpecDoc>(g: &mut SchemaGenerator, section: &str, learner: bool) -> Value
+where
+    Box<T>: DeserializeOwned,
+{
+    let names = reflect::names::<T>();
+    let mut branches: Vec<Value> = names
+        .iter()
+        .map(|name| {
+            let (spec, _) = reflect::sample::<T>(name)
+                .unwrap_or_else(|e| panic!("spec `{name}` cannot be sampled: {e}"));
+            let mut s = spec.schema(g);
+            let obj = s.as_object_mut().expect("a struct's schema is an object");
+            obj.remove("$schema");
+            obj.insert("title".into(), json!(format!("[{section}] type = \"{name}\"")));
+            let props = obj
+                .entry("properties")
+                .or_insert_with(|| json!({}))
+                .as_object_mut()
+                .expect("properties");
+            props.insert("type".into(), json!({ "const": name }));
+            if learner {
+                props.insert(
+                    "inputs".into(),
+                    json!({
+                        "description": "The names of the state or control components the learner takes as input.",
+                        "type": "array", "items": { "type": "string" }
+                    }),
+                );
+            }
+            let req = obj
+                .entry("required")
+                .or_insert_with(|| json!([]))
+                .as_array_mut()
+                .expect("required");
+            req.push(json!("type"));
+            if learner {
+                req.push(json!("inputs"));
+            }
+            s
+        })
+        .collect();
+    branches.push(json!({
+        "title": format!("[{section}] a plugin's type"),
+        "type": "object",
+        "properties": { "type": { "type": "string", "not": { "enum": names } } },
+        "required": ["type"]
+    }));
+    json!({ "type": "object", "oneOf": branches })
+}
+
+fn plain<T: schemars::JsonSchema>(g: &mut SchemaGenerator) -> Value {
+    let mut v = T::json_schema(g).to_value();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("$schema");
+    }
+    v
+}
+
+/// The schema of an experiment file.
+pub fn experiment_schema() -> Value {
+    let mut g = SchemaSettings::draft2020_12()
+        .with(|s| s.inline_subschemas = true)
+        .into_generator();
+    let mut p = Map::new();
+    p.insert(
+        "world".into(),
+        role::<dyn PlantSpec>(&mut g, "world", false),
+    );
+    p.insert(
+        "model".into(),
+        role::<dyn PlantSpec>(&mut g, "model", false),
+    );
+    p.insert(
+        "policy".into(),
+        role::<dyn PolicySpec>(&mut g, "policy", false),
+    );
+    p.insert("task".into(), role::<dyn TaskSpec>(&mut g, "task", false));
+    p.insert(
+        "measure".into(),
+        role::<dyn MeasureSpec>(&mut g, "measure", false),
+    );
+    p.insert(
+        "learner".into(),
+        role::<dyn LearnerSpec>(&mut g, "learner", true),
+    );
+    p.insert(
+        "measurement".into(),
+        role::<dyn MeasurementSpec>(&mut g, "measurement", false),
+    );
+    let baseline = role::<dyn BaselineSpec>(&mut g, "baseline", false);
+    p.insert(
+        "baseline".into(),
+        json!({ "oneOf": [baseline, { "type": "array", "items": baseline }] }),
+    );
+    p.insert("coverage".into(), plain::<super::CoverageSpec>(&mut g));
+    p.insert(
+        "explore".into(),
+        plain::<kle3_core::explore::Kle3Settings>(&mut g),
+    );
+    p.insert("run".into(), plain::<super::RunSpec>(&mut g));
+    p.insert("evaluation".into(), plain::<super::EvaluationSpec>(&mut g));
+    p.insert(
+        "plugins".into(),
+        json!({
+            "description": "Plugin libraries to load: names (looked for beside the kle3 executable and in KLE3_PLUGIN_PATH) or paths.",
+            "type": "array", "items": { "type": "string" }
+        }),
+    );
+    debug_assert_eq!(p.len(), super::SECTIONS.len(), "a section without a schema");
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "kle3 experiment file",
+        "description": "An experiment for `kle3 run` (TOML). Generated by `kle3 schema` from the structs the parser reads.",
+        "type": "object",
+        "properties": p,
+        "additionalProperties": false
+    })
+}
