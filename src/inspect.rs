@@ -42,7 +42,13 @@ pub fn inspect(
     tau: Option<&str>,
     as_json: bool,
 ) -> Result<String, String> {
-    let plant = RigidBodyPlant::from_files(urdf, config).map_err(|e| e.to_string())?;
+    let (plant, warnings) = match RigidBodyPlant::from_files_with_warnings(urdf, config) {
+        Ok(p) => p,
+        Err(kle3_robots::RobotError::Urdf(kle3_robots::UrdfError::NoJoints { .. })) => {
+            return fixed_only(urdf, as_json)
+        }
+        Err(e) => return Err(e.to_string()),
+    };
     let model = plant.model();
     let n = model.nq();
     let (q, v, tau) = (
@@ -100,7 +106,7 @@ pub fn inspect(
             .iter()
             .map(|(j, g, l)| json!({"joint": j, "gear": g, "limit": l}))
             .collect();
-        let out = json!({"robot": model.name, "nq": n, "total_moving_mass": model.moving_mass(), "joints": joints, "actuators": acts,
+        let out = json!({"robot": model.name, "nq": n, "warnings": warnings, "total_moving_mass": model.moving_mass(), "joints": joints, "actuators": acts,
             "state": {"q": q, "v": v, "tau": tau}, "mass_matrix": rows(&m), "bias": bias, "qdd": qdd,
             "dqdd_dq": rows(&dq), "dqdd_dv": rows(&dv)});
         return serde_json::to_string_pretty(&out).map_err(|e| e.to_string());
@@ -108,10 +114,13 @@ pub fn inspect(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "robot `{}`: {n} joints, moving mass {:.6} kg",
+        "robot `{}`: {n} joints, moving mass {} kg",
         model.name,
-        model.moving_mass()
+        num(model.moving_mass())
     );
+    for w in &warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
     let _ = writeln!(
         s,
         "\n{:<4}{:<22}{:<10}{:<22}{:<22}{:>10}  limits [lower, upper] effort",
@@ -121,16 +130,16 @@ pub fn inspect(
         let (t, a) = kind(&b.kind);
         let _ = writeln!(
             s,
-            "{:<4}{:<22}{:<10}{:<22}{:<22}{:>10.5}  [{}, {}] {}",
+            "{:<4}{:<22}{:<10}{:<22}{:<22}{:>10}  [{}, {}] {}",
             i,
             b.joint_name,
             t,
             parent_name(b.parent),
             format!("({:.3}, {:.3}, {:.3})", a[0], a[1], a[2]),
-            b.inertia.mass,
-            b.limits.lower,
-            b.limits.upper,
-            b.limits.effort
+            num(b.inertia.mass),
+            num(b.limits.lower),
+            num(b.limits.upper),
+            num(b.limits.effort)
         );
     }
     let _ = writeln!(s, "\nactuators:");
@@ -140,10 +149,86 @@ pub fn inspect(
     for (j, g, l) in &act {
         let _ = writeln!(s, "  {j}: gear {g}, u in [{}, {}]", l[0], l[1]);
     }
-    let _ = writeln!(s, "\nat q = {q:?}, v = {v:?}, tau = {tau:?}:");
-    let _ = writeln!(s, "mass matrix M(q):{m}");
-    let _ = writeln!(s, "bias C(q, v)v + g(q): {bias:?}");
-    let _ = writeln!(s, "q̈ = ABA(q, v, tau): {qdd:?}");
-    let _ = writeln!(s, "∂q̈/∂q:{dq}∂q̈/∂v:{dv}");
+    let _ = writeln!(
+        s,
+        "\nat q = {}, v = {}, tau = {}:",
+        list(&q),
+        list(&v),
+        list(&tau)
+    );
+    let _ = writeln!(s, "mass matrix M(q):\n{}", matrix(&m));
+    let _ = writeln!(s, "bias C(q, v)v + g(q): {}", list(&bias));
+    let _ = writeln!(s, "q̈ = ABA(q, v, tau): {}", list(&qdd));
+    let _ = writeln!(s, "∂q̈/∂q:\n{}∂q̈/∂v:\n{}", matrix(&dq), matrix(&dv));
+    Ok(s)
+}
+
+/// A number in at most 10 characters: 6 significant digits, scientific when tiny or huge,
+/// `inf` for an absent limit (`--json` has every digit).
+fn num(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if (1e-3..1e5).contains(&a) {
+        let t = format!("{v:.6}");
+        let t = t.trim_end_matches('0').trim_end_matches('.');
+        t.to_string()
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+fn list(v: &[f64]) -> String {
+    format!(
+        "[{}]",
+        v.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", ")
+    )
+}
+
+/// Rows of right-aligned numbers; entries below 1e-12 of the largest print as 0 (rounding).
+fn matrix(m: &Matrix) -> String {
+    let scale = m.amax();
+    let mut s = String::new();
+    for i in 0..m.nrows() {
+        s.push_str("  ");
+        for j in 0..m.ncols() {
+            let v = m[(i, j)];
+            let v = if v.abs() <= 1e-12 * scale { 0.0 } else { v };
+            s.push_str(&format!("{:>12}", num(v)));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// A URDF without a moving joint: one rigid body (its mass, centre of mass and inertia).
+fn fixed_only(urdf: &Path, as_json: bool) -> Result<String, String> {
+    let file = urdf.display().to_string();
+    let text = std::fs::read_to_string(urdf).map_err(|e| format!("{file}: {e}"))?;
+    let l = kle3_robots::parse_urdf_fixed(&text, &file).map_err(|e| e.to_string())?;
+    let b = &l.model.base_inertia;
+    let c = [b.com.x, b.com.y, b.com.z];
+    if as_json {
+        let out = json!({"robot": l.model.name, "nq": 0, "warnings": l.warnings, "mass": b.mass,
+            "com": c, "inertia_com": rows(&Matrix::from_fn(3, 3, |i, j| b.inertia_com[(i, j)]))});
+        return serde_json::to_string_pretty(&out).map_err(|e| e.to_string());
+    }
+    let mut s = String::new();
+    for w in &l.warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
+    let _ = writeln!(
+        s,
+        "robot `{}`: no moving joint — one rigid body of mass {} kg, centre of mass {} m in the root link's frame",
+        l.model.name,
+        num(b.mass),
+        list(&c)
+    );
+    let _ = writeln!(
+        s,
+        "inertia at the centre of mass [kg·m²]:\n{}",
+        matrix(&Matrix::from_fn(3, 3, |i, j| b.inertia_com[(i, j)]))
+    );
     Ok(s)
 }

@@ -44,6 +44,26 @@ pub struct RobotConfig {
     /// Contact spheres against the ground plane z = 0.
     #[serde(default)]
     pub contacts: Vec<ContactConfig>,
+    /// Inertials that replace or supply a link's (`[links.<link>] mass, com, inertia`): a
+    /// kinematics-only URDF (no `<inertial>`) becomes a simulable robot.
+    #[serde(default)]
+    pub links: BTreeMap<String, LinkConfig>,
+    /// Refuse physically inconsistent inertia tensors (default: load them with a warning).
+    #[serde(default)]
+    pub strict: bool,
+}
+
+/// `[links.<link>]`: a link's inertial, in the link frame.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkConfig {
+    /// Mass \[kg\] (> 0).
+    pub mass: f64,
+    /// Centre of mass in the link frame \[m\]. Default: the origin.
+    #[serde(default)]
+    pub com: [f64; 3],
+    /// Inertia at the centre of mass, link axes: ixx, ixy, ixz, iyy, iyz, izz \[kg·m²\].
+    pub inertia: [f64; 6],
 }
 
 /// A contact sphere: on link `link` (a moving link), centred at `position` (link frame) \[m\].
@@ -120,6 +140,44 @@ pub enum ConfigError {
 }
 
 impl RobotConfig {
+    /// The URDF loading options this config asks for (floating base, strict, link inertials);
+    /// refuses a non-positive or non-finite mass and non-finite values by link name.
+    pub fn load_options(&self, file: &str) -> Result<crate::urdf::LoadOptions, ConfigError> {
+        let mut links = std::collections::HashMap::new();
+        for (name, l) in &self.links {
+            if !(l.mass.is_finite() && l.mass > 0.0) {
+                return Err(ConfigError::Value {
+                    file: file.into(),
+                    field: format!("links.{name}.mass"),
+                    value: l.mass.to_string(),
+                    expected: "a finite mass > 0 [kg]",
+                });
+            }
+            if !l.com.iter().chain(&l.inertia).all(|v| v.is_finite()) {
+                return Err(ConfigError::Value {
+                    file: file.into(),
+                    field: format!("links.{name}"),
+                    value: format!("com {:?}, inertia {:?}", l.com, l.inertia),
+                    expected: "finite numbers",
+                });
+            }
+            links.insert(
+                name.clone(),
+                crate::urdf_xml::Inertial {
+                    mass: l.mass,
+                    xyz: l.com,
+                    rpy: [0.0; 3],
+                    inertia: l.inertia,
+                },
+            );
+        }
+        Ok(crate::urdf::LoadOptions {
+            floating_root: self.floating_base,
+            strict: self.strict,
+            links,
+        })
+    }
+
     /// Reads a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let file = path.display().to_string();

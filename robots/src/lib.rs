@@ -21,6 +21,7 @@ pub mod rnea;
 pub mod rnea_derivatives;
 pub mod spatial;
 pub mod urdf;
+pub mod urdf_xml;
 
 pub use aba::aba;
 pub use cart_double_pendulum::{CartDoublePendulum, CartDoublePendulumParams};
@@ -34,7 +35,8 @@ pub use rigid_body_plant::{RigidBodyPlant, RobotError};
 pub use rnea::rnea;
 pub use rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
 pub use urdf::{
-    load_rigid_body, load_urdf, parse_urdf, parse_urdf_floating, RigidBodyUrdf, UrdfError,
+    load_rigid_body, load_urdf, parse_urdf, parse_urdf_fixed, parse_urdf_floating, parse_urdf_with,
+    LoadOptions, Loaded, RigidBodyUrdf, UrdfError,
 };
 
 /// The folder of the shipped robot files (`robots/urdf/`).

@@ -21,7 +21,7 @@ use crate::kinematics::update_transforms;
 use crate::model::Model;
 use crate::rnea::rnea;
 use crate::rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
-use crate::urdf::{load_urdf, UrdfError};
+use crate::urdf::UrdfError;
 
 /// Why a robot could not be loaded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -161,24 +161,35 @@ impl RigidBodyPlant {
     /// Loads a URDF and, optionally, its robot config (actuators, armature, stiffness, contacts).
     /// Without a config, no joint is actuated.
     pub fn from_files(urdf: &Path, config: Option<&Path>) -> Result<Self, RobotError> {
+        Self::from_files_with_warnings(urdf, config).map(|(p, _)| p)
+    }
+
+    /// As [`Self::from_files`], with what was noticed while loading (inconsistent inertias,
+    /// each naming its link).
+    pub fn from_files_with_warnings(
+        urdf: &Path,
+        config: Option<&Path>,
+    ) -> Result<(Self, Vec<String>), RobotError> {
+        let shown = urdf.display().to_string();
+        let text = std::fs::read_to_string(urdf).map_err(|e| UrdfError::Io {
+            file: shown.clone(),
+            message: e.to_string(),
+        })?;
         let Some(c) = config else {
-            return Ok(Self::new(load_urdf(urdf)?, &[]));
+            let l = crate::urdf::parse_urdf_with(&text, &shown, &Default::default())?;
+            return Ok((Self::new(l.model, &[]), l.warnings));
         };
         let file = c.display().to_string();
         let cfg = RobotConfig::load(c)?;
-        let mut model = if cfg.floating_base {
-            let shown = urdf.display().to_string();
-            let text = std::fs::read_to_string(urdf).map_err(|e| UrdfError::Io {
-                file: shown.clone(),
-                message: e.to_string(),
-            })?;
-            crate::urdf::parse_urdf_floating(&text, &shown)?
-        } else {
-            load_urdf(urdf)?
-        };
+        let opts = cfg.load_options(&file)?;
+        let loaded = crate::urdf::parse_urdf_with(&text, &shown, &opts)?;
+        let mut model = loaded.model;
         let actuation = cfg.apply(&mut model, &file)?;
         let (points, params) = cfg.contact_points(&model, &file)?;
-        Ok(Self::new(model, &actuation).with_contacts(points, params))
+        Ok((
+            Self::new(model, &actuation).with_contacts(points, params),
+            loaded.warnings,
+        ))
     }
 
     /// The contact points.

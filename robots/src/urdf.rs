@@ -1,13 +1,15 @@
-//! URDF → [`Model`], with the checks urdf-rs does not make (it returns links and joints
-//! unordered, gives missing inertials mass 0 and does not normalise axes): one root, no cycles,
-//! every joint's links exist, axes normalised, fixed children merged into their parent's
-//! inertia, moving links with positive mass and a physical inertia. Meshes are never read.
+//! URDF → [`Model`]: the elements the dynamics use are read by [`crate::urdf_xml`] (geometry
+//! ignored, every value checked and located); here the tree checks — one root, no cycles,
+//! every joint's links exist, axes normalised — fixed children merged into their parent's
+//! inertia, and the mass checks: every moving link whose subtree has no mass is listed at once
+//! (the robot config can supply inertials), a physically inconsistent inertia is a warning (an
+//! error with `strict`). Meshes are never read.
 
 use std::collections::HashMap;
 use std::path::Path;
 
+use crate::urdf_xml::{self, Inertial};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
-use urdf_rs::JointType;
 
 use crate::model::{Body, JointKind, JointLimits, Model};
 use crate::spatial::{rpy, Inertia, Xform};
@@ -18,9 +20,42 @@ pub enum UrdfError {
     /// The file could not be read.
     #[error("{file}: cannot read: {message}")]
     Io { file: String, message: String },
-    /// Malformed XML or a value urdf-rs cannot parse (an unknown joint type included).
+    /// Malformed XML.
     #[error("{file}: malformed URDF: {message}")]
     Xml { file: String, message: String },
+    /// A missing or malformed attribute or element: `what` is `<element> attribute="value":
+    /// expected …`.
+    #[error("{file}:{line}:{column}: {what}")]
+    Attribute {
+        file: String,
+        line: u32,
+        column: u32,
+        what: String,
+    },
+    /// Two links or two joints with one name.
+    #[error("{file}:{line}: a second <{kind} name=\"{name}\"> (the first is on line {first}); expected unique {kind} names")]
+    Duplicate {
+        file: String,
+        kind: &'static str,
+        name: String,
+        first: u32,
+        line: u32,
+    },
+    /// A mimic joint, with `strict`.
+    #[error("{file}: <joint name=\"{joint}\"> <mimic joint=\"{leader}\">: mimic joints are not supported (without strict kle3 simulates it as an independent joint, with a warning); remove the <mimic> element, or make the joint fixed")]
+    Mimic {
+        file: String,
+        joint: String,
+        leader: String,
+    },
+    /// Moving links whose subtrees have no mass (a kinematics-only description).
+    #[error("{file}: {count} moving link(s) without mass in their subtree: {links}. The mass matrix would be singular. Give each an <inertial>, or supply it in the robot config:\n  [links.{first}]\n  mass = 1.0                                  # kg\n  com = [0.0, 0.0, 0.0]                       # m, in the link frame\n  inertia = [0.01, 0.0, 0.0, 0.01, 0.0, 0.01] # ixx ixy ixz iyy iyz izz, kg·m² at the com")]
+    MissingInertials {
+        file: String,
+        count: usize,
+        links: String,
+        first: String,
+    },
     /// A joint names a link that does not exist.
     #[error("{file}: <joint name=\"{joint}\">: {role} link `{link}` does not exist{hint}")]
     MissingLink {
@@ -87,49 +122,84 @@ pub enum UrdfError {
     NoJoints { file: String },
 }
 
-fn vec3(v: &urdf_rs::Vec3) -> Vector3<f64> {
-    Vector3::new(v.0[0], v.0[1], v.0[2])
+/// How a URDF is turned into a model.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LoadOptions {
+    /// Six virtual joints for a floating root ([`parse_urdf_floating`]).
+    pub floating_root: bool,
+    /// Refuse physically inconsistent inertias and mimic joints (default: load them with a
+    /// warning — an inertia as given, a mimic joint as an independent one — as Pinocchio does).
+    pub strict: bool,
+    /// Inertials that replace or supply a link's (by link name).
+    pub links: HashMap<String, Inertial>,
 }
 
-fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, UrdfError> {
-    let inr = &link.inertial;
+/// A model and what was noticed while building it (inconsistent inertias, …).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Loaded {
+    /// The model.
+    pub model: Model,
+    /// One line per notice, naming the link.
+    pub warnings: Vec<String>,
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// The link's inertia; a negative or non-finite mass is an error; a tensor that is not
+/// positive definite or breaks the triangle inequality is a warning (an error when `strict`).
+fn link_inertia(
+    file: &str,
+    name: &str,
+    inr: Option<&Inertial>,
+    strict: bool,
+    warnings: &mut Vec<String>,
+) -> Result<Inertia, UrdfError> {
+    let Some(inr) = inr else {
+        return Ok(Inertia::zero());
+    };
     let i = &inr.inertia;
-    let tensor = Matrix3::new(
-        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-    );
-    if inr.mass.value < 0.0 || !inr.mass.value.is_finite() {
+    let tensor = Matrix3::new(i[0], i[1], i[2], i[1], i[3], i[4], i[2], i[4], i[5]);
+    if inr.mass < 0.0 || !inr.mass.is_finite() {
         return Err(UrdfError::BadMass {
             file: file.into(),
-            link: link.name.clone(),
-            mass: inr.mass.value,
-        });
-    }
-    if !tensor.iter().all(|v| v.is_finite()) {
-        return Err(UrdfError::BadInertia {
-            file: file.into(),
-            link: link.name.clone(),
-            reason: "a non-finite entry".into(),
+            link: name.into(),
+            mass: inr.mass,
         });
     }
     let eig = SymmetricEigen::new(tensor).eigenvalues;
     let scale = eig.amax().max(1e-300);
     let mut p: Vec<f64> = eig.iter().copied().collect();
     p.sort_by(f64::total_cmp);
-    if inr.mass.value > 0.0 && (p[0] <= -1e-12 * scale || p[0] + p[1] < p[2] * (1.0 - 1e-9)) {
-        return Err(UrdfError::BadInertia {
-            file: file.into(),
-            link: link.name.clone(),
-            reason: format!("principal moments {:.4e}, {:.4e}, {:.4e}", p[0], p[1], p[2]),
-        });
+    if inr.mass > 0.0 && (p[0] <= -1e-12 * scale || p[0] + p[1] < p[2] * (1.0 - 1e-9)) {
+        let reason = if p[0] <= -1e-12 * scale {
+            "a negative principal moment"
+        } else {
+            "principal moments that break the triangle inequality"
+        };
+        let text = format!(
+            "<link name=\"{name}\"> <inertia>: {reason} ({:.4e}, {:.4e}, {:.4e} kg·m²): not a physical rigid body",
+            p[0], p[1], p[2]
+        );
+        if strict {
+            return Err(UrdfError::BadInertia {
+                file: file.into(),
+                link: name.into(),
+                reason: format!(
+                    "{reason}: principal moments {:.4e}, {:.4e}, {:.4e}",
+                    p[0], p[1], p[2]
+                ),
+            });
+        }
+        warnings.push(format!(
+            "{file}: {text}; loaded as given (strict refuses it)"
+        ));
     }
-    let rot = rpy(
-        inr.origin.rpy.0[0],
-        inr.origin.rpy.0[1],
-        inr.origin.rpy.0[2],
-    );
+    let rot = rpy(inr.rpy[0], inr.rpy[1], inr.rpy[2]);
     Ok(Inertia {
-        mass: inr.mass.value,
-        com: vec3(&inr.origin.xyz),
+        mass: inr.mass,
+        com: v3(inr.xyz),
         inertia_com: rot * tensor * rot.transpose(),
     })
 }
@@ -146,8 +216,7 @@ pub fn load_urdf(path: &Path) -> Result<Model, UrdfError> {
 
 /// Parses URDF text into a [`Model`]; `file` names the source in errors.
 pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
-    let (model, _) = build(text, file, false)?;
-    check_moving(model, file)
+    parse_urdf_with(text, file, &LoadOptions::default()).map(|l| l.model)
 }
 
 /// Parses a URDF whose root link floats: six virtual joints `root_x, root_y, root_z` (prismatic
@@ -155,8 +224,27 @@ pub fn parse_urdf(text: &str, file: &str) -> Result<Model, UrdfError> {
 /// pitch = ±π/2) come first. A `type="floating"` joint inside a URDF expands the same way, its
 /// joints named `<joint>_x` … `<joint>_roll`.
 pub fn parse_urdf_floating(text: &str, file: &str) -> Result<Model, UrdfError> {
-    let (model, _) = build(text, file, true)?;
-    check_moving(model, file)
+    let o = LoadOptions {
+        floating_root: true,
+        ..Default::default()
+    };
+    parse_urdf_with(text, file, &o).map(|l| l.model)
+}
+
+/// Parses URDF text with options, returning the model and the warnings.
+pub fn parse_urdf_with(text: &str, file: &str, o: &LoadOptions) -> Result<Loaded, UrdfError> {
+    let mut warnings = Vec::new();
+    let (model, _) = build(text, file, o, &mut warnings)?;
+    let model = check_moving(model, file)?;
+    Ok(Loaded { model, warnings })
+}
+
+/// A URDF whose joints are all fixed — or none moving — as a model with no moving body
+/// (`inspect` shows such a file as what it is: one rigid body).
+pub fn parse_urdf_fixed(text: &str, file: &str) -> Result<Loaded, UrdfError> {
+    let mut warnings = Vec::new();
+    let (model, _) = build(text, file, &LoadOptions::default(), &mut warnings)?;
+    Ok(Loaded { model, warnings })
 }
 
 /// A URDF whose joints are all fixed, lumped into one rigid body (the quadrotor's frame).
@@ -177,7 +265,7 @@ pub fn load_rigid_body(path: &Path) -> Result<RigidBodyUrdf, UrdfError> {
         file: file.clone(),
         message: e.to_string(),
     })?;
-    let (model, links) = build(&text, &file, false)?;
+    let (model, links) = build(&text, &file, &LoadOptions::default(), &mut Vec::new())?;
     if let Some(b) = model.bodies.first() {
         return Err(UrdfError::UnsupportedJoint {
             file,
@@ -205,19 +293,46 @@ type LinkPlacement = (String, Option<usize>, Matrix3<f64>, Vector3<f64>);
 fn build(
     text: &str,
     file: &str,
-    floating_root: bool,
+    o: &LoadOptions,
+    warnings: &mut Vec<String>,
 ) -> Result<(Model, Vec<LinkPlacement>), UrdfError> {
-    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Xml {
-        file: file.into(),
-        message: e.to_string(),
-    })?;
-    let links: HashMap<&str, &urdf_rs::Link> =
+    let floating_root = o.floating_root;
+    let robot = urdf_xml::read(text, file)?;
+    let links: HashMap<&str, &urdf_xml::Link> =
         robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    for name in o.links.keys() {
+        if !links.contains_key(name.as_str()) {
+            let names = robot.links.iter().map(|l| l.name.as_str());
+            let hint = kle3_core::explore::closest(name, names)
+                .map(|c| format!(" (did you mean `{c}`?)"))
+                .unwrap_or_default();
+            return Err(UrdfError::MissingLink {
+                file: file.into(),
+                joint: "(robot config [links])".into(),
+                role: "an inertial for",
+                link: name.clone(),
+                hint,
+            });
+        }
+    }
     let names: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
     let mut parent_joint: HashMap<&str, &str> = HashMap::new();
-    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    let mut children: HashMap<&str, Vec<&urdf_xml::Joint>> = HashMap::new();
     for j in &robot.joints {
-        for (role, link) in [("parent", &j.parent.link), ("child", &j.child.link)] {
+        if let Some(leader) = &j.mimic {
+            if o.strict {
+                return Err(UrdfError::Mimic {
+                    file: file.into(),
+                    joint: j.name.clone(),
+                    leader: leader.clone(),
+                });
+            }
+            warnings.push(format!(
+                "{file}: <joint name=\"{}\"> <mimic joint=\"{leader}\">: simulated as an independent joint (as Pinocchio does by default); strict refuses it",
+                j.name
+            ));
+        }
+        for (role, link) in [("parent", &j.parent), ("child", &j.child)] {
             if !links.contains_key(link.as_str()) {
                 let hint = kle3_core::explore::closest(link, names.iter().copied())
                     .map(|c| format!(" (did you mean `{c}`?)"))
@@ -231,15 +346,15 @@ fn build(
                 });
             }
         }
-        if let Some(first) = parent_joint.insert(j.child.link.as_str(), j.name.as_str()) {
+        if let Some(first) = parent_joint.insert(j.child.as_str(), j.name.as_str()) {
             return Err(UrdfError::TwoParents {
                 file: file.into(),
-                link: j.child.link.clone(),
+                link: j.child.clone(),
                 first: first.into(),
                 second: j.name.clone(),
             });
         }
-        children.entry(j.parent.link.as_str()).or_default().push(j);
+        children.entry(j.parent.as_str()).or_default().push(j);
     }
     let roots: Vec<&str> = names
         .iter()
@@ -276,7 +391,7 @@ fn build(
         rot: Matrix3<f64>,
         pos: Vector3<f64>,
         /// The moving joint leading to this link, if any.
-        joint: Option<(&'a urdf_rs::Joint, JointKind)>,
+        joint: Option<(&'a urdf_xml::Joint, JointKind)>,
         /// A floating joint (named) leading to this link: six virtual 1-dof joints.
         floating: Option<String>,
     }
@@ -337,8 +452,13 @@ fn build(
             fr.pos = Vector3::zeros();
         }
         if let Some((j, kind)) = fr.joint {
-            let unlimited = j.joint_type == JointType::Continuous;
-            let lim = &j.limit;
+            let unlimited = j.kind == "continuous";
+            let lim = j.limit.unwrap_or(urdf_xml::Limit {
+                lower: 0.0,
+                upper: 0.0,
+                effort: f64::INFINITY,
+                velocity: f64::INFINITY,
+            });
             let pos_or_inf = |v: f64| {
                 if v > 0.0 && v.is_finite() {
                     v
@@ -346,12 +466,12 @@ fn build(
                     f64::INFINITY
                 }
             };
-            let no_range =
-                unlimited || lim.lower.is_nan() || lim.upper.is_nan() || lim.lower >= lim.upper;
-            let dynamics = j.dynamics.clone().unwrap_or_default();
+            // lower = upper (URDF's default 0, 0) is no range; lower > upper is refused by the
+            // reader.
+            let no_range = unlimited || lim.lower >= lim.upper;
             model.bodies.push(Body {
                 joint_name: j.name.clone(),
-                link_name: j.child.link.clone(),
+                link_name: j.child.clone(),
                 parent: fr.owner,
                 kind,
                 x_tree: Xform::from_placement(&fr.rot, &fr.pos),
@@ -366,8 +486,8 @@ fn build(
                     effort: pos_or_inf(lim.effort),
                     velocity: pos_or_inf(lim.velocity),
                 },
-                damping: dynamics.damping,
-                friction: dynamics.friction,
+                damping: j.damping,
+                friction: j.friction,
                 armature: 0.0,
                 stiffness: 0.0,
             });
@@ -376,25 +496,27 @@ fn build(
             fr.pos = Vector3::zeros();
         }
         placements.push((fr.link.to_string(), fr.owner, fr.rot, fr.pos));
-        let inertia = link_inertia(file, link)?.transformed(&fr.rot, &fr.pos);
+        let inertial = o.links.get(fr.link).or(link.inertial.as_ref());
+        let inertia = link_inertia(file, fr.link, inertial, o.strict, warnings)?
+            .transformed(&fr.rot, &fr.pos);
         match fr.owner {
             Some(b) => model.bodies[b].inertia = model.bodies[b].inertia.add(&inertia),
             None => model.base_inertia = model.base_inertia.add(&inertia),
         }
         let mut pending = Vec::new();
         for j in children.get(fr.link).map(Vec::as_slice).unwrap_or(&[]) {
-            let r_j = rpy(j.origin.rpy.0[0], j.origin.rpy.0[1], j.origin.rpy.0[2]);
+            let r_j = rpy(j.rpy[0], j.rpy[1], j.rpy[2]);
             let rot = fr.rot * r_j;
-            let pos = fr.pos + fr.rot * vec3(&j.origin.xyz);
-            let axis = vec3(&j.axis.xyz);
+            let pos = fr.pos + fr.rot * v3(j.xyz);
+            let axis = v3(j.axis);
             let mut floating = None;
-            let kind = match j.joint_type {
-                JointType::Fixed => None,
-                JointType::Floating => {
+            let kind = match j.kind.as_str() {
+                "fixed" => None,
+                "floating" => {
                     floating = Some(j.name.clone());
                     None
                 }
-                JointType::Revolute | JointType::Continuous | JointType::Prismatic => {
+                "revolute" | "continuous" | "prismatic" => {
                     if axis.norm() < 1e-12 {
                         return Err(UrdfError::ZeroAxis {
                             file: file.into(),
@@ -404,22 +526,22 @@ fn build(
                             z: axis.z,
                         });
                     }
-                    Some(if j.joint_type == JointType::Prismatic {
+                    Some(if j.kind == "prismatic" {
                         JointKind::Prismatic(axis.normalize())
                     } else {
                         JointKind::Revolute(axis.normalize())
                     })
                 }
-                ref other => {
+                other => {
                     return Err(UrdfError::UnsupportedJoint {
                         file: file.into(),
                         joint: j.name.clone(),
-                        kind: format!("{other:?}").to_lowercase(),
+                        kind: other.to_string(),
                     })
                 }
             };
             pending.push(Frame {
-                link: j.child.link.as_str(),
+                link: j.child.as_str(),
                 owner: fr.owner,
                 rot,
                 pos,
@@ -437,7 +559,7 @@ fn build(
             while let Some(l) = st.pop() {
                 if s.insert(l) {
                     for j in children.get(l).map(Vec::as_slice).unwrap_or(&[]) {
-                        st.push(j.child.link.as_str());
+                        st.push(j.child.as_str());
                     }
                 }
             }
@@ -469,14 +591,47 @@ fn check_moving(model: Model, file: &str) -> Result<Model, UrdfError> {
             subtree[p] += subtree[i];
         }
     }
-    for (b, m) in model.bodies.iter().zip(&subtree) {
-        if *m <= 0.0 {
-            return Err(UrdfError::BadMass {
-                file: file.into(),
-                link: b.link_name.clone(),
-                mass: b.inertia.mass,
-            });
-        }
+    let massless: Vec<&str> = model
+        .bodies
+        .iter()
+        .zip(&subtree)
+        .filter(|(_, m)| **m <= 0.0)
+        .map(|(b, _)| b.link_name.as_str())
+        .collect();
+    if let Some(first) = massless.first() {
+        return Err(UrdfError::MissingInertials {
+            file: file.into(),
+            count: massless.len(),
+            links: massless.join(", "),
+            first: first.to_string(),
+        });
+    }
+    // Inconsistent inertias are accepted; a mass matrix that is not positive definite is not
+    // (the dynamics are undefined): checked at q = 0, naming the links with non-physical moments.
+    // M = Σ Jᵀ I J is positive semidefinite when every body's inertia is; only a model with an
+    // indefinite body inertia needs the O(n³) factorisation (a 5000-link chain must not).
+    let suspects: Vec<&str> = model
+        .bodies
+        .iter()
+        .filter(|b| {
+            let e = SymmetricEigen::new(b.inertia.inertia_com).eigenvalues;
+            e.min() < -1e-12 * e.amax().max(1e-300)
+        })
+        .map(|b| b.link_name.as_str())
+        .collect();
+    if suspects.is_empty() {
+        return Ok(model);
+    }
+    let mut data = crate::data::Data::new(&model);
+    crate::crba::crba(&model, &mut data, &vec![0.0; model.nq()]);
+    if data.m.clone().cholesky().is_none() {
+        return Err(UrdfError::BadInertia {
+            file: file.into(),
+            link: suspects.join(", "),
+            reason:
+                "the mass matrix at q = 0 is not positive definite (the dynamics are undefined)"
+                    .into(),
+        });
     }
     Ok(model)
 }

@@ -73,7 +73,7 @@ pub struct RunSpec {
     /// and no window starts while the robot is outside one (μ brings it back). Unlike
     /// `state_limits` (checked and reported), these act. Default: none.
     pub explore_within: std::collections::BTreeMap<String, [f64; 2]>,
-    /// The most memory a run may take [GiB], estimated from the file before anything is
+    /// The most memory a run may take \[GiB\], estimated from the file before anything is
     /// allocated (horizon, memory window, samples, budget, duration × trials). Default: half
     /// this machine's memory.
     pub memory_limit_gib: Option<f64>,

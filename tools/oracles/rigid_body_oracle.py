@@ -29,6 +29,12 @@ URDFS = {
     "panda": "robots/tests/fixtures/urdf/panda.urdf",
     "double_pendulum": "robots/tests/fixtures/urdf/double_pendulum.urdf",
 }
+# Real robots from example-robot-data (BSD-3-Clause, robots/tests/fixtures/urdf/real/LICENSE.example-robot-data),
+# fixed base as Pinocchio's buildModelFromUrdf gives them; fewer states (their matrices are large).
+REAL = ["a1", "allegro_right_hand", "baxter", "finger_edu", "icub_reduced", "kinova", "romeo_small",
+        "solo12", "talos_left_arm", "tiago_no_hand", "ur5_robot", "z1"]
+for _r in REAL:
+    URDFS["real_" + _r] = f"robots/tests/fixtures/urdf/real/{_r}.urdf"
 SEED = 20261215
 
 
@@ -72,7 +78,7 @@ def main():
         model = pin.buildModelFromUrdf(os.path.join(ROOT, rel))
         data = model.createData()
         states = []
-        for _ in range(25):
+        for _ in range(5 if name.startswith("real_") else 25):
             angles = rng.uniform(-1.5, 1.5, model.nv)
             v = rng.uniform(-2.0, 2.0, model.nv)
             tau = rng.uniform(-5.0, 5.0, model.nv)

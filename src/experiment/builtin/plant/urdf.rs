@@ -29,8 +29,18 @@ impl PlantSpec for UrdfSpec {
         _: Option<&dyn Plant>,
     ) -> Result<BuiltPlant, ConfigError> {
         let config = self.config.as_ref().map(|c| ctx.file.resolve(c));
-        let plant = RigidBodyPlant::from_files(&ctx.file.resolve(&self.file), config.as_deref())
+        let urdf = ctx.file.resolve(&self.file);
+        let (plant, warnings) = RigidBodyPlant::from_files_with_warnings(&urdf, config.as_deref())
             .map_err(|e| ctx.error(e))?;
+        // Once per file and process (trials build the world again).
+        static SHOWN: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+        let mut shown = SHOWN.lock().unwrap_or_else(|e| e.into_inner());
+        if !shown.contains(&urdf) {
+            for w in &warnings {
+                eprintln!("warning: {w}");
+            }
+            shown.push(urdf);
+        }
         let n = plant.dims().nx;
         Ok((
             Box::new(plant),
