@@ -331,8 +331,16 @@ fn main() -> ExitCode {
         }
         Command::Validate { config, set } => {
             match kle3::experiment::Experiment::load_with(&config, &set) {
-                Ok(_) => {
-                    out!("{}: valid", config.display());
+                Ok(exp) => {
+                    let rho = match exp.closed_loop_radius {
+                        (r, true) => format!("diverges; spectral radius at x(0) {r:.6}"),
+                        (r, false) => format!("spectral radius {r:.6}"),
+                    };
+                    out!(
+                        "{}: valid (the policy's sampled closed loop on the world at dt = {} s, 5 s after x(0): {rho})",
+                        config.display(),
+                        exp.explore.dt
+                    );
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

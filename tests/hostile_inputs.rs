@@ -300,3 +300,24 @@ fn an_unwritable_output_folder_is_refused_before_simulating() {
     );
     let _ = std::fs::remove_file(&blocker);
 }
+
+#[test]
+fn a_policy_that_diverges_at_the_control_period_is_reported_with_its_spectral_radius() {
+    let (text, path) = edited(POINT, &[]);
+    let ok = Experiment::from_file(ExperimentFile::parse(&text, &path).unwrap()).unwrap();
+    // The shipped LQR at dt = 0.02 s: 0.979 where the loop is 5 s after x(0).
+    let (rho, diverged) = ok.closed_loop_radius;
+    assert!(!diverged && rho < 0.99, "{rho}");
+    // A gain of ~1e5 1/s² sampled at 0.02 s: the discrete loop diverges (ρ = 26.7 at x(0)).
+    let (text, _) = edited(
+        POINT,
+        &[
+            ("q = [10.0, 10.0, 10.0, 10.0]", "q = [1e6, 1e6, 1.0, 1.0]"),
+            ("r = [1.0, 1.0]", "r = [1e-4, 1e-4]"),
+            ("accel_limit = 4.0", "accel_limit = 1e9"),
+        ],
+    );
+    let bad = Experiment::from_file(ExperimentFile::parse(&text, &path).unwrap()).unwrap();
+    let (rho, diverged) = bad.closed_loop_radius;
+    assert!(diverged && rho > 10.0, "{rho} {diverged}");
+}

@@ -1,5 +1,6 @@
 //! ABA and its Jacobians (∂q̈/∂q, ∂q̈/∂q̇) for the half-cheetah (9 dof, with its ground contacts:
-//! dual-number RNEA derivatives) and the panda arm (9 dof: analytical RNEA derivatives).
+//! dual-number RNEA derivatives), the panda arm (9 dof: analytical RNEA derivatives) and the
+//! twelve real robots vendored from example-robot-data (`tests/fixtures/urdf/real/`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use kle3_core::{Matrix, Plant, Vector};
@@ -21,7 +22,10 @@ fn bench(c: &mut Criterion) {
             .unwrap(),
         ),
         ("panda", RigidBodyPlant::from_files(&panda, None).unwrap()),
-    ] {
+    ]
+    .into_iter()
+    .chain(real_robots(&root))
+    {
         let model = plant.model().clone();
         let n = model.nq();
         let q: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64).sin()).collect();
@@ -41,6 +45,29 @@ fn bench(c: &mut Criterion) {
             b.iter(|| plant.jacobians(&x, &u, &mut fx, &mut fu))
         });
     }
+}
+
+fn real_robots(root: &std::path::Path) -> Vec<(&'static str, RigidBodyPlant)> {
+    let dir = root.parent().unwrap().join("tests/fixtures/urdf/real");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    files.sort();
+    files
+        .into_iter()
+        .map(|p| {
+            let name: &'static str = Box::leak(
+                p.file_stem()
+                    .unwrap()
+                    .to_string_lossy()
+                    .into_owned()
+                    .into_boxed_str(),
+            );
+            (name, RigidBodyPlant::from_files(&p, None).unwrap())
+        })
+        .collect()
 }
 
 criterion_group!(benches, bench);

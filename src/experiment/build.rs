@@ -131,7 +131,8 @@ pub struct Experiment {
     pub(super) plugins: Vec<kle3_core::plugin::LoadedPlugin>,
     /// `[run]`.
     pub run: RunSpec,
-    pub(super) explore: Kle3Settings,
+    /// The controller's settings (`[explore]`).
+    pub explore: Kle3Settings,
     pub(super) coverage: CoverageSpec,
     pub(super) learner: Option<LearnerEntry>,
     pub(super) measurement: Option<Arc<dyn Measurement>>,
@@ -145,6 +146,10 @@ pub struct Experiment {
     pub(super) explore_within: Vec<(usize, f64, f64)>,
     /// `[evaluation]`.
     pub(super) evaluation: Option<Evaluation>,
+    /// The spectral radius of the sampled closed loop x⁺ = Φ_dt(x, μ(x)) on the world where it
+    /// is 5 s after x(0) (> 1: the policy diverges at the control period), and whether the loop
+    /// diverged on the way (then the radius is at x(0)).
+    pub closed_loop_radius: (f64, bool),
 }
 
 /// Everything one run of one trial uses, freshly built.
@@ -227,6 +232,7 @@ impl Experiment {
             initial_uniform: Vec::new(),
             explore_within: Vec::new(),
             evaluation: None,
+            closed_loop_radius: (f64::NAN, false),
         };
         // Build once to validate everything and resolve names against the plants.
         let world = me.world()?;
@@ -330,7 +336,23 @@ impl Experiment {
             }
         }
         me.check_memory(dims.nx, dims.nu, me.run.trials)?;
-        me.build_trial(0)?;
+        let tr = me.build_trial(0)?;
+        me.closed_loop_radius = sampled_closed_loop_radius(
+            tr.world.as_ref(),
+            tr.policy.as_ref(),
+            &tr.x0,
+            me.explore.dt,
+        );
+        let (rho, diverged) = me.closed_loop_radius;
+        if diverged || rho > 1.0 + 1e-6 {
+            eprintln!(
+                "warning: {}: the equilibrium policy at the control period dt = {} s: the sampled closed loop x⁺ = Φ(x, μ(x)) on the world {} (spectral radius {rho:.6} {}) — a continuous-time design at too coarse a dt, or gains too high for it; a smaller dt or gentler gains",
+                me.file.path.display(),
+                me.explore.dt,
+                if diverged { "diverges from x(0) within 5 s" } else { "grows 5 s after x(0)" },
+                if diverged { "at x(0)" } else { "there" },
+            );
+        }
         Ok(me)
     }
 
@@ -608,4 +630,58 @@ fn broadcast(
             format!("[coverage] {field}: {k} numbers given, expected {n} ({per})"),
         )),
     }
+}
+
+/// The sampled closed loop Φ(x) = world.step(x, μ(x), dt) run from `x0` for 5 s (or until it
+/// stops moving), then ρ(∂Φ/∂x) where it ended, by central differences (step
+/// 1e-6·max(1, |xᵢ|)): the spectral radius at the policy's equilibrium when the loop settles
+/// there. When the state becomes non-finite on the way (the loop diverged), ρ at x(0) and
+/// `true`.
+pub fn sampled_closed_loop_radius(
+    world: &dyn Plant,
+    policy: &dyn EquilibriumPolicy,
+    x0: &Vector,
+    dt: f64,
+) -> (f64, bool) {
+    let (nx, nu) = (world.dims().nx, world.dims().nu);
+    let phi = |x: &Vector| {
+        let mut u = Vector::zeros(nu);
+        policy.control(x, &mut u);
+        let mut next = Vector::zeros(nx);
+        world.step(x, &u, dt, &mut next);
+        next
+    };
+    let radius_at = |x: &Vector| {
+        let mut j = kle3_core::Matrix::zeros(nx, nx);
+        for c in 0..nx {
+            let h = 1e-6 * x[c].abs().max(1.0);
+            let (mut a, mut b) = (x.clone(), x.clone());
+            a[c] += h;
+            b[c] -= h;
+            let d = (phi(&a) - phi(&b)) / (2.0 * h);
+            j.set_column(c, &d);
+        }
+        if j.iter().any(|v| !v.is_finite()) {
+            return f64::NAN;
+        }
+        j.complex_eigenvalues()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max)
+    };
+    let mut x = x0.clone();
+    let steps = ((5.0 / dt).round() as usize).min(50_000);
+    for _ in 0..steps {
+        let next = phi(&x);
+        // Non-finite, or a million times farther out than it started: diverged.
+        if next.iter().any(|v| !v.is_finite()) || next.norm() > 1e6 * (1.0 + x0.norm()) {
+            return (radius_at(x0), true);
+        }
+        let moved = (&next - &x).norm();
+        x = next;
+        if moved <= 1e-12 * (1.0 + x.norm()) {
+            break;
+        }
+    }
+    (radius_at(&x), false)
 }
