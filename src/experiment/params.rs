@@ -88,3 +88,19 @@ pub fn check_noise(ctx: &BuildContext<'_>, noise: f64) -> Result<(), ConfigError
         )))
     }
 }
+
+/// The world a model-only plant type is built from (`[model] type = "<kind>"`), or the error
+/// that the type is valid only for `[model]`.
+pub fn model_only<'w>(
+    ctx: &BuildContext<'_>,
+    world: Option<&'w dyn kle3_core::Plant>,
+    kind: &str,
+    why: &str,
+) -> Result<&'w dyn kle3_core::Plant, ConfigError> {
+    world.ok_or_else(|| {
+        ctx.error(format!(
+            "type \"{kind}\" is only valid for [model] ({why}), not [{}]",
+            ctx.section
+        ))
+    })
+}

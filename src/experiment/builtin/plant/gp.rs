@@ -29,12 +29,8 @@ impl PlantSpec for GpModelSpec {
         ctx: &BuildContext<'_>,
         world: Option<&dyn Plant>,
     ) -> Result<BuiltPlant, ConfigError> {
-        let s = ctx.section;
-        let w = world.ok_or_else(|| {
-            ctx.error(format!(
-                "type \"gp\" is only valid for [model] (it needs the world's names), not [{s}]"
-            ))
-        })?;
+        let w =
+            crate::experiment::params::model_only(ctx, world, "gp", "it needs the world's names")?;
         let dims = w.dims().clone();
         let path = ctx.file.resolve(&self.file);
         let err = |m: String| ctx.error(format!("file: {}: {m}", path.display()));

@@ -84,12 +84,12 @@ impl PlantSpec for LeastSquaresSpec {
         ctx: &BuildContext<'_>,
         world: Option<&dyn Plant>,
     ) -> Result<BuiltPlant, ConfigError> {
-        let s = ctx.section;
-        let w = world.ok_or_else(|| {
-            ctx.error(format!(
-                "type \"least_squares\" is only valid for [model] (it needs the world's names), not [{s}]"
-            ))
-        })?;
+        let w = crate::experiment::params::model_only(
+            ctx,
+            world,
+            "least_squares",
+            "it needs the world's names",
+        )?;
         let dims = w.dims().clone();
         let (nx, nu) = (dims.nx, dims.nu);
         let inputs = self.inputs.clone().unwrap_or_else(|| {

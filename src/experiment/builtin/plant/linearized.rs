@@ -25,15 +25,12 @@ impl PlantSpec for LinearizedSpec {
         ctx: &BuildContext<'_>,
         world: Option<&dyn Plant>,
     ) -> Result<BuiltPlant, ConfigError> {
-        let s = ctx.section;
-        let w = world.ok_or_else(|| {
-            ctx.file.error(
-                s,
-                format!(
-                    "[{s}] type \"linearized\" is only valid for [model] (it linearises the world)"
-                ),
-            )
-        })?;
+        let w = crate::experiment::params::model_only(
+            ctx,
+            world,
+            "linearized",
+            "it linearises the world",
+        )?;
         let (nx, nu) = (w.dims().nx, w.dims().nu);
         let x0 = vector_or_zeros(ctx, "x0", self.x0.as_deref(), nx)?;
         let u0 = vector_or_zeros(ctx, "u0", self.u0.as_deref(), nu)?;
