@@ -161,6 +161,20 @@ enum Command {
     },
 }
 
+/// Prints a command's text (stdout) or its error (stderr) and gives the exit code.
+fn finish(result: Result<String, String>) -> ExitCode {
+    match result {
+        Ok(text) => {
+            out!("{text}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
@@ -197,16 +211,7 @@ fn main() -> ExitCode {
                     out.display()
                 ))
             });
-            match result {
-                Ok(text) => {
-                    out!("{text}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::FAILURE
-                }
-            }
+            finish(result)
         }
         Command::Bench {
             config,
@@ -264,16 +269,7 @@ fn main() -> ExitCode {
                     out.display()
                 ))
             });
-            match result {
-                Ok(text) => {
-                    out!("{text}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::FAILURE
-                }
-            }
+            finish(result)
         }
         Command::Schema => {
             let schema = kle3::experiment::schema::experiment_schema();
@@ -368,16 +364,7 @@ fn main() -> ExitCode {
             out!("{}", x::registry::list_text(&loaded).trim_end_matches('\n'));
             ExitCode::SUCCESS
         }
-        Command::Explore { steps, out } => match kle3::explore_demo::compare(steps, &out) {
-            Ok(text) => {
-                out!("{text}");
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        Command::Explore { steps, out } => finish(kle3::explore_demo::compare(steps, &out)),
         Command::Inspect {
             urdf,
             config,
@@ -385,25 +372,14 @@ fn main() -> ExitCode {
             v,
             tau,
             json,
-        } => {
-            match kle3::inspect::inspect(
-                &urdf,
-                config.as_deref(),
-                q.as_deref(),
-                v.as_deref(),
-                tau.as_deref(),
-                json,
-            ) {
-                Ok(text) => {
-                    out!("{text}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::FAILURE
-                }
-            }
-        }
+        } => finish(kle3::inspect::inspect(
+            &urdf,
+            config.as_deref(),
+            q.as_deref(),
+            v.as_deref(),
+            tau.as_deref(),
+            json,
+        )),
         Command::Demo {
             duration,
             theta1,

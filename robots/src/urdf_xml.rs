@@ -352,18 +352,8 @@ pub fn read(text: &str, file: &str) -> Result<Robot, UrdfError> {
                         let lim = Limit {
                             lower: cx.number(l, &e, "lower", Some(0.0))?,
                             upper: cx.number(l, &e, "upper", Some(0.0))?,
-                            effort: cx.number(l, &e, "effort", Some(f64::INFINITY)).or_else(
-                                |err| match l.attribute("effort") {
-                                    None => Ok(f64::INFINITY),
-                                    Some(_) => Err(err),
-                                },
-                            )?,
-                            velocity: cx.number(l, &e, "velocity", Some(f64::INFINITY)).or_else(
-                                |err| match l.attribute("velocity") {
-                                    None => Ok(f64::INFINITY),
-                                    Some(_) => Err(err),
-                                },
-                            )?,
+                            effort: cx.number(l, &e, "effort", Some(f64::INFINITY))?,
+                            velocity: cx.number(l, &e, "velocity", Some(f64::INFINITY))?,
                         };
                         if lim.lower > lim.upper {
                             return Err(cx.err(

@@ -63,7 +63,26 @@ pub fn compare(
     for s in series {
         let mut runs: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         for f in &s.files {
-            let (t, v) = read_columns(f, "t", column)?;
+            let (h, rows) = super::csv::read_csv(f)?;
+            let find = |c: &str| {
+                h.iter().position(|x| x == c).ok_or_else(|| {
+                    format!(
+                        "{}: no column `{c}` (columns: {})",
+                        f.display(),
+                        h.join(", ")
+                    )
+                })
+            };
+            let (it, iv) = (find("t")?, find(column)?);
+            // The column may hold NaN (e.g. min_delta before the first stored point); t may not.
+            if let Some(k) = rows.iter().position(|r| !r[it].is_finite()) {
+                return Err(format!(
+                    "{}:{}: `t` is not a finite number",
+                    f.display(),
+                    k + 2
+                ));
+            }
+            let (t, v): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (r[it], r[iv])).unzip();
             let v0 = if relative {
                 v.first().copied().unwrap_or(0.0)
             } else {
@@ -128,46 +147,11 @@ pub fn compare(
     .map_err(|e| format!("{}: {e}", svg.display()))?;
     let value =
         json!({ "title": title, "column": column, "relative": relative, "series": summary });
-    super::train::write_atomic(
+    super::outputs::write_atomic(
         &out.with_extension("json"),
         serde_json::to_string_pretty(&value)
             .map_err(|e| e.to_string())?
             .as_bytes(),
     )?;
     Ok(value)
-}
-
-/// Columns `a` and `b` of a CSV (other columns may hold text).
-fn read_columns(f: &Path, a: &str, b: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let text = std::fs::read_to_string(f).map_err(|e| format!("{}: {e}", f.display()))?;
-    let mut lines = text.lines();
-    let h: Vec<&str> = lines
-        .next()
-        .unwrap_or("")
-        .split(',')
-        .map(str::trim)
-        .collect();
-    let find = |c: &str| {
-        h.iter().position(|x| *x == c).ok_or_else(|| {
-            format!(
-                "{}: no column `{c}` (columns: {})",
-                f.display(),
-                h.join(", ")
-            )
-        })
-    };
-    let (ia, ib) = (find(a)?, find(b)?);
-    let (mut va, mut vb) = (Vec::new(), Vec::new());
-    for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let fields: Vec<&str> = line.split(',').collect();
-        let get = |k: usize, c: &str| -> Result<f64, String> {
-            fields
-                .get(k)
-                .and_then(|s| s.trim().parse().ok())
-                .ok_or_else(|| format!("{}:{}: column `{c}`: not a number", f.display(), i + 2))
-        };
-        va.push(get(ia, a)?);
-        vb.push(get(ib, b)?);
-    }
-    Ok((va, vb))
 }

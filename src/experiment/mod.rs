@@ -15,6 +15,7 @@ pub mod build;
 pub mod builtin;
 pub mod certificate;
 pub mod compare;
+pub mod csv;
 pub mod curves;
 pub mod evaluate;
 pub mod evaluation;

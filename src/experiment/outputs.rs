@@ -391,3 +391,16 @@ pub fn reserve_out(out: &Path, exclusive: bool) -> Result<PathBuf, RunError> {
     std::fs::remove_file(&probe).map_err(|e| io_err(&dir, e))?;
     Ok(dir)
 }
+
+/// Writes `bytes` to a temporary file beside `path` and renames it: a reader never sees half a
+/// file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp{}",
+        path.extension()
+            .map_or(String::new(), |e| e.to_string_lossy().into_owned()),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}

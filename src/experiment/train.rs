@@ -11,6 +11,7 @@ use kle3_core::{Plant, TaskCost, Vector};
 use serde_json::json;
 
 use super::file::{ConfigError, ExperimentFile};
+use super::outputs::write_atomic;
 use super::params::state_index;
 use super::registry::{self, BuildContext, PlantSpec, TaskSpec};
 
@@ -333,17 +334,4 @@ impl TrainJob {
         )?;
         Ok(summary)
     }
-}
-
-/// Writes `bytes` to a temporary file beside `path` and renames it: a reader never sees half a
-/// file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp{}",
-        path.extension()
-            .map_or(String::new(), |e| e.to_string_lossy().into_owned()),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
 }

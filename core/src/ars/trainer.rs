@@ -441,12 +441,7 @@ pub fn train(
         let (mean, std) = (norm.mean().to_vec(), norm.std(s.std_floor));
         let eval = rollout(
             &*plants[0],
-            &TrainProblem {
-                x0: p.x0.clone(),
-                observed: p.observed.clone(),
-                terminate: p.terminate.clone(),
-                ..*p
-            },
+            p,
             &ArsSettings {
                 initial_noise: 0.0,
                 ..s.clone()

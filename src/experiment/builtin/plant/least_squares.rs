@@ -9,6 +9,7 @@ use kle3_core::least_squares::{fit_affine, AffineFit, AffinePlant};
 use kle3_core::{Matrix, Plant, Vector};
 use serde::Deserialize;
 
+use crate::experiment::csv::read_csv;
 use crate::experiment::registry::{BuildContext, BuiltPlant, PlantSpec};
 use crate::experiment::ConfigError;
 
@@ -40,41 +41,6 @@ type Key = (PathBuf, Vec<String>, String);
 fn cache() -> &'static Mutex<HashMap<Key, Arc<Fitted>>> {
     static C: OnceLock<Mutex<HashMap<Key, Arc<Fitted>>>> = OnceLock::new();
     C.get_or_init(Default::default)
-}
-
-/// A CSV of numbers: header names and rows (NaN for a cell that is not a number).
-pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| format!("{}: empty file, expected a header line", path.display()))?
-        .split(',')
-        .map(|s| s.trim().to_string())
-        .collect();
-    let mut rows = Vec::new();
-    for (i, line) in lines.enumerate() {
-        if line.trim().is_empty() {
-            continue;
-        }
-        // A cell that is not a number (a text column such as `kept`) reads as NaN; the fit
-        // names the row and column if it uses one.
-        let row: Vec<f64> = line
-            .split(',')
-            .map(|c| c.trim().parse::<f64>().unwrap_or(f64::NAN))
-            .collect();
-        if row.len() != header.len() {
-            return Err(format!(
-                "{}:{}: {} fields, the header has {}",
-                path.display(),
-                i + 2,
-                row.len(),
-                header.len()
-            ));
-        }
-        rows.push(row);
-    }
-    Ok((header, rows))
 }
 
 #[typetag::deserialize(name = "least_squares")]
