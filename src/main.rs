@@ -137,6 +137,10 @@ enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Write the first timed cycle's data and results (linear-model experiments) as JSON
+        /// to this file, for `tools/bench/cycle_peers.py`.
+        #[arg(long)]
+        export: Option<PathBuf>,
     },
     /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
     /// ABA accelerations and Jacobians at a state (zeros by default).
@@ -217,6 +221,7 @@ fn main() -> ExitCode {
             config,
             cycles,
             json,
+            export,
         } => {
             let r = kle3::experiment::Experiment::load(&config)
                 .map_err(|e| e.to_string())
@@ -224,10 +229,20 @@ fn main() -> ExitCode {
             match r {
                 Ok(t) => {
                     let name = config.display().to_string();
+                    if let Some(path) = &export {
+                        let written = t.linear_cycle.clone().and_then(|v| {
+                            std::fs::write(path, v.to_string())
+                                .map_err(|e| format!("{}: {e}", path.display()))
+                        });
+                        if let Err(e) = written {
+                            eprintln!("error: --export: {e}");
+                            return ExitCode::FAILURE;
+                        }
+                    }
                     if json {
                         out!("{}", t.json(&name));
                     } else {
-                        out!("{}", t.line(&name));
+                        out!("{}\n{}", t.line(&name), t.stage_table());
                     }
                     ExitCode::SUCCESS
                 }

@@ -177,13 +177,53 @@ fn kl_from_equals_a_full_evaluation_of_the_changed_points() {
             for x in &mut w[from..] {
                 *x += rng.vector(c.d, 0.05);
             }
-            let partial = cov.kl_from(&w, from);
+            let partial = cov.kl_from(&w, from, from);
             let direct = direct_kl(&cov, &sig, &memory, &w);
             assert!(
                 (partial - direct).abs() <= 1e-10 * direct.abs().max(1.0),
                 "case {i}, from {from}: kl_from {partial} vs direct {direct}"
             );
         }
+    }
+}
+
+#[test]
+fn kl_from_keeping_unchanged_rows_equals_recomputing_them_bit_for_bit() {
+    for (i, c) in CASES.iter().enumerate() {
+        if c.points < 4 {
+            continue;
+        }
+        let (mut cov, _, _, v) = setup(c, 41 + i as u64);
+        let mut rng = Lcg(7 + i as u64);
+        let from = c.points / 4;
+        cov.kl(&v);
+        // Successive partial evaluations from the same `from`, each changing a shorter tail.
+        let mut w = v.clone();
+        for x in &mut w[from..] {
+            *x += rng.vector(c.d, 0.05);
+        }
+        cov.kl_from(&w, from, from);
+        for keep_to in [from + 1, (from + c.points) / 2, c.points - 1, c.points] {
+            for x in &mut w[keep_to..] {
+                *x += rng.vector(c.d, 0.05);
+            }
+            let kept = cov.kl_from(&w, from, keep_to);
+            let fresh = cov.kl_from(&w, from, from);
+            assert_eq!(
+                kept.to_bits(),
+                fresh.to_bits(),
+                "case {i}, rows kept to {keep_to}"
+            );
+        }
+        // After a full evaluation nothing is kept, whatever the caller says.
+        cov.kl(&v);
+        let after = cov.kl_from(&w, from, c.points);
+        cov.kl(&v);
+        assert_eq!(
+            after.to_bits(),
+            cov.kl_from(&w, from, from).to_bits(),
+            "case {i}"
+        );
     }
 }
 
@@ -222,7 +262,7 @@ fn kl_from_leaves_the_cache_that_the_gradient_reads_untouched() {
         let mut before = vec![Vector::zeros(c.d); c.points];
         cov.gradient(&v, &mut before);
         let w: Vec<Vector> = v.iter().map(|x| x.add_scalar(0.1)).collect();
-        cov.kl_from(&w, 1.min(c.points));
+        cov.kl_from(&w, 1.min(c.points), 1.min(c.points));
         let mut after = vec![Vector::zeros(c.d); c.points];
         cov.gradient(&v, &mut after);
         assert_eq!(before, after, "case {i}");

@@ -179,3 +179,38 @@ fn clarabel_finds_the_kkt_point_with_a_full_r_and_with_the_lyapunov_cap() {
     }
     assert!(capped > 20, "the cap was active in only {capped} problems");
 }
+
+#[test]
+fn the_capped_clamp_is_the_kkt_point_on_2000_random_diagonal_problems() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let (mut capped, mut worst) = (0, 0.0f64);
+    let mut scratch = Vec::new();
+    for trial in 0..2000 {
+        let m = rng.random_range(1..=4);
+        let r = random_spd(&mut rng, m, true);
+        let g = Vector::from_fn(m, |_, _| rng.random_range(-10.0..10.0));
+        let (lo, hi) = random_box(&mut rng, m);
+        let c = Vector::from_fn(m, |_, _| rng.random_range(-3.0..3.0));
+        let beta_max = rng.random_range(0.0..2.0);
+        let prob = MuStarProblem {
+            r: &r,
+            g: &g,
+            lower: &lo,
+            upper: &hi,
+            cap: Some((&c, beta_max)),
+        };
+        let mut delta = Vector::zeros(m);
+        kle3_core::explore::clamp_with_cap(&r.diagonal(), &prob, &mut scratch, &mut delta);
+        let oracle = kkt_oracle(&r, &g, &lo, &hi, Some((&c, beta_max)));
+        let err = (&delta - &oracle).amax();
+        worst = worst.max(err);
+        assert!(err < 1e-10, "trial {trial}: {delta} vs KKT point {oracle}");
+        assert!((0..m).all(|i| delta[i] >= lo[i] && delta[i] <= hi[i]));
+        assert!(c.dot(&delta) <= beta_max + 1e-12, "cap holds");
+        if (c.dot(&delta) - beta_max).abs() < 1e-9 {
+            capped += 1;
+        }
+    }
+    eprintln!("worst |capped clamp − KKT| = {worst:.2e}, cap active in {capped}");
+    assert!(capped > 200, "the cap was active in only {capped} problems");
+}

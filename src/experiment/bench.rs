@@ -2,6 +2,7 @@
 
 use std::time::Instant;
 
+use kle3_core::explore::StageTimes;
 use kle3_core::{Learner, Vector};
 
 use super::build::Experiment;
@@ -19,6 +20,23 @@ impl Experiment {
         me.explore.stop_importance = None;
         let mut tr = me.build_trial(0)?;
         let x = tr.x0.clone();
+        // The memory as in operation: the last `memory` seconds of the model under μ from x(0).
+        {
+            let (model, policy) = (tr.controller.model(), tr.controller.policy());
+            let dt = tr.controller.settings().dt;
+            let (mut xk, mut next) = (x.clone(), x.clone());
+            let mut u = Vector::zeros(policy.nu());
+            let mut visited = Vec::new();
+            for _ in 0..tr.controller.settings().memory_points() {
+                policy.control(&xk, &mut u);
+                visited.push((xk.clone(), u.clone()));
+                model.step(&xk, &u, dt, &mut next);
+                std::mem::swap(&mut xk, &mut next);
+            }
+            for (xk, u) in &visited {
+                tr.controller.remember(xk, u);
+            }
+        }
         let learner: &dyn Learner = match &tr.learner {
             Some(g) => g.as_ref(),
             None => &NoLearner,
@@ -26,7 +44,9 @@ impl Experiment {
         let measure = &tr.measure;
         let mut imp = |s: &[Vector], out: &mut [f64]| measure.evaluate(learner, s, out);
         let mut times = Vec::with_capacity(n);
+        let mut stages = Vec::with_capacity(n);
         let mut planned = 0;
+        let mut linear_cycle = Err(String::new());
         for i in 0..n + 20 {
             let t = 1e6 * (i + 1) as f64;
             let start = Instant::now();
@@ -44,11 +64,17 @@ impl Experiment {
             }
             if i >= 20 {
                 times.push(start.elapsed().as_secs_f64() * 1e6);
+                stages.push(*tr.controller.stage_times());
+            }
+            if i == 20 {
+                linear_cycle = super::bench_export::linear_cycle(&tr.controller, &x);
             }
         }
         times.sort_by(f64::total_cmp);
         Ok(BenchReport {
             times_us: times,
+            stages,
+            linear_cycle,
             control_period_us: tr.controller.settings().dt * 1e6,
             horizon_steps: tr.controller.horizon_steps(),
             cycles_that_planned: planned,
@@ -61,6 +87,11 @@ impl Experiment {
 pub struct BenchReport {
     /// Per-cycle planning times \[µs\], sorted ascending (at least one).
     pub times_us: Vec<f64>,
+    /// Each timed cycle's stage breakdown, in the order the cycles ran.
+    pub stages: Vec<StageTimes>,
+    /// The first timed cycle's data and results for the NumPy/JAX cycles of `tools/bench/`
+    /// ([`super::bench_export::linear_cycle`]), or why this experiment has none.
+    pub linear_cycle: Result<serde_json::Value, String>,
     /// The control period dt \[µs\]: the time budget of a cycle that plans.
     pub control_period_us: f64,
     /// Planning steps H of each cycle.
@@ -96,8 +127,86 @@ impl BenchReport {
             self.realtime_factor()
         )
     }
+    /// Per stage: (name, what it is, median \[µs\] over the timed cycles). The medians of the
+    /// parts need not add up to the median of the whole.
+    pub fn stage_medians(&self) -> Vec<(&'static str, &'static str, f64)> {
+        let med = |f: &dyn Fn(&StageTimes) -> u64| {
+            let mut v: Vec<u64> = self.stages.iter().map(f).collect();
+            v.sort_unstable();
+            v.get(v.len() / 2).map_or(0.0, |&x| x as f64 * 1e-3)
+        };
+        vec![
+            (
+                "importance",
+                "samples, importance measure, memory kernels",
+                med(&|s| s.importance_ns),
+            ),
+            (
+                "rollout",
+                "nominal rollout under μ (model, policy, cost)",
+                med(&|s| s.rollout_ns),
+            ),
+            (
+                "rollout_kl",
+                "its D_KL (kernels of every predicted point)",
+                med(&|s| s.rollout_kl_ns),
+            ),
+            ("adjoint_kl", "KL gradient ∂D/∂v", med(&|s| s.adjoint_kl_ns)),
+            ("adjoint", "backward pass ρ, hᵀρ", med(&|s| s.adjoint_ns)),
+            (
+                "mu_star",
+                "μ⋆ and MIG at every step, τ",
+                med(&|s| s.mu_star_ns),
+            ),
+            (
+                "line_search",
+                "λ trials: re-simulation",
+                med(&|s| s.line_search_ns),
+            ),
+            (
+                "line_search_kl",
+                "λ trials: D_KL of the changed points",
+                med(&|s| s.line_search_kl_ns),
+            ),
+        ]
+    }
+
+    /// Median line-search trials per cycle and median model steps they simulated.
+    pub fn trial_medians(&self) -> (usize, usize) {
+        let med = |f: &dyn Fn(&StageTimes) -> usize| {
+            let mut v: Vec<usize> = self.stages.iter().map(f).collect();
+            v.sort_unstable();
+            v.get(v.len() / 2).copied().unwrap_or(0)
+        };
+        (med(&|s| s.trials), med(&|s| s.trial_steps))
+    }
+
+    /// The stage breakdown as a table for a terminal.
+    pub fn stage_table(&self) -> String {
+        let mut out = String::from("  stage            median µs  share  what\n");
+        let stages = self.stage_medians();
+        let total: f64 = stages.iter().map(|s| s.2).sum();
+        for (name, what, us) in &stages {
+            out += &format!(
+                "  {name:<16} {us:>9.2}  {:>4.0} %  {what}\n",
+                100.0 * us / total.max(1e-12)
+            );
+        }
+        let (trials, steps) = self.trial_medians();
+        out += &format!(
+            "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps)\n"
+        );
+        out
+    }
+
     /// The same as JSON.
     pub fn json(&self, config: &str) -> serde_json::Value {
+        let stages: serde_json::Map<String, serde_json::Value> = self
+            .stage_medians()
+            .into_iter()
+            .map(|(name, _, us)| (format!("{name}_us"), us.into()))
+            .collect();
+        let (trials, trial_steps) = self.trial_medians();
         serde_json::json!({
             "config": config,
             "cycles": self.times_us.len(),
@@ -106,6 +215,9 @@ impl BenchReport {
             "p90_us": self.p90_us(),
             "control_period_us": self.control_period_us,
             "realtime_factor": self.realtime_factor(),
+            "stage_medians": stages,
+            "line_search_trials": trials,
+            "line_search_steps": trial_steps,
         })
     }
 }

@@ -11,6 +11,7 @@
 
 pub mod baselines;
 pub mod bench;
+pub mod bench_export;
 pub mod build;
 pub mod builtin;
 pub mod certificate;

@@ -31,6 +31,8 @@ pub(crate) struct Adjoint {
     ubar: Vector,
     lx: Vector,
     lu: Vector,
+    /// Wall time of the last run's KL gradient \[ns\].
+    pub kl_ns: u64,
 }
 
 impl Adjoint {
@@ -58,6 +60,7 @@ impl Adjoint {
             ubar: Vector::zeros(nu),
             lx: Vector::zeros(nx),
             lu: Vector::zeros(nu),
+            kl_ns: 0,
         }
     }
 
@@ -87,6 +90,7 @@ impl Adjoint {
         for g in &mut self.gv {
             g.fill(0.0);
         }
+        let t_kl = std::time::Instant::now();
         if kl_weight > 0.0 {
             // The KL kernels of `t` are the coverage cache (t is the last full evaluation).
             cov.gradient(&t.vs, &mut self.gv);
@@ -94,6 +98,7 @@ impl Adjoint {
                 *g *= kl_weight;
             }
         }
+        self.kl_ns = t_kl.elapsed().as_nanos() as u64;
         if p.barrier_weight > 0.0 {
             for k in 0..h {
                 p.domain

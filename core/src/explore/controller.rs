@@ -7,7 +7,7 @@ use crate::explore::adjoint::Adjoint;
 use crate::explore::coverage::{Coverage, ImportanceError};
 use crate::explore::domain::SearchDomain;
 use crate::explore::mu_star::{
-    clamp_solution, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
+    clamp_solution, clamp_with_cap, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
 };
 use crate::explore::rollout::{LinearStep, Problem, Traj, TrialWindow};
 use crate::explore::settings::{Kle3Settings, QpMethod, TauRule, WindowControl};
@@ -88,6 +88,13 @@ pub struct Kle3Controller {
     limit_refusals: usize,
     guard: Guard,
     diag: CycleDiagnostics,
+    /// Where the last planning cycle's time went.
+    stage_times: StageTimes,
+    /// Breakpoints of the capped clamp (2·nu).
+    qp_scratch: Vec<f64>,
+    /// A line-search trial keeps the previous trial's shared steps (off only in the test that
+    /// checks it changes nothing).
+    pub(crate) reuse_trials: bool,
 }
 
 /// The window guard's state (preallocated).
@@ -230,10 +237,49 @@ impl Kle3Controller {
                 cuts: 0,
             },
             diag: CycleDiagnostics::default(),
+            stage_times: StageTimes::default(),
+            qp_scratch: Vec::with_capacity(2 * nu),
+            reuse_trials: true,
             coverage,
             settings,
             p,
         })
+    }
+
+    /// Where the last planning cycle's time went, per stage (all zero if it did not plan).
+    pub fn stage_times(&self) -> &StageTimes {
+        &self.stage_times
+    }
+
+    /// For a linear planning model: one planning step as x⁺ = Φ_x x + Φ_u u + φ₀ (Φ_x nx×nx,
+    /// Φ_u nx×nu, φ₀ length nx; exactly the integrator's step) and the model's constant
+    /// control matrix h = f_u (nx×nu). `None` for a nonlinear model.
+    pub fn linear_planning_step(&self) -> Option<(Matrix, Matrix, Vector, Matrix)> {
+        let ls = self.p.linear_step.as_ref()?;
+        let (nx, nu) = (self.p.nx, self.p.nu);
+        let (_, fu) = self.p.constant_jacobians.as_ref()?;
+        Some((
+            Matrix::from_column_slice(nx, nx, ls.phi_x()),
+            Matrix::from_column_slice(nx, nu, ls.phi_u()),
+            ls.phi_0.clone(),
+            fu.clone(),
+        ))
+    }
+
+    /// The state limits a trial window's predicted path must stay in: (state index, lower,
+    /// upper) ([`Self::set_state_limits`]).
+    pub fn state_limits(&self) -> &[(usize, f64, f64)] {
+        &self.p.state_limits
+    }
+
+    /// The task cost J's running and terminal terms are taken from.
+    pub fn cost(&self) -> &dyn TaskCost {
+        self.p.cost.as_ref()
+    }
+
+    /// R of μ⋆ (nu×nu SPD).
+    pub fn r(&self) -> &Matrix {
+        &self.r
     }
 
     /// The settings.
@@ -332,6 +378,7 @@ impl Kle3Controller {
             delta,
             hold: self.settings.window_control == WindowControl::Hold,
             beta_cap: None,
+            reuse: false,
         };
         self.trial.simulate(
             &self.p,
@@ -620,6 +667,7 @@ mod tests {
                     delta: &delta,
                     hold: true,
                     beta_cap: cap,
+                    reuse: false,
                 };
                 let j = ctl.trial.simulate(
                     &ctl.p,
@@ -648,5 +696,52 @@ mod tests {
             tried.1 += 1;
         }
         assert!(tried.0 >= 2 && tried.1 == 4, "{tried:?}");
+    }
+
+    /// Runs `cycles` plans from states along a drifting path; returns every cycle's diagnostics.
+    fn plans(reuse: bool, state_limit: bool, cycles: usize) -> (Vec<CycleDiagnostics>, usize) {
+        let (mut ctl, x) = controller();
+        ctl.reuse_trials = reuse;
+        if state_limit {
+            ctl.set_state_limits(&[(0, -0.35, 0.35)]).unwrap();
+        }
+        let mut imp = |s: &[Vector], out: &mut [f64]| {
+            for (o, si) in out.iter_mut().zip(s) {
+                *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+            }
+        };
+        let mut steps = 0;
+        let diags = (0..cycles)
+            .map(|i| {
+                let xi = &x * (1.0 + 0.05 * i as f64);
+                let t = 10.0 * i as f64;
+                let d = ctl.plan(t, &xi, &mut imp).unwrap().clone();
+                steps += ctl.stage_times().trial_steps;
+                d
+            })
+            .collect();
+        (diags, steps)
+    }
+
+    #[test]
+    fn line_search_trials_reusing_the_previous_trials_steps_give_the_same_cycles_bit_for_bit() {
+        for state_limit in [false, true] {
+            let ((with, kept), (without, all)) =
+                (plans(true, state_limit, 30), plans(false, state_limit, 30));
+            // Debug strings: τ is NaN on cycles without a window, and NaN ≠ NaN.
+            assert_eq!(
+                format!("{with:?}"),
+                format!("{without:?}"),
+                "state limit {state_limit}"
+            );
+            let searched: usize = with.iter().map(|d| d.line_search_iterations).sum();
+            let committed = with.iter().filter(|d| d.lambda > 0.0).count();
+            eprintln!("{searched} trials, {committed} windows, steps {kept} of {all}");
+            assert!(
+                searched > 40 && committed > 3,
+                "{searched} trials, {committed} windows"
+            );
+            assert!(kept < all, "no steps were kept: {kept} of {all}");
+        }
     }
 }

@@ -54,6 +54,11 @@ pub struct Coverage {
     /// ln Σ_memory e^{e_jm}, per sample (−∞ without memory), and the unshifted sum itself.
     ln_mem: Vec<f64>,
     mem_sum: Vec<f64>,
+    /// The `from` of the partial evaluation whose kernel terms `t_part` holds (None after a
+    /// full evaluation), and Σ_{k<from} E_kj of the full one for that `from`.
+    part_from: Option<usize>,
+    prefix_sums: Vec<f64>,
+    prefix_sums_from: Option<usize>,
     /// Whitened predicted points of the last full evaluation (rows, H×d) and squared norms.
     v_w: Matrix,
     v_sq: Vec<f64>,
@@ -297,12 +302,16 @@ impl Coverage {
             mem_head: 0,
             ln_mem: vec![f64::NEG_INFINITY; n],
             mem_sum: vec![0.0; n],
+            part_from: None,
+            prefix_sums: vec![0.0; n],
+            prefix_sums_from: None,
             v_w: Matrix::zeros(max_points, d),
             v_sq: vec![0.0; max_points],
             v_w_part: Matrix::zeros(max_points, d),
             v_sq_part: vec![0.0; max_points],
             t_mem: vec![0.0; memory * n],
-            t_part: vec![0.0; max_points * n],
+            // Twice: a partial evaluation that keeps rows forms the fresh ones past the first half.
+            t_part: vec![0.0; 2 * max_points * n],
             e_col: vec![0.0; memory.max(max_points)],
             r: vec![0.0; n],
             big_e: vec![0.0; max_points * n],
@@ -345,9 +354,21 @@ impl Coverage {
     pub fn memory_len(&self) -> usize {
         self.mem_len
     }
+    /// L⁻¹ (d×d lower triangular) with Σ = L Lᵀ: the whitening s̃ = L⁻¹s of the kernels.
+    pub fn whitening(&self) -> &Matrix {
+        &self.l_inv
+    }
+    /// The remembered points whitened, L⁻¹v (length d each; ring order, not time order).
+    pub fn whitened_memory(&self) -> Vec<Vector> {
+        (0..self.mem_len)
+            .map(|m| Vector::from_fn(self.d, |i, _| self.m_w[(m, i)]))
+            .collect()
+    }
 
     /// Draws N new uniform samples in the domain box.
     pub fn resample(&mut self, domain: &SearchDomain) {
+        self.part_from = None;
+        self.prefix_sums_from = None;
         self.rng.fill_unit(&mut self.unit);
         let d = self.d;
         let (lo, hi) = (domain.lower().as_slice(), domain.upper().as_slice());
@@ -449,6 +470,46 @@ impl Coverage {
         }
     }
 
+    /// For a partial evaluation from `from` whose rows `..keep` (points `v[from..from + keep]`)
+    /// are unchanged: whitens `v[from + keep..]` and replaces rows `keep..` of each column of
+    /// `t_part` by their kernel terms e^{e_jk}.
+    fn kernels_rows(&mut self, v: &[Vector], from: usize, keep: usize) {
+        let kp = v.len();
+        let (rows, n) = (kp - from, self.samples.len());
+        let fresh = rows - keep;
+        if fresh == 0 {
+            return;
+        }
+        for k in from + keep..kp {
+            let mut vw = std::mem::take(&mut self.v_w_part);
+            self.v_sq_part[k] = whiten(
+                self.d,
+                &self.l_inv,
+                self.l_inv_diag.as_ref(),
+                &v[k],
+                |i, s| vw[(k, i)] = s,
+            );
+            self.v_w_part = vw;
+        }
+        // The fresh rows packed into e_col-sized blocks would need a copy: form them in the
+        // free tail of t_part (beyond rows·N), then exp and scatter into each column.
+        let (head, tail) = self.t_part.split_at_mut(rows * n);
+        let block = &mut tail[..fresh * n];
+        exponents(
+            &self.v_w_part,
+            from + keep,
+            fresh,
+            &self.v_sq_part,
+            &self.s_w,
+            &self.s_sq,
+            block,
+        );
+        exp_in_place(block);
+        for (col, b) in head.chunks_exact_mut(rows).zip(block.chunks_exact(fresh)) {
+            col[keep..].copy_from_slice(b);
+        }
+    }
+
     /// Whitens predicted points `v[from..]` and forms their e_jk (packed (len − from) × N) in
     /// `big_e` (a full evaluation, from = 0) or `t_part` (a partial one).
     fn kernels(&mut self, v: &[Vector], from: usize, partial: bool) {
@@ -484,6 +545,8 @@ impl Coverage {
     /// D_KL(p ‖ q) for predicted points `v` (search-domain units; at most the `max_points` given
     /// at construction); caches what [`Self::gradient`] and [`Self::kl_from`] reuse.
     pub fn kl(&mut self, v: &[Vector]) -> f64 {
+        self.part_from = None;
+        self.prefix_sums_from = None;
         self.kernels(v, 0, false);
         let (kp, n, d) = (v.len(), self.samples.len(), self.d);
         exp_columns_in_place(&mut self.big_e[..kp * n], kp, &mut self.acc);
@@ -513,20 +576,42 @@ impl Coverage {
     }
 
     /// D_KL for points `v` that equal those of the last [`Self::kl`] call before index `from`:
-    /// only the kernels of `v[from..]` are evaluated. Does not touch the cache.
-    pub fn kl_from(&mut self, v: &[Vector], from: usize) -> f64 {
+    /// only the kernels of `v[from..]` are evaluated. Does not touch the cache. When the last
+    /// call was `kl_from` with the same `from` (and no [`Self::kl`] since), `v[from..same_until]`
+    /// may be declared unchanged since it: their kernels are kept, not recomputed (the result
+    /// is the same bit for bit); `same_until = from` recomputes all.
+    pub fn kl_from(&mut self, v: &[Vector], from: usize, same_until: usize) -> f64 {
         assert!(
             v.len() == self.cached_points && from <= v.len(),
             "kl_from needs the point count of the cached kl"
         );
-        self.kernels(v, from, true);
         let (kp, n, d) = (v.len(), self.samples.len(), self.d);
         let rows = kp - from;
-        exp_columns_in_place(&mut self.t_part[..rows * n], rows, &mut self.scratch);
+        let keep = if self.part_from == Some(from) {
+            same_until.clamp(from, kp) - from
+        } else {
+            0
+        };
+        if keep == 0 {
+            self.kernels(v, from, true);
+            exp_columns_in_place(&mut self.t_part[..rows * n], rows, &mut self.scratch);
+        } else {
+            // Rows keep.. of each column recomputed in place (exponents, then exps), rows
+            // ..keep kept: the column layout and its sums are those of a full recomputation.
+            self.kernels_rows(v, from, keep);
+            column_sums(&self.t_part[..rows * n], rows, &mut self.scratch);
+        }
+        self.part_from = Some(from);
+        if self.prefix_sums_from != Some(from) {
+            for j in 0..n {
+                self.prefix_sums[j] = sum(&self.big_e[j * kp..j * kp + from]);
+            }
+            self.prefix_sums_from = Some(from);
+        }
         for j in 0..n {
             // The unchanged prefix from the cache, the rest fresh.
             let total = if self.r[j] == 0.0 {
-                self.mem_sum[j] + sum(&self.big_e[j * kp..j * kp + from]) + self.scratch[j]
+                self.mem_sum[j] + self.prefix_sums[j] + self.scratch[j]
             } else {
                 0.0
             };

@@ -145,3 +145,44 @@ pub struct CycleDiagnostics {
     /// would have exceeded βλ (see [`crate::explore::Kle3Settings::window_guard`]).
     pub window_cut: bool,
 }
+
+/// Where the last planning cycle's time went, per step of Algorithm 1 \[ns\] (wall clock, one
+/// `Instant` pair per stage: ~50 ns of overhead per cycle). All zero on cycles that did not plan;
+/// a stage the cycle did not reach stays zero.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimes {
+    /// Drawing the samples, the importance measure on them, p and the memory's kernels.
+    pub importance_ns: u64,
+    /// The nominal rollout under μ without its KL: model steps, policy, running cost, projection.
+    pub rollout_ns: u64,
+    /// The nominal rollout's D_KL (kernels of every predicted point).
+    pub rollout_kl_ns: u64,
+    /// The KL gradient ∂D/∂v_k of the adjoint.
+    pub adjoint_kl_ns: u64,
+    /// The backward pass ρ_k, h(x_k)ᵀρ_{k+1} (without the KL gradient).
+    pub adjoint_ns: u64,
+    /// μ⋆ and the mode insertion gradient at every step, τ, and the QP at τ when used.
+    pub mu_star_ns: u64,
+    /// The λ line search without the trials' KL: re-simulation of each trial.
+    pub line_search_ns: u64,
+    /// The trials' D_KL (kernels of the points a trial changes).
+    pub line_search_kl_ns: u64,
+    /// Line-search trials simulated.
+    pub trials: usize,
+    /// Model steps the trials simulated (the steps copied from a previous rollout not counted).
+    pub trial_steps: usize,
+}
+
+impl StageTimes {
+    /// The whole cycle \[ns\] (the sum of the stages).
+    pub fn total_ns(&self) -> u64 {
+        self.importance_ns
+            + self.rollout_ns
+            + self.rollout_kl_ns
+            + self.adjoint_kl_ns
+            + self.adjoint_ns
+            + self.mu_star_ns
+            + self.line_search_ns
+            + self.line_search_kl_ns
+    }
+}

@@ -11,7 +11,11 @@ mod settings;
 
 pub use controller::Kle3Controller;
 pub use coverage::{Coverage, ImportanceError};
-pub use cycle::{ControlError, ControllerError, CycleDiagnostics, Fallback, Mode, Window};
+pub use cycle::{
+    ControlError, ControllerError, CycleDiagnostics, Fallback, Mode, StageTimes, Window,
+};
 pub use domain::{closest, Component, DomainError, SearchDomain};
-pub use mu_star::{clamp_solution, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus};
+pub use mu_star::{
+    clamp_solution, clamp_with_cap, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
+};
 pub use settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};

@@ -20,6 +20,9 @@ pub enum QpStatus {
     NotRun,
     /// Diagonal R, box bounds only: exact clamp.
     Clamp,
+    /// Diagonal R, box bounds and the Lyapunov-rate cap: exact, by the cap's multiplier
+    /// ([`clamp_with_cap`]).
+    ClampCapped,
     /// clarabel solved the QP.
     Solved,
     /// clarabel solved it to reduced accuracy (accepted).
@@ -52,6 +55,76 @@ pub fn clamp_solution(
 ) {
     for i in 0..g.len() {
         delta[i] = (-g[i] / r_diag[i]).clamp(lower[i], upper[i]);
+    }
+}
+
+/// The exact QP solution for a diagonal R, box bounds and the cap c δ ≤ β_max (`p.cap`; without
+/// it this is [`clamp_solution`]). KKT with the cap's multiplier ν ≥ 0:
+///   δᵢ(ν) = clamp(−(gᵢ + ν cᵢ)/Rᵢᵢ, loᵢ, hiᵢ),  ν = 0 if c δ(0) ≤ β_max, else c δ(ν) = β_max.
+/// c δ(ν) is continuous, piecewise linear and non-increasing in ν, with a breakpoint where a
+/// component reaches a bound: the segment holding β_max is found by walking the sorted
+/// breakpoints and ν by one linear interpolation on it. A solution exists whenever 0 is in the
+/// box and β_max ≥ 0 (δ → the box corner that minimises c δ, ≤ 0, as ν → ∞); if not, δ is the
+/// corner, the closest to the cap the box allows. `scratch` holds up to 2·nu breakpoints.
+pub fn clamp_with_cap(
+    r_diag: &Vector,
+    p: &MuStarProblem<'_>,
+    scratch: &mut Vec<f64>,
+    delta: &mut Vector,
+) {
+    let at = |nu: f64, delta: &mut Vector| {
+        let c = p.cap.map(|(c, _)| c);
+        for i in 0..p.g.len() {
+            let ci = c.map_or(0.0, |c| c[i]);
+            delta[i] = (-(p.g[i] + nu * ci) / r_diag[i]).clamp(p.lower[i], p.upper[i]);
+        }
+    };
+    at(0.0, delta);
+    let Some((c, beta_max)) = p.cap else {
+        return;
+    };
+    let rate = |nu: f64| -> f64 {
+        (0..p.g.len())
+            .map(|i| c[i] * (-(p.g[i] + nu * c[i]) / r_diag[i]).clamp(p.lower[i], p.upper[i]))
+            .sum()
+    };
+    if c.dot(delta) <= beta_max {
+        return;
+    }
+    // Breakpoints ν > 0 where −(gᵢ + ν cᵢ)/Rᵢᵢ meets loᵢ or hiᵢ.
+    scratch.clear();
+    for i in 0..p.g.len() {
+        if c[i] != 0.0 {
+            for b in [p.lower[i], p.upper[i]] {
+                let nu = (-r_diag[i] * b - p.g[i]) / c[i];
+                if b.is_finite() && nu > 0.0 && nu.is_finite() {
+                    scratch.push(nu);
+                }
+            }
+        }
+    }
+    scratch.sort_by(f64::total_cmp);
+    let (mut nu0, mut f0) = (0.0, c.dot(delta));
+    for k in 0..=scratch.len() {
+        // The segment [ν₀, ν₁]; past the last breakpoint c δ(ν) is linear to its limit.
+        let nu1 = scratch
+            .get(k)
+            .copied()
+            .unwrap_or(if nu0 > 0.0 { 2.0 * nu0 } else { 1.0 });
+        let f1 = rate(nu1);
+        if f1 <= beta_max || k == scratch.len() {
+            let slope = (f1 - f0) / (nu1 - nu0);
+            let nu = if slope < 0.0 {
+                nu0 + (beta_max - f0) / slope
+            } else {
+                nu1
+            };
+            at(nu.max(nu0), delta);
+            // Rounding may leave c δ a few ulps above β_max: scale towards 0 (feasible).
+            enforce_cap(p, delta);
+            return;
+        }
+        (nu0, f0) = (nu1, f1);
     }
 }
 

@@ -149,6 +149,11 @@ pub(crate) struct TrialWindow<'a> {
     /// β_max: a window step whose rate exceeds it ends the rollout at once with J = +∞ (the
     /// line search rejects such a window whatever its J, so the rest need not be simulated).
     pub beta_cap: Option<f64>,
+    /// The trajectory's last simulation was a trial with the same start, δ, hold and β cap and
+    /// a window at least as long (the λ line search backtracks): its steps up to the end of
+    /// this window are this trial's too and are kept, not re-simulated, and so are the KL
+    /// kernels of their points (bit for bit the same results).
+    pub reuse: bool,
 }
 
 /// One simulated trajectory and what the adjoint needs of it. Preallocated.
@@ -174,6 +179,18 @@ pub(crate) struct Traj {
     pub kl: f64,
     /// The last trial was refused because its predicted path left a state limit.
     pub hit_limit: bool,
+    /// Wall time of the last evaluation's D_KL \[ns\] (0 without KL).
+    pub kl_ns: u64,
+    /// Model steps the last evaluation simulated (steps copied from `prefix` not counted).
+    pub steps: usize,
+    /// The rate [V(Φ(x, u)) − V(Φ(x, μ))]/dt of each window step of the last trial (index k).
+    rates: Vec<f64>,
+    /// The last trial's (start, steps), and the step at which it was refused (J = +∞), if it
+    /// was: what a following trial with a shorter window can reuse.
+    last_window: Option<(usize, usize)>,
+    refused_at: Option<usize>,
+    /// Whether that refusal was by a state limit (else by the β cap).
+    refused_by_limit: bool,
     k: [Vector; 4],
     side_stages: [Vector; 3],
     x_mu: Vector,
@@ -195,6 +212,12 @@ impl Traj {
             beta: f64::NEG_INFINITY,
             kl: 0.0,
             hit_limit: false,
+            kl_ns: 0,
+            steps: 0,
+            rates: vec![f64::NEG_INFINITY; h],
+            last_window: None,
+            refused_at: None,
+            refused_by_limit: false,
             k: [z(), z(), z(), z()],
             side_stages: [z(), z(), z()],
             x_mu: z(),
@@ -218,6 +241,8 @@ impl Traj {
         let dt = p.dt;
         self.beta = f64::NEG_INFINITY;
         self.hit_limit = false;
+        self.kl_ns = 0;
+        self.steps = 0;
         let outside = |x: &Vector| {
             p.state_limits
                 .iter()
@@ -226,12 +251,40 @@ impl Traj {
         if window.is_some() && outside(x0) {
             self.hit_limit = true;
             self.kl = f64::NAN;
+            self.last_window = None;
             return f64::INFINITY;
         }
         let lyap = p.policy.lyapunov();
         let beta_cap = window.and_then(|w| w.beta_cap);
-        let first = match (window, prefix) {
-            (Some(w), Some(nom)) => {
+        let last_window = self.last_window.take();
+        let refused_at = self.refused_at.take();
+        self.last_window = window.map(|w| (w.start, w.steps));
+        // Steps [0, first) and their KL kernels kept from the last trial (`reuse`).
+        let mut kept = None;
+        if let (Some(w), Some((start, steps))) = (window, last_window) {
+            if w.reuse && start == w.start && w.steps <= steps {
+                let end = w.start + w.steps;
+                if let Some(k) = refused_at.filter(|&k| k < end) {
+                    // Refused inside the shared steps: so is this trial, at the same step.
+                    self.refused_at = Some(k);
+                    // A limit is checked before the step's rate, the β cap after it.
+                    let to = if self.refused_by_limit { k } else { k + 1 };
+                    self.beta = self.rates[w.start..to.min(end)]
+                        .iter()
+                        .fold(f64::NEG_INFINITY, |b, &r| b.max(r));
+                    self.hit_limit = self.refused_by_limit;
+                    self.kl = f64::NAN;
+                    return f64::INFINITY;
+                }
+                self.beta = self.rates[w.start..end]
+                    .iter()
+                    .fold(f64::NEG_INFINITY, |b, &r| b.max(r));
+                kept = Some(end);
+            }
+        }
+        let first = match (kept, window, prefix) {
+            (Some(end), _, _) => end,
+            (None, Some(w), Some(nom)) => {
                 for k in 0..=w.start {
                     self.xs[k].copy_from(&nom.xs[k]);
                     self.cum[k] = nom.cum[k];
@@ -252,6 +305,7 @@ impl Traj {
             }
         };
         for k in first..p.h {
+            self.steps += 1;
             let (head, tail) = self.xs.split_at_mut(k + 1);
             let x = &head[k];
             let next = &mut tail[0];
@@ -276,6 +330,8 @@ impl Traj {
             p.advance(x, u, next, &mut self.kd[k], &mut self.stages[k]);
             if window.is_some() && outside(next) {
                 self.hit_limit = true;
+                self.refused_by_limit = true;
+                self.refused_at = Some(k);
                 self.kl = f64::NAN;
                 return f64::INFINITY;
             }
@@ -284,6 +340,7 @@ impl Traj {
             // sup V_x h (u − μ) (Theorem 1), to which it tends as dt → 0. Summed over the window
             // it bounds V(x(t)) − V_μ(x(t)) by β·λ exactly for the model's own integrator.
             if in_window {
+                self.rates[k] = f64::NEG_INFINITY;
                 if let Some(v) = lyap {
                     match &p.linear_step {
                         // Linear: Φ(x, μ) = Φ(x, u) − Φ_u (u − μ).
@@ -302,8 +359,11 @@ impl Traj {
                         ),
                     }
                     let rate = v.difference(next, &self.x_mu) / dt;
+                    self.rates[k] = rate;
                     self.beta = self.beta.max(rate);
                     if beta_cap.is_some_and(|cap| rate > cap) {
+                        self.refused_by_limit = false;
+                        self.refused_at = Some(k);
                         self.kl = f64::NAN;
                         return f64::INFINITY;
                     }
@@ -320,12 +380,14 @@ impl Traj {
                 j += p.barrier_weight * dt * p.domain.barrier(v, 0.0, None);
             }
         }
+        let t_kl = std::time::Instant::now();
         self.kl = match (kl_weight > 0.0, window, prefix) {
             (false, _, _) => 0.0,
             // Points v_1..v_start are the nominal ones whose kernels the cache holds.
-            (true, Some(w), Some(_)) => cov.kl_from(&self.vs, w.start),
+            (true, Some(w), Some(_)) => cov.kl_from(&self.vs, w.start, kept.unwrap_or(w.start)),
             (true, _, _) => cov.kl(&self.vs),
         };
+        self.kl_ns = t_kl.elapsed().as_nanos() as u64;
         j + kl_weight * self.kl
     }
 }

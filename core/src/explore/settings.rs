@@ -36,7 +36,8 @@ pub enum WindowControl {
 )]
 #[serde(rename_all = "snake_case")]
 pub enum QpMethod {
-    /// The exact clamp when R is diagonal and there is no Lyapunov cap, clarabel otherwise.
+    /// Exact without a solver when R is diagonal (the clamp, with the Lyapunov cap by its
+    /// multiplier: [`super::clamp_with_cap`]), clarabel otherwise.
     #[default]
     Auto,
     /// Always clarabel.

@@ -13,7 +13,18 @@ impl Kle3Controller {
     ) {
         let w_kl = self.kl_weight();
         self.reset_diag(w_kl);
-        if let Err(ImportanceError::Invalid { index, value }) = self.begin_cycle(importance) {
+        self.stage_times = StageTimes::default();
+        let mut clock = std::time::Instant::now();
+        // The time since the last lap \[ns\], and a new lap.
+        let mut lap = move || {
+            let now = std::time::Instant::now();
+            let ns = (now - clock).as_nanos() as u64;
+            clock = now;
+            ns
+        };
+        let begun = self.begin_cycle(importance);
+        self.stage_times.importance_ns = lap();
+        if let Err(ImportanceError::Invalid { index, value }) = begun {
             self.diag.fallback = Some(Fallback::InvalidImportance { index, value });
             return;
         }
@@ -25,11 +36,19 @@ impl Kle3Controller {
             }
         }
         // Line 3: simulate x(t) under μ on the model, and the objective J (eq. 5).
-        let Some(j0) = self.rollout_under_mu(x, w_kl) else {
+        let j0 = self.rollout_under_mu(x, w_kl);
+        let st = &mut self.stage_times;
+        st.rollout_kl_ns = self.nom.kl_ns;
+        st.rollout_ns = lap().saturating_sub(self.nom.kl_ns);
+        let Some(j0) = j0 else {
             return;
         };
         // Line 4: the adjoint ρ(t) (eq. 7) and with it ∂J/∂λ.
-        if !self.adj.run(&self.p, &mut self.coverage, w_kl, &self.nom) {
+        let adjoint_ok = self.adj.run(&self.p, &mut self.coverage, w_kl, &self.nom);
+        let st = &mut self.stage_times;
+        st.adjoint_kl_ns = self.adj.kl_ns;
+        st.adjoint_ns = lap().saturating_sub(self.adj.kl_ns);
+        if !adjoint_ok {
             self.diag.fallback = Some(Fallback::NonFiniteAdjoint);
             return;
         }
@@ -43,6 +62,7 @@ impl Kle3Controller {
             self.mu_star_qp_at(k_tau);
         }
         let mig_tau = self.mig[k_tau];
+        self.stage_times.mu_star_ns = lap();
         self.diag.mig_tau = mig_tau;
         self.diag.delta_norm = self.delta.norm();
         if !mig_tau.is_finite() || mig_tau >= -self.settings.mig_threshold {
@@ -58,7 +78,10 @@ impl Kle3Controller {
         {
             return;
         }
-        if let Some((j, lambda, beta)) = self.line_search_lambda(x, w_kl, j0, k_tau, mig_tau) {
+        let accepted = self.line_search_lambda(x, w_kl, j0, k_tau, mig_tau);
+        let st = &mut self.stage_times;
+        st.line_search_ns = lap().saturating_sub(st.line_search_kl_ns);
+        if let Some((j, lambda, beta)) = accepted {
             self.commit_window(t, k_tau, j, lambda, beta);
         }
     }
@@ -155,7 +178,18 @@ impl Kle3Controller {
             upper: &self.hi,
             cap,
         };
-        self.diag.qp_status = solve_qp(&prob, &self.r_inv, &mut self.delta);
+        self.diag.qp_status = match (&self.r_diag, self.settings.qp) {
+            // Diagonal R: the exact solution, without an interior-point solver.
+            (Some(rd), QpMethod::Auto) => {
+                clamp_with_cap(rd, &prob, &mut self.qp_scratch, &mut self.delta);
+                if prob.cap.is_some() {
+                    QpStatus::ClampCapped
+                } else {
+                    QpStatus::Clamp
+                }
+            }
+            _ => solve_qp(&prob, &self.r_inv, &mut self.delta),
+        };
         self.mig[k_tau] = self.adj.g[k_tau].dot(&self.delta);
         self.delta_k[k_tau].copy_from(&self.delta);
     }
@@ -175,6 +209,7 @@ impl Kle3Controller {
         let hold = self.settings.window_control == WindowControl::Hold;
         let mut lambda = self.settings.lambda0.min(self.settings.lambda_max);
         let mut last_steps = 0;
+        let mut trials = 0;
         for it in 1..=self.settings.k_max {
             let steps = ((lambda / dt).round() as usize).clamp(1, h - k_tau);
             lambda *= self.settings.omega;
@@ -189,6 +224,7 @@ impl Kle3Controller {
                 delta: &self.delta,
                 hold,
                 beta_cap: self.settings.beta_max,
+                reuse: self.reuse_trials && trials > 0,
             };
             let j = self.trial.simulate(
                 &self.p,
@@ -198,6 +234,11 @@ impl Kle3Controller {
                 Some(window),
                 Some(&self.nom),
             );
+            trials += 1;
+            let st = &mut self.stage_times;
+            st.trials += 1;
+            st.trial_steps += self.trial.steps;
+            st.line_search_kl_ns += self.trial.kl_ns;
             if self.trial.hit_limit {
                 self.limit_refusals += 1;
             }
