@@ -11,17 +11,16 @@ use crate::spatial::c;
 pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
     update_transforms(model, data, q);
     let n = model.nq();
-    for i in 0..n {
-        data.ia[i] = data.inertia[i];
-    }
+    // Composite inertias in compact form (10 numbers; Xᵀ I X in ~75 operations).
+    data.ycrb.copy_from_slice(&data.rbi);
     for i in (0..n).rev() {
         if let Some(p) = model.bodies[i].parent {
-            let add = data.x_up[i].tr_inertia(&data.ia[i]);
-            data.ia[p] += add;
+            let add = data.x_up[i].tr_rbi(&data.ycrb[i]);
+            data.ycrb[p].add_assign(&add);
         }
     }
     for i in 0..n {
-        let mut f = data.ia[i] * data.s[i];
+        let mut f = data.ycrb[i].mul_motion(&data.s[i]);
         data.m[(i, i)] = data.s[i].dot(&f) + c::<T>(model.bodies[i].armature);
         let mut j = i;
         while let Some(p) = model.bodies[j].parent {

@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector, Matrix6, RealField, Vector6};
 
 use crate::model::Model;
-use crate::spatial::Xform;
+use crate::spatial::{Rbi, Xform};
 
 /// Workspace for RNEA, CRBA and ABA over scalar T.
 #[derive(Debug, Clone)]
@@ -31,10 +31,17 @@ pub struct Data<T: RealField + Copy> {
     pub u: Vec<T>,
     /// Spatial inertias of the bodies in scalar T (constant).
     pub inertia: Vec<Matrix6<T>>,
+    /// The same in compact form (constant).
+    pub rbi: Vec<Rbi<T>>,
+    /// Composite inertias (CRBA), compact.
+    pub ycrb: Vec<Rbi<T>>,
     /// X_tree and joint axes in scalar T (constant; converted once).
     pub x_tree: Vec<Xform<T>>,
     /// Joint axes in scalar T.
     pub axis: Vec<nalgebra::Vector3<T>>,
+    /// For a revolute joint about a coordinate axis ±e_k: (k, +1 or −1) — its transform then
+    /// mixes two rows of X_tree (12 products instead of Rodrigues and a 3×3 product).
+    pub coordinate_axis: Vec<Option<(usize, bool)>>,
     /// Joint-space output (τ from RNEA, q̈ from ABA), length n.
     pub out: DVector<T>,
     /// Mass matrix (CRBA), n×n.
@@ -60,6 +67,8 @@ impl<T: RealField + Copy> Data<T> {
             d: vec![T::zero(); n],
             u: vec![T::zero(); n],
             inertia: model.bodies.iter().map(|b| b.inertia.matrix()).collect(),
+            rbi: model.bodies.iter().map(|b| Rbi::of(&b.inertia)).collect(),
+            ycrb: model.bodies.iter().map(|b| Rbi::of(&b.inertia)).collect(),
             x_tree: model
                 .bodies
                 .iter()
@@ -74,6 +83,17 @@ impl<T: RealField + Copy> Data<T> {
                 .map(|b| match b.kind {
                     crate::model::JointKind::Revolute(a)
                     | crate::model::JointKind::Prismatic(a) => a.map(crate::spatial::c),
+                })
+                .collect(),
+            coordinate_axis: model
+                .bodies
+                .iter()
+                .map(|b| match b.kind {
+                    crate::model::JointKind::Revolute(a) => (0..3).find_map(|k| {
+                        let others = (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0);
+                        (others && a[k].abs() == 1.0).then_some((k, a[k] > 0.0))
+                    }),
+                    crate::model::JointKind::Prismatic(_) => None,
                 })
                 .collect(),
             out: DVector::zeros(n),

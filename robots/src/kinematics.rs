@@ -38,6 +38,27 @@ pub fn joint_transform<T: RealField + Copy>(
 /// Fills `data.x_up` and `data.s` for configuration q (length n).
 pub fn update_transforms<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
     for (i, b) in model.bodies.iter().enumerate() {
+        if let Some((k, positive)) = data.coordinate_axis[i] {
+            // About ±e_k: E_J = R(±e_k, q)ᵀ has rows i = k+1, j = k+2 (mod 3) mixed by
+            // (c, ±s) and row k untouched; r = X_tree's (a revolute X_J has none). The same
+            // numbers as Rodrigues' formula and the full product, bit for bit: c is formed as
+            // Rodrigues forms the diagonal, 1 − (1 − cos q), and the products it drops are by 0.
+            let (s, co) = (q[i].sin(), q[i].cos());
+            let cc = T::one() - (T::one() - co);
+            let s = if positive { s } else { -s };
+            let (ri, rj) = ((k + 1) % 3, (k + 2) % 3);
+            let t = &data.x_tree[i];
+            let mut e = t.e;
+            for col in 0..3 {
+                let (ti, tj) = (t.e[(ri, col)], t.e[(rj, col)]);
+                e[(ri, col)] = cc * ti + s * tj;
+                e[(rj, col)] = -s * ti + cc * tj;
+            }
+            data.x_up[i] = Xform { e, r: t.r };
+            let a = data.axis[i];
+            data.s[i] = Vector6::new(a.x, a.y, a.z, T::zero(), T::zero(), T::zero());
+            continue;
+        }
         let (xj, s) = joint_transform(&b.kind, &data.axis[i], q[i]);
         data.x_up[i] = xj.compose(&data.x_tree[i]);
         data.s[i] = s;
@@ -84,4 +105,58 @@ pub fn frame_jacobian(model: &Model, q: &[f64], body: usize) -> nalgebra::DMatri
         j = model.bodies[k].parent;
     }
     jac
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ModelBuilder;
+    use crate::spatial::{rpy, Inertia};
+
+    #[test]
+    fn coordinate_axis_transforms_equal_rodrigues_bit_for_bit() {
+        let mut b = ModelBuilder::new("axes");
+        let axes = [
+            Vector3::x(),
+            -Vector3::y(),
+            Vector3::z(),
+            -Vector3::x(),
+            Vector3::y(),
+            -Vector3::z(),
+            Vector3::new(0.3, -0.2, 0.9),
+        ];
+        let mut parent = None;
+        for (k, a) in axes.iter().enumerate() {
+            let t = k as f64;
+            let rot = rpy(0.3 * t - 1.0, 0.2 + 0.1 * t, -0.4 * t);
+            let p = Vector3::new(0.1 * t, -0.05, 0.2);
+            parent = Some(b.body(
+                &format!("j{k}"),
+                parent,
+                JointKind::Revolute(*a),
+                (rot, p),
+                Inertia::zero(),
+            ));
+        }
+        let model = b.build();
+        let mut fast = Data::<f64>::new(&model);
+        let mut slow = Data::<f64>::new(&model);
+        slow.coordinate_axis.iter_mut().for_each(|c| *c = None);
+        assert_eq!(
+            fast.coordinate_axis.iter().filter(|c| c.is_some()).count(),
+            6
+        );
+        for s in 0..50 {
+            let q: Vec<f64> = (0..axes.len())
+                .map(|i| (s as f64 * 0.37 + i as f64).sin() * 3.0)
+                .collect();
+            update_transforms(&model, &mut fast, &q);
+            update_transforms(&model, &mut slow, &q);
+            for i in 0..axes.len() {
+                assert_eq!(fast.x_up[i].e, slow.x_up[i].e, "state {s}, joint {i}");
+                assert_eq!(fast.x_up[i].r, slow.x_up[i].r, "state {s}, joint {i}");
+                assert_eq!(fast.s[i], slow.s[i]);
+            }
+        }
+    }
 }

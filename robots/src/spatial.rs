@@ -167,6 +167,85 @@ pub fn cross_force<T: RealField + Copy>(m: &Vector6<T>, f: &Vector6<T>) -> Vecto
     Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
 }
 
+/// A rigid-body spatial inertia in the compact form the composite-inertia recursion uses
+/// (Featherstone §2.13, Pinocchio's `Inertia`): mass m \[kg\], first moment h = m·c \[kg·m\] and
+/// rotational inertia about the frame's origin Ī = I_c + m\[c\]×\[c\]×ᵀ \[kg·m²\] (symmetric); the
+/// 6×6 matrix is [[Ī, \[h\]×], [\[h\]×ᵀ, m·1]]. 10 numbers instead of 36.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rbi<T: RealField + Copy> {
+    /// m.
+    pub m: T,
+    /// h = m·c.
+    pub h: Vector3<T>,
+    /// Ī (about the origin).
+    pub ibar: Matrix3<T>,
+}
+
+impl<T: RealField + Copy> Rbi<T> {
+    /// From a body's [`Inertia`].
+    pub fn of(i: &Inertia) -> Self {
+        let cx = skew(&i.com);
+        Self {
+            m: c(i.mass),
+            h: (i.com * i.mass).map(c),
+            ibar: (i.inertia_com + cx * cx.transpose() * i.mass).map(c),
+        }
+    }
+    /// I·[ω; v] = [Īω + h×v; m v − h×ω] (a force).
+    #[inline]
+    pub fn mul_motion(&self, m: &Vector6<T>) -> Vector6<T> {
+        let w = Vector3::new(m[0], m[1], m[2]);
+        let v = Vector3::new(m[3], m[4], m[5]);
+        let n = self.ibar * w + self.h.cross(&v);
+        let f = v * self.m - self.h.cross(&w);
+        Vector6::new(n.x, n.y, n.z, f.x, f.y, f.z)
+    }
+    /// The 6×6 matrix.
+    pub fn matrix(&self) -> Matrix6<T> {
+        let hx = skew(&self.h);
+        let mut out = Matrix6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.ibar);
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&hx);
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&hx.transpose());
+        out.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(Matrix3::identity() * self.m));
+        out
+    }
+    /// self += o.
+    #[inline]
+    pub fn add_assign(&mut self, o: &Self) {
+        self.m += o.m;
+        self.h += o.h;
+        self.ibar += o.ibar;
+    }
+}
+
+impl<T: RealField + Copy> Xform<T> {
+    /// Xᵀ I X for a rigid-body inertia (B → A coordinates), in compact form: with h' = Eᵀh,
+    ///   h_A = h' + m r,  Ī_A = EᵀĪE − (h' rᵀ + r h'ᵀ) − m r rᵀ + (2 r·h' + m r·r)·1,
+    /// i.e. EᵀĪE − \[r\]×\[h'\]× − \[h' + m r\]×\[r\]× written out (a×b× = b aᵀ − (a·b)1). About 75
+    /// multiply-adds instead of [`Self::tr_inertia`]'s 250.
+    #[inline]
+    pub fn tr_rbi(&self, i: &Rbi<T>) -> Rbi<T> {
+        let (e, r, m) = (&self.e, &self.r, i.m);
+        let hp = e.tr_mul(&i.h);
+        let rot = e.tr_mul(&(i.ibar * e));
+        let diag = (r.dot(&hp) * c::<T>(2.0)) + r.dot(r) * m;
+        let mut ibar = rot;
+        for a in 0..3 {
+            for b in 0..3 {
+                ibar[(a, b)] -= hp[a] * r[b] + r[a] * hp[b] + r[a] * r[b] * m;
+            }
+            ibar[(a, a)] += diag;
+        }
+        Rbi {
+            m,
+            h: hp + r * m,
+            ibar,
+        }
+    }
+}
+
 /// A rigid body's spatial inertia in its own frame: mass m \[kg\], centre of mass c \[m\] and
 /// rotational inertia about the centre of mass I_c [kg·m²].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -232,6 +311,36 @@ impl Inertia {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_compact_inertia_transform_equals_the_product_with_the_transform_matrix() {
+        for k in 0..20 {
+            let t = k as f64;
+            let axis = Vector3::new(t.cos(), (0.7 * t).sin(), 0.3 - 0.05 * t).normalize();
+            let x = Xform {
+                e: axis_angle(&axis, 1.1 * t - 2.0),
+                r: Vector3::new(-0.4 * t.sin(), 0.1 * t, 0.3 * (1.5 * t).cos()),
+            };
+            let a = Matrix3::from_fn(|i, j| ((i * 5 + j * 2) as f64 + t).cos());
+            let body = Inertia {
+                mass: 0.5 + 0.3 * t,
+                com: Vector3::new(0.1 * t.sin(), -0.2, 0.05 * t),
+                inertia_com: a * a.transpose() + Matrix3::identity() * 0.1,
+            };
+            let rbi = Rbi::<f64>::of(&body);
+            assert!((rbi.matrix() - body.matrix::<f64>()).amax() < 1e-14);
+            let xm = x.matrix();
+            let exact = xm.transpose() * body.matrix::<f64>() * xm;
+            let fast = x.tr_rbi(&rbi).matrix();
+            assert!(
+                (fast - exact).amax() < 1e-12 * exact.amax(),
+                "case {k}: {}",
+                (fast - exact).amax()
+            );
+            let m = Vector6::from_fn(|i, _| (i as f64 + t).sin());
+            assert!((rbi.mul_motion(&m) - body.matrix::<f64>() * m).amax() < 1e-13);
+        }
+    }
 
     #[test]
     fn tr_inertia_equals_the_product_with_the_transform_matrix() {
