@@ -141,6 +141,9 @@ enum Command {
         /// to this file, for `tools/bench/cycle_peers.py`.
         #[arg(long)]
         export: Option<PathBuf>,
+        /// Set a value as if written in the file (as `kle3 run --set`). Repeatable.
+        #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
+        set: Vec<String>,
     },
     /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
     /// ABA accelerations and Jacobians at a state (zeros by default).
@@ -222,8 +225,9 @@ fn main() -> ExitCode {
             cycles,
             json,
             export,
+            set,
         } => {
-            let r = kle3::experiment::Experiment::load(&config)
+            let r = kle3::experiment::Experiment::load_with(&config, &set)
                 .map_err(|e| e.to_string())
                 .and_then(|exp| exp.bench_cycles(cycles.max(1)).map_err(|e| e.to_string()));
             match r {

@@ -188,6 +188,36 @@ fn kl_from_equals_a_full_evaluation_of_the_changed_points() {
 }
 
 #[test]
+fn a_memory_weight_of_one_half_equals_every_predicted_point_counted_twice() {
+    for (i, c) in CASES.iter().enumerate() {
+        if c.memory == 0 {
+            continue;
+        }
+        let (mut cov, sig, memory, v) = setup(c, 51 + i as u64);
+        // Weight 1, every predicted point twice (a coverage sized for them).
+        let twice: Vec<Vector> = v.iter().flat_map(|x| [x.clone(), x.clone()]).collect();
+        let dom = domain(c.d, 1.0);
+        let mut cov2 =
+            Coverage::new(&dom, &sig, 30, c.memory, 2 * c.points, 51 + i as u64, 1e-3).unwrap();
+        let mut rng = Lcg(51 + i as u64);
+        let p_tilde: Vec<f64> = (0..30).map(|_| 1.0 + rng.next()).collect();
+        cov2.set_importance(&p_tilde).unwrap();
+        for m in &memory {
+            cov2.remember(m);
+        }
+        cov2.prepare();
+        let reference = cov2.kl(&twice);
+        cov.set_memory_weight(0.5);
+        cov.prepare();
+        let weighted = cov.kl(&v);
+        assert!(
+            (weighted - reference).abs() <= 1e-12 * reference.abs().max(1.0),
+            "case {i}: weighted memory {weighted} vs doubled points {reference}"
+        );
+    }
+}
+
+#[test]
 fn kl_from_keeping_unchanged_rows_equals_recomputing_them_bit_for_bit() {
     for (i, c) in CASES.iter().enumerate() {
         if c.points < 4 {

@@ -47,6 +47,7 @@ impl Experiment {
         let mut stages = Vec::with_capacity(n);
         let mut planned = 0;
         let mut linear_cycle = Err(String::new());
+        let mut plan_step_error = None;
         for i in 0..n + 20 {
             let t = 1e6 * (i + 1) as f64;
             let start = Instant::now();
@@ -68,6 +69,7 @@ impl Experiment {
             }
             if i == 20 {
                 linear_cycle = super::bench_export::linear_cycle(&tr.controller, &x);
+                plan_step_error = plan_step_error_of(&tr.controller);
             }
         }
         times.sort_by(f64::total_cmp);
@@ -75,11 +77,51 @@ impl Experiment {
             times_us: times,
             stages,
             linear_cycle,
+            plan_step_error,
             control_period_us: tr.controller.settings().dt * 1e6,
             horizon_steps: tr.controller.horizon_steps(),
             cycles_that_planned: planned,
         })
     }
+}
+
+/// The nominal rollout of the last plan against the same rollout at the control period (see
+/// [`BenchReport::plan_step_error`]).
+fn plan_step_error_of(c: &kle3_core::explore::Kle3Controller) -> Option<Vec<(String, f64, f64)>> {
+    let s = c.settings();
+    if s.planning_dt() == s.dt {
+        return None;
+    }
+    let m = (s.planning_dt() / s.dt).round() as usize;
+    let (model, policy) = (c.model(), c.policy());
+    let xs = c.nominal_states();
+    let nx = xs[0].len();
+    let (mut x, mut next) = (xs[0].clone(), xs[0].clone());
+    let mut u = Vector::zeros(policy.nu());
+    let (mut err, mut scale) = (vec![0.0f64; nx], vec![0.0f64; nx]);
+    for xp in &xs[1..] {
+        for _ in 0..m {
+            policy.control(&x, &mut u);
+            model.step(&x, &u, s.dt, &mut next);
+            std::mem::swap(&mut x, &mut next);
+        }
+        for i in 0..nx {
+            err[i] = err[i].max((xp[i] - x[i]).abs());
+            scale[i] = scale[i].max(x[i].abs());
+        }
+    }
+    let names = &model.dims().state_names;
+    Some(
+        (0..nx)
+            .map(|i| {
+                (
+                    names.get(i).cloned().unwrap_or_else(|| format!("x{i}")),
+                    err[i],
+                    scale[i],
+                )
+            })
+            .collect(),
+    )
 }
 
 /// What `kle3 bench` measured: per-cycle planning times and the controller's period.
@@ -89,6 +131,11 @@ pub struct BenchReport {
     pub times_us: Vec<f64>,
     /// Each timed cycle's stage breakdown, in the order the cycles ran.
     pub stages: Vec<StageTimes>,
+    /// With a planning step coarser than the control period (`plan_dt`): per state, the largest
+    /// |x_plan(t) − x_fine(t)| over the horizon between the nominal rollout under μ at the
+    /// planning step and the same rollout on the planning model at the control period (state
+    /// units), and the largest |x_fine(t)| (for scale). `None` when plan_dt = dt.
+    pub plan_step_error: Option<Vec<(String, f64, f64)>>,
     /// The first timed cycle's data and results for the NumPy/JAX cycles of `tools/bench/`
     /// ([`super::bench_export::linear_cycle`]), or why this experiment has none.
     pub linear_cycle: Result<serde_json::Value, String>,
@@ -196,6 +243,14 @@ impl BenchReport {
         out += &format!(
             "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps)\n"
         );
+        if let Some(e) = &self.plan_step_error {
+            out += "  planning step vs control period, nominal rollout under μ over the horizon: max |error| (max |x|)\n   ";
+            for (name, err, scale) in e {
+                out += &format!(" {name} {err:.2e} ({scale:.2e});");
+            }
+            out.pop();
+            out.push('\n');
+        }
         out
     }
 
@@ -218,6 +273,7 @@ impl BenchReport {
             "stage_medians": stages,
             "line_search_trials": trials,
             "line_search_steps": trial_steps,
+            "plan_step_error": self.plan_step_error.as_ref().map(|e| e.iter().map(|(n, err, sc)| serde_json::json!({"state": n, "max_abs_error": err, "max_abs": sc})).collect::<Vec<_>>()),
         })
     }
 }

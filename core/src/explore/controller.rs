@@ -11,6 +11,7 @@ use crate::explore::mu_star::{
 };
 use crate::explore::rollout::{LinearStep, Problem, Traj, TrialWindow};
 use crate::explore::settings::{Kle3Settings, QpMethod, TauRule, WindowControl};
+use crate::integrate::IntegratorWorkspace;
 use crate::linalg::{check_pd, check_shape, Matrix, Vector};
 use crate::plant::{check_len, Plant};
 use crate::policy::EquilibriumPolicy;
@@ -110,6 +111,8 @@ struct Guard {
     mu: Vector,
     k: [Vector; 4],
     stages: [Vector; 3],
+    /// Integrator scratch for a control period when it differs from the planning step.
+    ws: IntegratorWorkspace,
     /// Windows ended early so far.
     cuts: usize,
 }
@@ -167,9 +170,9 @@ impl Kle3Controller {
         });
         let linear_step = constant_jacobians
             .is_some()
-            .then(|| LinearStep::new(model.as_ref(), settings.integrator, settings.dt));
+            .then(|| LinearStep::new(model.as_ref(), settings.integrator, settings.planning_dt()));
         let d = domain.dim();
-        let coverage = Coverage::new(
+        let mut coverage = Coverage::new(
             &domain,
             sigma,
             settings.samples,
@@ -178,6 +181,10 @@ impl Kle3Controller {
             settings.seed,
             settings.p_floor,
         )?;
+        if settings.planning_dt() != settings.dt {
+            // Remembered every dt, predicted every plan_dt: q stays a time average.
+            coverage.set_memory_weight(settings.dt / settings.planning_dt());
+        }
         let p = Problem {
             model,
             policy,
@@ -185,7 +192,7 @@ impl Kle3Controller {
             domain,
             bounds,
             integrator: settings.integrator,
-            dt: settings.dt,
+            dt: settings.planning_dt(),
             h,
             nx,
             nu,
@@ -234,6 +241,7 @@ impl Kle3Controller {
                 mu: Vector::zeros(nu),
                 k: std::array::from_fn(|_| Vector::zeros(nx)),
                 stages: std::array::from_fn(|_| Vector::zeros(nx)),
+                ws: IntegratorWorkspace::new(nx),
                 cuts: 0,
             },
             diag: CycleDiagnostics::default(),
@@ -275,6 +283,11 @@ impl Kle3Controller {
     /// The task cost J's running and terminal terms are taken from.
     pub fn cost(&self) -> &dyn TaskCost {
         self.p.cost.as_ref()
+    }
+
+    /// The last plan's nominal rollout under μ: x_0..x_H at the planning step (H + 1 states).
+    pub fn nominal_states(&self) -> &[Vector] {
+        &self.nom.xs
     }
 
     /// R of μ⋆ (nu×nu SPD).
@@ -413,7 +426,8 @@ impl Kle3Controller {
         importance: &mut dyn FnMut(&[Vector], &mut [f64]),
     ) -> Result<&CycleDiagnostics, ControlError> {
         self.check_state(x)?;
-        let dt = self.p.dt;
+        // Window and stop times are compared at half a control period.
+        let dt = self.settings.dt;
         self.diag.t = t;
         self.diag.v = self.p.policy.lyapunov().map_or(f64::NAN, |v| v.value(x));
         if self.window_active {
@@ -460,7 +474,7 @@ impl Kle3Controller {
     }
 
     fn mode_at(&self, t: f64) -> Mode {
-        let dt = self.p.dt;
+        let dt = self.settings.dt;
         match self.window() {
             Some(w) if t >= w.tau - 0.5 * dt && t < w.tau + w.lambda - 0.5 * dt => Mode::Exploring,
             Some(w) if t < w.tau - 0.5 * dt => Mode::Scheduled,
@@ -568,9 +582,16 @@ impl Kle3Controller {
             g.excess = 0.0;
         }
         self.p.policy.control(x, &mut g.mu);
-        self.p.advance(x, u, &mut g.pred_u, &mut g.k, &mut g.stages);
-        self.p
-            .advance(x, &g.mu, &mut g.pred_mu, &mut g.k, &mut g.stages);
+        if self.settings.planning_dt() == self.settings.dt {
+            self.p.advance(x, u, &mut g.pred_u, &mut g.k, &mut g.stages);
+            self.p
+                .advance(x, &g.mu, &mut g.pred_mu, &mut g.k, &mut g.stages);
+        } else {
+            // The next control period, not a planning step.
+            let (model, dt, int) = (self.p.model.as_ref(), self.settings.dt, self.p.integrator);
+            int.step(model, x, u, dt, &mut g.ws, &mut g.pred_u);
+            int.step(model, x, &g.mu, dt, &mut g.ws, &mut g.pred_mu);
+        }
         let next = v.difference(&g.pred_u, &g.pred_mu);
         let bound = self.win.beta * self.win.lambda;
         if g.excess + next > bound * (1.0 + 1e-12) {

@@ -51,9 +51,12 @@ pub struct Coverage {
     m_sq: Vec<f64>,
     mem_len: usize,
     mem_head: usize,
-    /// ln Σ_memory e^{e_jm}, per sample (−∞ without memory), and the unshifted sum itself.
+    /// ln Σ_memory w_m e^{e_jm}, per sample (−∞ without memory), and the unshifted sum itself.
     ln_mem: Vec<f64>,
     mem_sum: Vec<f64>,
+    /// w_m: the weight of a remembered point relative to a predicted one (1 unless they are
+    /// spaced differently in time).
+    memory_weight: f64,
     /// The `from` of the partial evaluation whose kernel terms `t_part` holds (None after a
     /// full evaluation), and Σ_{k<from} E_kj of the full one for that `from`.
     part_from: Option<usize>,
@@ -302,6 +305,7 @@ impl Coverage {
             mem_head: 0,
             ln_mem: vec![f64::NEG_INFINITY; n],
             mem_sum: vec![0.0; n],
+            memory_weight: 1.0,
             part_from: None,
             prefix_sums: vec![0.0; n],
             prefix_sums_from: None,
@@ -439,6 +443,17 @@ impl Coverage {
         self.mem_head = 0;
     }
 
+    /// Weighs each remembered point by `w` (> 0) relative to a predicted one, so that q stays a
+    /// time average when the two are spaced differently: remembered every control period dt,
+    /// predicted every planning step plan_dt, w = dt/plan_dt. Takes effect at [`Self::prepare`].
+    pub fn set_memory_weight(&mut self, w: f64) {
+        assert!(
+            w.is_finite() && w > 0.0,
+            "memory weight {w}: expected a finite value > 0"
+        );
+        self.memory_weight = w;
+    }
+
     /// Recomputes the memory part of ln Q_j (call once per planning cycle, after `remember` and
     /// `resample`).
     pub fn prepare(&mut self) {
@@ -459,13 +474,19 @@ impl Coverage {
             &mut self.t_mem,
         );
         exp_columns_in_place(&mut self.t_mem[..m * n], m, &mut self.mem_sum);
+        let w = self.memory_weight;
+        if w != 1.0 {
+            for s in &mut self.mem_sum {
+                *s *= w;
+            }
+        }
         self.ln_mem.copy_from_slice(&self.mem_sum);
         ln_in_place(&mut self.ln_mem);
         for j in 0..n {
             if self.mem_sum[j] < TINY {
                 let e = &mut self.e_col[..m];
                 exponent_column(&self.s_w.as_slice()[j * d..(j + 1) * d], &self.m_w, 0, e);
-                self.ln_mem[j] = exact_lse(f64::NEG_INFINITY, [e, &[]]);
+                self.ln_mem[j] = exact_lse(f64::NEG_INFINITY, [e, &[]]) + w.ln();
             }
         }
     }

@@ -56,9 +56,15 @@ pub enum QpMethod {
 )]
 #[serde(deny_unknown_fields, default)]
 pub struct Kle3Settings {
-    /// Control period and planning step dt \[s\] (the model is integrated with this step). Default 0.01.
+    /// Control period dt \[s\], and the planning step unless `plan_dt` is set. Default 0.01.
     pub dt: f64,
-    /// Planning horizon T \[s\]; H = round(T/dt) steps. Default 0.2.
+    /// Planning step \[s\]: the model is integrated with this step over the horizon, and τ and λ
+    /// are whole multiples of it. A whole multiple of dt (≥ dt). `None` (default): dt. A coarser
+    /// step makes a cycle on a nonlinear model cheaper in proportion, at the integrator's
+    /// accuracy at that step (the README's speed section measures it for the cart); the
+    /// certified β·λ then holds for the model integrated at this step.
+    pub plan_dt: Option<f64>,
+    /// Planning horizon T \[s\]; H = round(T/plan_dt) steps. Default 0.2.
     pub horizon: f64,
     /// Memory window t_r \[s\] of past visited points used in q; round(t_r/dt) points. Default 0.2.
     pub memory: f64,
@@ -121,6 +127,7 @@ impl Default for Kle3Settings {
     fn default() -> Self {
         Self {
             dt: 0.01,
+            plan_dt: None,
             horizon: 0.2,
             memory: 0.2,
             integrator: Integrator::Rk4,
@@ -163,9 +170,13 @@ pub struct SettingsError {
 }
 
 impl Kle3Settings {
-    /// Number of planning steps H = round(T/dt).
+    /// The planning step: `plan_dt`, or dt.
+    pub fn planning_dt(&self) -> f64 {
+        self.plan_dt.unwrap_or(self.dt)
+    }
+    /// Number of planning steps H = round(T/plan_dt).
     pub fn horizon_steps(&self) -> usize {
-        (self.horizon / self.dt).round() as usize
+        (self.horizon / self.planning_dt()).round() as usize
     }
     /// Number of remembered points round(t_r/dt).
     pub fn memory_points(&self) -> usize {
@@ -190,8 +201,18 @@ impl Kle3Settings {
         if !pos(self.dt) {
             return err("dt", self.dt, "a finite value > 0");
         }
+        if let Some(p) = self.plan_dt {
+            let ratio = p / self.dt;
+            if !pos(p) || ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
+                return err("plan_dt", p, "a whole multiple of dt (≥ dt)");
+            }
+        }
         if !pos(self.horizon) || self.horizon_steps() < 1 {
-            return err("horizon", self.horizon, "a finite value ≥ dt");
+            return err(
+                "horizon",
+                self.horizon,
+                "a finite value ≥ the planning step",
+            );
         }
         if !nonneg(self.memory) {
             return err("memory", self.memory, "a finite value ≥ 0");
@@ -232,8 +253,12 @@ impl Kle3Settings {
         if !pos(self.lambda0) {
             return err("lambda0", self.lambda0, "a finite value > 0");
         }
-        if !pos(self.lambda_max) || self.lambda_max < self.dt {
-            return err("lambda_max", self.lambda_max, "a finite value ≥ dt");
+        if !pos(self.lambda_max) || self.lambda_max < self.planning_dt() {
+            return err(
+                "lambda_max",
+                self.lambda_max,
+                "a finite value ≥ the planning step",
+            );
         }
         if !(self.omega > 0.0 && self.omega < 1.0) {
             return err("omega", self.omega, "a value in (0, 1)");
