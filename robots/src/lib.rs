@@ -20,6 +20,7 @@ pub mod rigid_body_plant;
 pub mod rnea;
 pub mod rnea_derivatives;
 pub mod spatial;
+pub mod spd;
 pub mod urdf;
 pub mod urdf_xml;
 

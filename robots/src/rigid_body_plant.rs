@@ -21,6 +21,7 @@ use crate::kinematics::update_transforms;
 use crate::model::Model;
 use crate::rnea::rnea;
 use crate::rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
+use crate::spd::spd_inverse;
 use crate::urdf::UrdfError;
 
 /// Why a robot could not be loaded.
@@ -74,8 +75,9 @@ struct JacobianScratch {
     m: DMatrix<f64>,
     /// −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b], then M⁻¹ times it (n×2n).
     rhs: DMatrix<f64>,
-    /// M⁻¹B (n×nu).
-    mb: DMatrix<f64>,
+    /// M⁻¹ (n×n) and the Cholesky factor's scratch (n²).
+    minv: DMatrix<f64>,
+    l: Vec<f64>,
     /// The state during substeps of [`Plant::step`] (2n).
     cur: Vector,
 }
@@ -140,7 +142,8 @@ impl RigidBodyPlant {
                 xdot: Vector::zeros(2 * n),
                 m: DMatrix::zeros(n, n),
                 rhs: DMatrix::zeros(n, 2 * n),
-                mb: DMatrix::zeros(n, nu),
+                minv: DMatrix::zeros(n, n),
+                l: vec![0.0; n * n],
                 cur: Vector::zeros(2 * n),
             }),
             contact_forces: Mutex::new(vec![nalgebra::Vector6::zeros(); n]),
@@ -388,53 +391,62 @@ impl RigidBodyPlant {
             s.xdot.copy_from(xd);
         }
         let qdd = &s.xdot.as_slice()[n..];
-        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
-        crba(&self.model, &mut d, q);
-        // Cholesky in the scratch matrix's own storage (taken out and given back).
+        // rhs = −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b]  (n × 2n), and M: without contacts both from
+        // the analytical RNEA derivatives (M is their by-product), with contacts M by CRBA and
+        // the derivatives by dual numbers.
         let mut m = std::mem::replace(&mut s.m, DMatrix::zeros(0, 0));
-        m.copy_from(&d.m);
-        drop(d);
-        let Some(chol) = m.cholesky() else {
-            s.m = DMatrix::zeros(n, n);
-            fx.fill(f64::NAN);
-            fu.fill(f64::NAN);
-            return;
-        };
-        // rhs = −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b]  (n × 2n)
-        let rhs = &mut s.rhs;
         if self.contacts.is_empty() {
             let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
             let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
             rnea_derivatives(&self.model, &mut d, &mut ws, q, v, qdd);
-            for i in 0..n {
-                for j in 0..n {
+            let rhs = &mut s.rhs;
+            for j in 0..n {
+                for i in 0..n {
                     rhs[(i, j)] = -ws.dtau_dq[(i, j)];
                     rhs[(i, n + j)] = -ws.dtau_dv[(i, j)];
                 }
             }
+            m.copy_from(&ws.m);
         } else {
-            self.dual_rnea_derivatives(q, v, qdd, rhs);
+            let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+            crba(&self.model, &mut d, q);
+            m.copy_from(&d.m);
+            drop(d);
+            self.dual_rnea_derivatives(q, v, qdd, &mut s.rhs);
         }
+        // M⁻¹ (Cholesky), then ∂q̈/∂(q, q̇) = M⁻¹ rhs and ∂q̈/∂u = M⁻¹B as dot products of
+        // contiguous columns (M⁻¹ symmetric).
+        let ok = spd_inverse(&m, &mut s.l, &mut s.minv);
+        s.m = m;
+        if !ok {
+            fx.fill(f64::NAN);
+            fu.fill(f64::NAN);
+            return;
+        }
+        let rhs = &mut s.rhs;
         for j in 0..n {
             rhs[(j, j)] -= self.model.bodies[j].stiffness;
             rhs[(j, n + j)] -= self.model.bodies[j].damping;
         }
-        chol.solve_mut(rhs);
         fx.fill(0.0);
         for i in 0..n {
             fx[(i, n + i)] = 1.0;
-            for j in 0..2 * n {
-                fx[(n + i, j)] = rhs[(i, j)];
+        }
+        let minv = s.minv.as_slice();
+        for j in 0..2 * n {
+            let col = &rhs.as_slice()[j * n..(j + 1) * n];
+            for i in 0..n {
+                let mi = &minv[i * n..(i + 1) * n];
+                fx[(n + i, j)] = mi.iter().zip(col).map(|(a, b)| a * b).sum();
             }
         }
-        s.mb.copy_from(&self.b);
-        chol.solve_mut(&mut s.mb);
         fu.fill(0.0);
-        for i in 0..n {
-            for k in 0..self.b.ncols() {
-                fu[(n + i, k)] = s.mb[(i, k)];
+        for k in 0..self.b.ncols() {
+            let col = &self.b.as_slice()[k * n..(k + 1) * n];
+            for i in 0..n {
+                let mi = &minv[i * n..(i + 1) * n];
+                fu[(n + i, k)] = mi.iter().zip(col).map(|(a, b)| a * b).sum();
             }
         }
-        s.m = chol.unpack();
     }
 }

@@ -37,6 +37,12 @@ pub struct RneaDerivativesData {
     pub dtau_dq: DMatrix<f64>,
     /// ∂τ/∂q̇ (n×n) [N·m·s/rad or N·s/m].
     pub dtau_dv: DMatrix<f64>,
+    /// M(q) = ∂τ/∂q̈ (n×n, armature on the diagonal), a by-product: M_kj = J_k·(Ycrb_j J_j)
+    /// for k ⪯ j [kg·m² or kg].
+    pub m: DMatrix<f64>,
+    /// Per joint j: c_j = Ycrb_j J_j and e_j = dY_jᵀ J_j − J_j ×* H_j (the k ⪯ j terms).
+    cj: Vec<Vector6<f64>>,
+    ej: Vec<Vector6<f64>>,
     j: Vec<Vector6<f64>>,
     v: Vec<Vector6<f64>>,
     a: Vec<Vector6<f64>>,
@@ -68,6 +74,9 @@ impl RneaDerivativesData {
         Self {
             dtau_dq: DMatrix::zeros(n, n),
             dtau_dv: DMatrix::zeros(n, n),
+            m: DMatrix::zeros(n, n),
+            cj: vec![z6; n],
+            ej: vec![z6; n],
             j: vec![z6; n],
             v: vec![z6; n],
             a: vec![z6; n],
@@ -94,8 +103,8 @@ fn crm(m: &Vector6<f64>) -> Matrix6<f64> {
     x
 }
 
-/// ∂τ/∂q into `ws.dtau_dq` and ∂τ/∂q̇ into `ws.dtau_dv` at (q, q̇, q̈) (length n each), with
-/// RNEA's own τ left in `data.out`. `data` is the f64 workspace of the same model.
+/// ∂τ/∂q into `ws.dtau_dq`, ∂τ/∂q̇ into `ws.dtau_dv` and M(q) into `ws.m` at (q, q̇, q̈) (length
+/// n each), with RNEA's own τ left in `data.out`. `data` is the f64 workspace of the same model.
 pub fn rnea_derivatives(
     model: &Model,
     data: &mut Data<f64>,
@@ -117,10 +126,11 @@ pub fn rnea_derivatives(
         ws.v[i] = x.inv_motion(&data.v[i]);
         ws.a[i] = x.inv_motion(&data.a[i]);
         ws.f[i] = x.tr_force(&data.f[i]);
-        // World inertia Xᵀ I X, its momentum and its rate İ = v ×* I − I v×.
-        let iw = x.tr_inertia(&data.inertia[i]);
-        let c = crm(&ws.v[i]);
-        ws.dy[i] = -(c.transpose() * iw) - iw * c;
+        // World inertia Xᵀ I X (compact transform), its momentum and its rate
+        // İ = v ×* I − I v× = −(A + Aᵀ) with A = (v×)ᵀ I (I symmetric).
+        let iw = x.tr_rbi(&data.rbi[i]).matrix();
+        let at = crm(&ws.v[i]).tr_mul(&iw);
+        ws.dy[i] = -(at + at.transpose());
         ws.h[i] = iw * ws.v[i];
         ws.ycrb[i] = iw;
         let (vp, ap) = match model.bodies[i].parent {
@@ -139,6 +149,12 @@ pub fn rnea_derivatives(
             ws.h[p] += h;
         }
     }
+    // The per-j terms, once per joint (not per pair).
+    for j in 0..n {
+        let jj = ws.j[j];
+        ws.cj[j] = ws.ycrb[j] * jj;
+        ws.ej[j] = ws.dy[j].tr_mul(&jj) - cross_force(&jj, &ws.h[j]);
+    }
     for k in 0..n {
         let (jk, dvk, dak) = (ws.j[k], ws.dvdq[k], ws.dadq[k]);
         // The subtree-of-k columns for strict ancestors j of k.
@@ -150,11 +166,13 @@ pub fn rnea_derivatives(
         for j in 0..n {
             if ws.ancestor[k * n + j] {
                 // k ⪯ j: the subtree of j.
-                let jj = ws.j[j];
-                let cj = ws.ycrb[j] * jj;
-                let ej = ws.dy[j].tr_mul(&jj) - cross_force(&jj, &ws.h[j]);
+                let (cj, ej) = (ws.cj[j], ws.ej[j]);
                 ws.dtau_dq[(j, k)] = ej.dot(&dvk) + cj.dot(&dak);
                 ws.dtau_dv[(j, k)] = 2.0 * cj.dot(&dvk) + ej.dot(&jk);
+                // M_kj = J_k·Ycrb_j J_j (symmetric).
+                let m = jk.dot(&cj);
+                ws.m[(k, j)] = m;
+                ws.m[(j, k)] = m;
             } else if ws.ancestor[j * n + k] {
                 // j ≺ k: the subtree of k.
                 ws.dtau_dq[(j, k)] = ws.j[j].dot(&gk);
@@ -162,7 +180,9 @@ pub fn rnea_derivatives(
             } else {
                 ws.dtau_dq[(j, k)] = 0.0;
                 ws.dtau_dv[(j, k)] = 0.0;
+                ws.m[(j, k)] = 0.0;
             }
         }
+        ws.m[(k, k)] += model.bodies[k].armature;
     }
 }

@@ -549,6 +549,11 @@ fn analytical_rnea_derivatives_equal_the_dual_number_ones() {
         .collect();
     models.push(load_urdf(&urdf_dir().join("half_cheetah.urdf")).unwrap());
     models.push(load_urdf(&root().join("robots/tests/fixtures/urdf/panda.urdf")).unwrap());
+    for (k, m) in models.iter_mut().enumerate() {
+        if k % 2 == 1 {
+            m.bodies.iter_mut().for_each(|b| b.armature = 0.03);
+        }
+    }
     for model in &models {
         let n = model.nq();
         let mut data = Data::<f64>::new(model);
@@ -574,6 +579,15 @@ fn analytical_rnea_derivatives_equal_the_dual_number_ones() {
             let mut d2 = Data::<f64>::new(model);
             rnea(model, &mut d2, &q, &v, &a, None);
             assert!((&data.out - &d2.out).amax() < 1e-12 * scale);
+            // M as a by-product equals CRBA's.
+            crba(model, &mut d2, &q);
+            assert!(
+                (&ws.m - &d2.m).amax() < 1e-12 * d2.m.amax(),
+                "{}: M from the derivatives {} vs CRBA {}",
+                model.name,
+                ws.m,
+                d2.m
+            );
         }
     }
 }
