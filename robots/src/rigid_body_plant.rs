@@ -21,7 +21,7 @@ use crate::kinematics::update_transforms;
 use crate::model::Model;
 use crate::rnea::rnea;
 use crate::rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
-use crate::spd::spd_inverse;
+use crate::spd::{ltl_factor, ltl_solve};
 use crate::urdf::UrdfError;
 
 /// Why a robot could not be loaded.
@@ -48,6 +48,8 @@ pub struct RigidBodyPlant {
     dual: Mutex<(Data<Dual64>, DualScratch)>,
     /// Workspace of the analytical RNEA derivatives (contact-free models).
     deriv: Mutex<RneaDerivativesData>,
+    /// Each body's parent (the tree for M's sparse factorisation).
+    parents: Vec<Option<usize>>,
     contacts: Vec<ContactPoint>,
     contact: ContactParams,
     ws: Mutex<IntegratorWorkspace>,
@@ -75,9 +77,10 @@ struct JacobianScratch {
     m: DMatrix<f64>,
     /// −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b], then M⁻¹ times it (n×2n).
     rhs: DMatrix<f64>,
-    /// M⁻¹ (n×n) and the Cholesky factor's scratch (n²).
-    minv: DMatrix<f64>,
+    /// The LᵀL factor of M (n², row-major), 1/L_ii (n) and M⁻¹ (n×n).
     l: Vec<f64>,
+    inv_diag: Vec<f64>,
+    minv: DMatrix<f64>,
     /// The state during substeps of [`Plant::step`] (2n).
     cur: Vector,
 }
@@ -135,6 +138,7 @@ impl RigidBodyPlant {
                 },
             )),
             deriv: Mutex::new(RneaDerivativesData::new(&model)),
+            parents: model.bodies.iter().map(|b| b.parent).collect(),
             contacts: Vec::new(),
             contact: ContactParams::default(),
             ws: Mutex::new(IntegratorWorkspace::new(2 * n)),
@@ -142,8 +146,9 @@ impl RigidBodyPlant {
                 xdot: Vector::zeros(2 * n),
                 m: DMatrix::zeros(n, n),
                 rhs: DMatrix::zeros(n, 2 * n),
-                minv: DMatrix::zeros(n, n),
                 l: vec![0.0; n * n],
+                inv_diag: vec![0.0; n],
+                minv: DMatrix::zeros(n, n),
                 cur: Vector::zeros(2 * n),
             }),
             contact_forces: Mutex::new(vec![nalgebra::Vector6::zeros(); n]),
@@ -375,6 +380,26 @@ impl Plant for RigidBodyPlant {
     }
 }
 
+/// out\[n.., j\] = A · b\[.., j\] for A n×n, b n×m, out 2n×m (column-major): each column of the
+/// result as a sum of A's columns (contiguous axpys; no allocation, unlike a general gemm).
+fn lower_block_product(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let n = a.nrows();
+    let rows = out.nrows();
+    let (a, b) = (a.as_slice(), b.as_slice());
+    for (j, col) in out.as_mut_slice().chunks_exact_mut(rows).enumerate() {
+        let dst = &mut col[n..];
+        dst.fill(0.0);
+        for (k, ak) in a.chunks_exact(n).enumerate() {
+            let bkj = b[j * n + k];
+            if bkj != 0.0 {
+                for (d, x) in dst.iter_mut().zip(ak) {
+                    *d += bkj * x;
+                }
+            }
+        }
+    }
+}
+
 impl RigidBodyPlant {
     /// The Jacobians at x with ẋ = `xdot`, or the one already in `s.xdot` when `None`.
     fn jacobians_at(
@@ -414,9 +439,9 @@ impl RigidBodyPlant {
             drop(d);
             self.dual_rnea_derivatives(q, v, qdd, &mut s.rhs);
         }
-        // M⁻¹ (Cholesky), then ∂q̈/∂(q, q̇) = M⁻¹ rhs and ∂q̈/∂u = M⁻¹B as dot products of
-        // contiguous columns (M⁻¹ symmetric).
-        let ok = spd_inverse(&m, &mut s.l, &mut s.minv);
+        // M = LᵀL with the tree's sparsity (no fill-in), then ∂q̈/∂(q, q̇) = M⁻¹ rhs and
+        // ∂q̈/∂u = M⁻¹B column by column, each solve O(n·depth).
+        let ok = ltl_factor(&m, &self.parents, &mut s.l, &mut s.inv_diag);
         s.m = m;
         if !ok {
             fx.fill(f64::NAN);
@@ -432,21 +457,17 @@ impl RigidBodyPlant {
         for i in 0..n {
             fx[(i, n + i)] = 1.0;
         }
-        let minv = s.minv.as_slice();
-        for j in 0..2 * n {
-            let col = &rhs.as_slice()[j * n..(j + 1) * n];
-            for i in 0..n {
-                let mi = &minv[i * n..(i + 1) * n];
-                fx[(n + i, j)] = mi.iter().zip(col).map(|(a, b)| a * b).sum();
-            }
+        // M⁻¹ by n sparse solves, then ∂q̈/∂(q, q̇) = M⁻¹ rhs and ∂q̈/∂u = M⁻¹B as matrix
+        // products (n solves instead of 2n + nu).
+        let minv = &mut s.minv;
+        for c in 0..n {
+            let col = &mut minv.as_mut_slice()[c * n..(c + 1) * n];
+            col.fill(0.0);
+            col[c] = 1.0;
+            ltl_solve(&s.l, &s.inv_diag, &self.parents, col);
         }
+        lower_block_product(minv, rhs, fx);
         fu.fill(0.0);
-        for k in 0..self.b.ncols() {
-            let col = &self.b.as_slice()[k * n..(k + 1) * n];
-            for i in 0..n {
-                let mi = &minv[i * n..(i + 1) * n];
-                fu[(n + i, k)] = mi.iter().zip(col).map(|(a, b)| a * b).sum();
-            }
-        }
+        lower_block_product(minv, &self.b, fu);
     }
 }

@@ -22,13 +22,12 @@
 //! External forces are not included (with contacts the plant differentiates by dual numbers).
 //! Checked against the dual-number derivatives and central differences in the tests.
 
-use nalgebra::{DMatrix, Matrix6, Vector6};
+use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::data::Data;
-use crate::kinematics::update_world_placements;
+use crate::kinematics::{update_transforms, update_world_placements};
 use crate::model::Model;
-use crate::rnea::rnea;
-use crate::spatial::{cross_force, cross_motion};
+use crate::spatial::{cross_force, cross_motion, skew, Rbi};
 
 /// Preallocated workspace and results of [`rnea_derivatives`] for one model.
 #[derive(Debug, Clone)]
@@ -47,8 +46,8 @@ pub struct RneaDerivativesData {
     v: Vec<Vector6<f64>>,
     a: Vec<Vector6<f64>>,
     /// Subtree sums (world frame): Ycrb, dY, H, F.
-    ycrb: Vec<Matrix6<f64>>,
-    dy: Vec<Matrix6<f64>>,
+    ycrb: Vec<Rbi<f64>>,
+    dy: Vec<InertiaRate>,
     h: Vec<Vector6<f64>>,
     f: Vec<Vector6<f64>>,
     dvdq: Vec<Vector6<f64>>,
@@ -70,7 +69,6 @@ impl RneaDerivativesData {
             }
         }
         let z6 = Vector6::zeros();
-        let m6 = Matrix6::zeros();
         Self {
             dtau_dq: DMatrix::zeros(n, n),
             dtau_dv: DMatrix::zeros(n, n),
@@ -80,8 +78,8 @@ impl RneaDerivativesData {
             j: vec![z6; n],
             v: vec![z6; n],
             a: vec![z6; n],
-            ycrb: vec![m6; n],
-            dy: vec![m6; n],
+            ycrb: vec![Rbi::of(&crate::spatial::Inertia::zero()); n],
+            dy: vec![InertiaRate::default(); n],
             h: vec![z6; n],
             f: vec![z6; n],
             dvdq: vec![z6; n],
@@ -91,6 +89,7 @@ impl RneaDerivativesData {
     }
 }
 
+#[cfg(test)]
 /// The motion cross-product matrix m× (6×6), m = [ω; v]: [[ω×, 0], [v×, ω×]].
 fn crm(m: &Vector6<f64>) -> Matrix6<f64> {
     let (w, v) = (m.fixed_rows::<3>(0), m.fixed_rows::<3>(3));
@@ -101,6 +100,59 @@ fn crm(m: &Vector6<f64>) -> Matrix6<f64> {
     x.fixed_view_mut::<3, 3>(3, 3).copy_from(&sw);
     x.fixed_view_mut::<3, 3>(3, 0).copy_from(&sv);
     x
+}
+
+/// The rate İ = v ×* I − I v× of a world inertia I = (m, h, Ī) moving with spatial velocity
+/// v = [ω; v_o], in compact form: İ = [[D, \[w\]×], [\[w\]×ᵀ, 0]] with
+///   D = \[ω\]×Ī − Ī\[ω\]× − h v_oᵀ − v_o hᵀ + 2(v_o·h)·1 (symmetric),  w = ω × h + m v_o
+/// (worked out from the 6×6 product; tested against it). 12 numbers, linear in I, so subtree
+/// sums are sums of the parts.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct InertiaRate {
+    /// D (3×3 symmetric).
+    pub d: Matrix3<f64>,
+    /// w.
+    pub w: Vector3<f64>,
+}
+
+impl InertiaRate {
+    /// İ of `i` at velocity `v`.
+    pub fn of(i: &Rbi<f64>, v: &Vector6<f64>) -> Self {
+        let om = Vector3::new(v[0], v[1], v[2]);
+        let vo = Vector3::new(v[3], v[4], v[5]);
+        let wx = skew(&om);
+        let comm = wx * i.ibar - i.ibar * wx;
+        let hv = i.h * vo.transpose();
+        let d = comm - hv - hv.transpose() + Matrix3::identity() * (2.0 * vo.dot(&i.h));
+        Self {
+            d,
+            w: om.cross(&i.h) + vo * i.m,
+        }
+    }
+    /// İ x for a motion x = [ω; v]: [Dω + w × v; −w × ω] (İ is symmetric, so also İᵀx).
+    #[inline]
+    pub fn mul(&self, x: &Vector6<f64>) -> Vector6<f64> {
+        let om = Vector3::new(x[0], x[1], x[2]);
+        let vo = Vector3::new(x[3], x[4], x[5]);
+        let n = self.d * om + self.w.cross(&vo);
+        let f = -self.w.cross(&om);
+        Vector6::new(n.x, n.y, n.z, f.x, f.y, f.z)
+    }
+    /// self += o.
+    #[inline]
+    pub fn add_assign(&mut self, o: &Self) {
+        self.d += o.d;
+        self.w += o.w;
+    }
+    /// The 6×6 matrix.
+    pub fn matrix(&self) -> Matrix6<f64> {
+        let wx = skew(&self.w);
+        let mut out = Matrix6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.d);
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&wx);
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&wx.transpose());
+        out
+    }
 }
 
 /// ∂τ/∂q into `ws.dtau_dq`, ∂τ/∂q̇ into `ws.dtau_dv` and M(q) into `ws.m` at (q, q̇, q̈) (length
@@ -114,55 +166,64 @@ pub fn rnea_derivatives(
     qdd: &[f64],
 ) {
     let n = model.nq();
-    // Body-frame RNEA: v, a (with gravity) and the subtree force sums in data.f.
-    rnea(model, data, q, qd, qdd, None);
     let g = model.gravity;
     let a0 = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
     // World ← body transforms (as body ← world Plücker transforms).
+    update_transforms(model, data, q);
     update_world_placements(model, data);
+    // RNEA in world coordinates (gravity as the base's acceleration a₀ = −g), with the
+    // derivatives' per-body terms: J, v, a, world inertia I, h = I v, İ, f = I a + v ×* h.
     for i in 0..n {
         let x = data.x_world[i];
-        ws.j[i] = x.inv_motion(&data.s[i]);
-        ws.v[i] = x.inv_motion(&data.v[i]);
-        ws.a[i] = x.inv_motion(&data.a[i]);
-        ws.f[i] = x.tr_force(&data.f[i]);
-        // World inertia Xᵀ I X (compact transform), its momentum and its rate
-        // İ = v ×* I − I v× = −(A + Aᵀ) with A = (v×)ᵀ I (I symmetric).
-        let iw = x.tr_rbi(&data.rbi[i]).matrix();
-        let at = crm(&ws.v[i]).tr_mul(&iw);
-        ws.dy[i] = -(at + at.transpose());
-        ws.h[i] = iw * ws.v[i];
-        ws.ycrb[i] = iw;
+        let jw = x.inv_motion(&data.s[i]);
         let (vp, ap) = match model.bodies[i].parent {
             Some(p) => (ws.v[p], ws.a[p]),
             None => (Vector6::zeros(), a0),
         };
-        ws.dvdq[i] = cross_motion(&vp, &ws.j[i]);
-        ws.dadq[i] = cross_motion(&ap, &ws.j[i]) + cross_motion(&vp, &ws.dvdq[i]);
+        let vj = jw * qd[i];
+        let v = vp + vj;
+        // a = a_λ + J q̈ + v × J q̇ (v × J q̇ = v_λ × J q̇: J × J = 0).
+        let a = ap + jw * qdd[i] + cross_motion(&v, &vj);
+        // World inertia Xᵀ I X (compact transform), its momentum and its rate İ (compact).
+        let iw = x.tr_rbi(&data.rbi[i]);
+        ws.dy[i] = InertiaRate::of(&iw, &v);
+        let h = iw.mul_motion(&v);
+        ws.f[i] = iw.mul_motion(&a) + cross_force(&v, &h);
+        ws.h[i] = h;
+        ws.ycrb[i] = iw;
+        ws.j[i] = jw;
+        ws.v[i] = v;
+        ws.a[i] = a;
+        ws.dvdq[i] = cross_motion(&vp, &jw);
+        ws.dadq[i] = cross_motion(&ap, &jw) + cross_motion(&vp, &ws.dvdq[i]);
     }
-    // Subtree sums (F already is one: RNEA's backward pass accumulated it).
+    // Subtree sums of Ycrb, dY, H and F; τⱼ = Jⱼ·Fⱼ (+ armature q̈ⱼ).
     for i in (0..n).rev() {
+        data.out[i] = ws.j[i].dot(&ws.f[i]) + model.bodies[i].armature * qdd[i];
         if let Some(p) = model.bodies[i].parent {
-            let (y, d, h) = (ws.ycrb[i], ws.dy[i], ws.h[i]);
-            ws.ycrb[p] += y;
-            ws.dy[p] += d;
+            let (y, d, h, f) = (ws.ycrb[i], ws.dy[i], ws.h[i], ws.f[i]);
+            ws.ycrb[p].add_assign(&y);
+            ws.dy[p].add_assign(&d);
             ws.h[p] += h;
+            ws.f[p] += f;
         }
     }
     // The per-j terms, once per joint (not per pair).
     for j in 0..n {
         let jj = ws.j[j];
-        ws.cj[j] = ws.ycrb[j] * jj;
-        ws.ej[j] = ws.dy[j].tr_mul(&jj) - cross_force(&jj, &ws.h[j]);
+        ws.cj[j] = ws.ycrb[j].mul_motion(&jj);
+        // dY is symmetric: dYᵀ J = dY J.
+        ws.ej[j] = ws.dy[j].mul(&jj) - cross_force(&jj, &ws.h[j]);
     }
     for k in 0..n {
         let (jk, dvk, dak) = (ws.j[k], ws.dvdq[k], ws.dadq[k]);
         // The subtree-of-k columns for strict ancestors j of k.
         let gk = cross_force(&jk, &ws.f[k])
             + cross_force(&dvk, &ws.h[k])
-            + ws.dy[k] * dvk
-            + ws.ycrb[k] * dak;
-        let kk = ws.ycrb[k] * (dvk * 2.0) + ws.dy[k] * jk + cross_force(&jk, &ws.h[k]);
+            + ws.dy[k].mul(&dvk)
+            + ws.ycrb[k].mul_motion(&dak);
+        let kk =
+            ws.ycrb[k].mul_motion(&(dvk * 2.0)) + ws.dy[k].mul(&jk) + cross_force(&jk, &ws.h[k]);
         for j in 0..n {
             if ws.ancestor[k * n + j] {
                 // k ⪯ j: the subtree of j.
@@ -184,5 +245,36 @@ pub fn rnea_derivatives(
             }
         }
         ws.m[(k, k)] += model.bodies[k].armature;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spatial::Inertia;
+
+    #[test]
+    fn the_compact_inertia_rate_equals_the_6x6_formula() {
+        for k in 0..20 {
+            let t = k as f64;
+            let a = Matrix3::from_fn(|i, j| ((i * 3 + j * 5) as f64 + t).sin());
+            let body = Inertia {
+                mass: 0.4 + 0.2 * t,
+                com: Vector3::new(0.2 * t.cos(), -0.1 * t, 0.3),
+                inertia_com: a * a.transpose() + Matrix3::identity() * 0.05,
+            };
+            let i = Rbi::<f64>::of(&body);
+            let v = Vector6::from_fn(|r, _| ((r + 2 * k) as f64 * 0.7).cos());
+            let im = i.matrix();
+            let c = crm(&v);
+            let exact = -(c.transpose() * im) - im * c;
+            let rate = InertiaRate::of(&i, &v);
+            assert!(
+                (rate.matrix() - exact).amax() < 1e-12 * exact.amax(),
+                "case {k}"
+            );
+            let x = Vector6::from_fn(|r, _| (r as f64 - t).sin());
+            assert!((rate.mul(&x) - exact * x).amax() < 1e-12 * exact.amax());
+        }
     }
 }
