@@ -92,6 +92,143 @@ fn world_kinematics<T: RealField + Copy>(model: &Model, data: &mut Data<T>, qd: 
     }
 }
 
+/// The world force on a sphere with penetration d = r − c_z and world velocity ċ (module docs);
+/// `p` = (k, b, μ, w, ε).
+#[inline]
+fn ground_force<T: RealField + Copy>(d: T, vel: &Vector3<T>, p: (T, T, T, T, T)) -> Vector3<T> {
+    let (k, b, mu, w, eps) = p;
+    let phi = softplus(d, w);
+    let fn_ = logistic(d / w) * softplus(k * phi - b * vel.z, k * w);
+    let vt = (vel.x * vel.x + vel.y * vel.y + eps * eps).sqrt();
+    Vector3::new(-mu * fn_ * vel.x / vt, -mu * fn_ * vel.y / vt, fn_)
+}
+
+/// Adds ∂τ_c/∂q and ∂τ_c/∂q̇ (n×n each) of the contacts' joint torques τ_c = Σ_c J_cᵀ F_c into
+/// `dq`, `dv`, analytically (Carpentier–Mansard style, in world coordinates): with the contact
+/// point p (world), its velocity ṗ, the world force F(p_z, ṗ) and the wrench w = [p × F; F],
+/// for joints j, k on the point's chain (k ⪯ b, j ⪯ b):
+///   ∂τⱼ/∂qₖ = (Jₖ × Jⱼ)·w [k ⪯ j] + Jⱼ·[∂p × F + p × ∂F; ∂F],  ∂p = vₖ + ωₖ × p,
+///   ∂F = F_p ∂p + F_ṗ ∂ṗ,  ∂ṗ = lin(dV) + ang(dV) × p + Ω × ∂p,  dV = Jₖ × (V_b − V_λ(k)),
+///   ∂τⱼ/∂q̇ₖ = Jⱼ·[p × ∂F; ∂F] with ∂F = F_ṗ ∂p,
+/// where J, V are the world joint motions and body velocities and F_p, F_ṗ the 3×3 Jacobians
+/// of the force law (by dual numbers on that small function alone). `x_world` holds the body
+/// placements; `j_world`, `v_world` (length n) the world joint motions and body velocities.
+#[allow(clippy::too_many_arguments)]
+pub fn add_contact_derivatives(
+    model: &Model,
+    x_world: &[crate::spatial::Xform<f64>],
+    j_world: &[Vector6<f64>],
+    v_world: &[Vector6<f64>],
+    points: &[ContactPoint],
+    p: &ContactParams,
+    dq: &mut nalgebra::DMatrix<f64>,
+    dv: &mut nalgebra::DMatrix<f64>,
+) {
+    use num_dual::Dual64;
+    let params = (
+        p.stiffness,
+        p.damping,
+        p.friction,
+        p.smoothing,
+        p.velocity_smoothing,
+    );
+    let dparams = (
+        Dual64::from(params.0),
+        Dual64::from(params.1),
+        Dual64::from(params.2),
+        Dual64::from(params.3),
+        Dual64::from(params.4),
+    );
+    let mut stack = [0usize; 64];
+    let mut heap = Vec::new();
+    for cp in points {
+        let x = &x_world[cp.body];
+        let pos = x.r + x.e.tr_mul(&cp.position);
+        let vb = v_world[cp.body];
+        let (om, vo) = (
+            Vector3::new(vb[0], vb[1], vb[2]),
+            Vector3::new(vb[3], vb[4], vb[5]),
+        );
+        let pdot = vo + om.cross(&pos);
+        let d = cp.radius - pos.z;
+        let f = ground_force(d, &pdot, params);
+        // F_p (only through p_z: ∂d/∂p_z = −1) and F_ṗ, column by column.
+        let mut f_pz = Vector3::zeros();
+        let mut f_v = nalgebra::Matrix3::zeros();
+        for dir in 0..4 {
+            let mut dd = Dual64::from(d);
+            let mut dvel = pdot.map(Dual64::from);
+            if dir == 0 {
+                dd.eps = -1.0;
+            } else {
+                dvel[dir - 1].eps = 1.0;
+            }
+            let df = ground_force(dd, &dvel, dparams);
+            let col = Vector3::new(df.x.eps, df.y.eps, df.z.eps);
+            if dir == 0 {
+                f_pz = col;
+            } else {
+                f_v.set_column(dir - 1, &col);
+            }
+        }
+        let wrench =
+            |pp: &Vector3<f64>, ff: &Vector3<f64>, dp: &Vector3<f64>, df: &Vector3<f64>| {
+                let n = dp.cross(ff) + pp.cross(df);
+                Vector6::new(n.x, n.y, n.z, df.x, df.y, df.z)
+            };
+        let w = wrench(&pos, &f, &Vector3::zeros(), &f);
+        // The point's chain, root first (on the stack up to 64 deep).
+        let mut len = 0;
+        let mut b = Some(cp.body);
+        while let Some(bb) = b {
+            len += 1;
+            b = model.bodies[bb].parent;
+        }
+        let chain: &mut [usize] = if len <= stack.len() {
+            &mut stack[..len]
+        } else {
+            heap.resize(len, 0);
+            &mut heap[..]
+        };
+        let (mut b, mut at) = (Some(cp.body), len);
+        while let Some(bb) = b {
+            at -= 1;
+            chain[at] = bb;
+            b = model.bodies[bb].parent;
+        }
+        let chain = &*chain;
+        for &k in chain {
+            let jk = j_world[k];
+            let (wk, vk) = (
+                Vector3::new(jk[0], jk[1], jk[2]),
+                Vector3::new(jk[3], jk[4], jk[5]),
+            );
+            let dp = vk + wk.cross(&pos);
+            let v_parent = match model.bodies[k].parent {
+                Some(pk) => v_world[pk],
+                None => Vector6::zeros(),
+            };
+            let dvel = crate::spatial::cross_motion(&jk, &(vb - v_parent));
+            let dpdot = Vector3::new(dvel[3], dvel[4], dvel[5])
+                + Vector3::new(dvel[0], dvel[1], dvel[2]).cross(&pos)
+                + om.cross(&dp);
+            let df_q = f_pz * dp.z + f_v * dpdot;
+            let dw_q = wrench(&pos, &f, &dp, &df_q);
+            let df_v = f_v * dp;
+            let dw_v = wrench(&pos, &f, &Vector3::zeros(), &df_v);
+            for &j in chain {
+                let jj = j_world[j];
+                let mut tq = jj.dot(&dw_q);
+                if k < j {
+                    tq += crate::spatial::cross_motion(&jk, &jj).dot(&w);
+                }
+                dq[(j, k)] += tq;
+                dv[(j, k)] += jj.dot(&dw_v);
+            }
+        }
+    }
+}
+
 /// External forces (body coordinates) of the contact points at (q, q̇) into `f_ext`; `data.x_up`
 /// and `data.s` must hold the transforms of q (see `update_transforms`). Overwrites `data.v`.
 pub fn contact_forces<T: RealField + Copy>(
@@ -127,11 +264,7 @@ pub fn contact_forces<T: RealField + Copy>(
             vb.fixed_rows::<3>(3).into_owned(),
         );
         let vel = x.e.tr_mul(&(vl + om.cross(&r_b)));
-        let d = c::<T>(cp.radius) - pos.z;
-        let phi = softplus(d, w);
-        let fn_ = logistic(d / w) * softplus(k * phi - b * vel.z, k * w);
-        let vt = (vel.x * vel.x + vel.y * vel.y + eps * eps).sqrt();
-        let f_world = Vector3::new(-mu * fn_ * vel.x / vt, -mu * fn_ * vel.y / vt, fn_);
+        let f_world = ground_force(c::<T>(cp.radius) - pos.z, &vel, (k, b, mu, w, eps));
         let f_body = x.e * f_world;
         let n_body = r_b.cross(&f_body);
         f_ext[cp.body] += Vector6::new(n_body.x, n_body.y, n_body.z, f_body.x, f_body.y, f_body.z);

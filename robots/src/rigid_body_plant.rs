@@ -14,14 +14,14 @@ use crate::spatial::c;
 
 use crate::aba::aba;
 use crate::config::{ConfigError, RobotConfig};
-use crate::contact::{contact_forces, ContactParams, ContactPoint};
+use crate::contact::{add_contact_derivatives, contact_forces, ContactParams, ContactPoint};
 use crate::crba::crba;
 use crate::data::Data;
 use crate::kinematics::update_transforms;
 use crate::model::Model;
 use crate::rnea::rnea;
-use crate::rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
-use crate::spd::{ltl_factor, ltl_solve};
+use crate::rnea_derivatives::{aba_derivatives, rnea_derivatives, RneaDerivativesData};
+use crate::spd::{ltl_factor, ltl_solve_rows};
 use crate::urdf::UrdfError;
 
 /// Why a robot could not be loaded.
@@ -50,6 +50,8 @@ pub struct RigidBodyPlant {
     deriv: Mutex<RneaDerivativesData>,
     /// Each body's parent (the tree for M's sparse factorisation).
     parents: Vec<Option<usize>>,
+    /// Contact Jacobians by dual numbers instead of analytically (the tests' oracle).
+    dual_contact_derivatives: bool,
     contacts: Vec<ContactPoint>,
     contact: ContactParams,
     ws: Mutex<IntegratorWorkspace>,
@@ -73,14 +75,18 @@ struct DualScratch {
 struct JacobianScratch {
     /// ẋ at the linearisation point (2n).
     xdot: Vector,
-    /// M(q), factored in place by Cholesky (n×n).
-    m: DMatrix<f64>,
+    /// τ(q, q̇, u) (n).
+    tau: Vec<f64>,
+    /// ∂τ_c/∂q, ∂τ_c/∂q̇ of the contact torques (n×n each).
+    cq: DMatrix<f64>,
+    cv: DMatrix<f64>,
     /// −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b], then M⁻¹ times it (n×2n).
     rhs: DMatrix<f64>,
-    /// The LᵀL factor of M (n², row-major), 1/L_ii (n) and M⁻¹ (n×n).
+    /// The LᵀL factor of M (n², row-major), 1/L_ii (n) and the right-hand sides W of the
+    /// solve (n × (2n + nu), row-major).
     l: Vec<f64>,
     inv_diag: Vec<f64>,
-    minv: DMatrix<f64>,
+    w: Vec<f64>,
     /// The state during substeps of [`Plant::step`] (2n).
     cur: Vector,
 }
@@ -139,16 +145,19 @@ impl RigidBodyPlant {
             )),
             deriv: Mutex::new(RneaDerivativesData::new(&model)),
             parents: model.bodies.iter().map(|b| b.parent).collect(),
+            dual_contact_derivatives: false,
             contacts: Vec::new(),
             contact: ContactParams::default(),
             ws: Mutex::new(IntegratorWorkspace::new(2 * n)),
             scratch: Mutex::new(JacobianScratch {
                 xdot: Vector::zeros(2 * n),
-                m: DMatrix::zeros(n, n),
+                tau: vec![0.0; n],
+                cq: DMatrix::zeros(n, n),
+                cv: DMatrix::zeros(n, n),
                 rhs: DMatrix::zeros(n, 2 * n),
                 l: vec![0.0; n * n],
                 inv_diag: vec![0.0; n],
-                minv: DMatrix::zeros(n, n),
+                w: vec![0.0; n * (2 * n + nu)],
                 cur: Vector::zeros(2 * n),
             }),
             contact_forces: Mutex::new(vec![nalgebra::Vector6::zeros(); n]),
@@ -354,19 +363,24 @@ impl Plant for RigidBodyPlant {
         }
     }
 
-    /// Exact Jacobians by differentiating inverse dynamics: with q̈ = ABA(q, q̇, τ(q, q̇, u)) and
+    /// Exact Jacobians by differentiating inverse dynamics: with q̈ = f(q, q̇, τ(q, q̇, u)) and
     /// τ = RNEA(q, q̇, q̈) − τ_passive, ∂q̈/∂(q, q̇) = −M⁻¹ [∂RNEA/∂(q, q̇) + (diag k, diag b)] at
-    /// that q̈, M by CRBA; ∂f/∂u = [0; M⁻¹B]. The RNEA derivatives are analytical
-    /// ([`rnea_derivatives`]) without contacts, and by dual numbers (one RNEA pass per direction)
-    /// with them, the contact forces being differentiated along.
+    /// that q̈; ∂f/∂u = [0; M⁻¹B]. Without contacts one sweep gives q̈, M, its sparse LᵀL factor
+    /// and the analytical RNEA derivatives ([`crate::rnea_derivatives::aba_derivatives`]); with
+    /// contacts q̈ comes from ABA, M from CRBA and the RNEA derivatives from dual numbers (one
+    /// RNEA pass per direction), the contact forces being differentiated along.
     fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let s = &mut *guard;
-        self.dynamics(x, u, &mut s.xdot);
-        self.jacobians_at(x, None, s, fx, fu);
+        if self.contacts.is_empty() {
+            self.jacobians_at(x, Derivative::Control(u), s, fx, fu);
+        } else {
+            self.dynamics(x, u, &mut s.xdot);
+            self.jacobians_at(x, Derivative::InScratch, s, fx, fu);
+        }
     }
 
-    /// As [`Plant::jacobians`], with q̈ taken from the given ẋ = f(x, u) instead of one more ABA.
+    /// As [`Plant::jacobians`], with q̈ taken from the given ẋ = f(x, u) instead of computing it.
     fn jacobians_with_derivative(
         &self,
         x: &Vector,
@@ -376,98 +390,183 @@ impl Plant for RigidBodyPlant {
         fu: &mut Matrix,
     ) {
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        self.jacobians_at(x, Some(xdot), &mut guard, fx, fu);
+        self.jacobians_at(x, Derivative::Given(xdot), &mut guard, fx, fu);
     }
 }
 
-/// out\[n.., j\] = A · b\[.., j\] for A n×n, b n×m, out 2n×m (column-major): each column of the
-/// result as a sum of A's columns (contiguous axpys; no allocation, unlike a general gemm).
-fn lower_block_product(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
-    let n = a.nrows();
-    let rows = out.nrows();
-    let (a, b) = (a.as_slice(), b.as_slice());
-    for (j, col) in out.as_mut_slice().chunks_exact_mut(rows).enumerate() {
-        let dst = &mut col[n..];
-        dst.fill(0.0);
-        for (k, ak) in a.chunks_exact(n).enumerate() {
-            let bkj = b[j * n + k];
-            if bkj != 0.0 {
-                for (d, x) in dst.iter_mut().zip(ak) {
-                    *d += bkj * x;
-                }
-            }
-        }
-    }
+/// Where [`RigidBodyPlant::jacobians_at`] takes q̈ from.
+enum Derivative<'a> {
+    /// Computed from the control u in the same sweep as the derivatives (no contacts).
+    Control(&'a Vector),
+    /// The given ẋ = f(x, u).
+    Given(&'a Vector),
+    /// Already in the scratch's `xdot`.
+    InScratch,
 }
 
 impl RigidBodyPlant {
-    /// The Jacobians at x with ẋ = `xdot`, or the one already in `s.xdot` when `None`.
+    /// The Jacobians at x, q̈ from `qdd_from`.
     fn jacobians_at(
         &self,
         x: &Vector,
-        xdot: Option<&Vector>,
+        qdd_from: Derivative<'_>,
         s: &mut JacobianScratch,
         fx: &mut Matrix,
         fu: &mut Matrix,
     ) {
         let n = self.model.nq();
         let (q, v) = (&x.as_slice()[..n], &x.as_slice()[n..]);
-        if let Some(xd) = xdot {
-            s.xdot.copy_from(xd);
+        let JacobianScratch {
+            xdot,
+            rhs,
+            l,
+            inv_diag,
+            w,
+            tau,
+            cq,
+            cv,
+            ..
+        } = s;
+        if let Derivative::Given(xd) = qdd_from {
+            xdot.copy_from(xd);
         }
-        let qdd = &s.xdot.as_slice()[n..];
-        // rhs = −[∂τ/∂q + diag k, ∂τ/∂q̇ + diag b]  (n × 2n), and M: without contacts both from
-        // the analytical RNEA derivatives (M is their by-product), with contacts M by CRBA and
-        // the derivatives by dual numbers.
-        let mut m = std::mem::replace(&mut s.m, DMatrix::zeros(0, 0));
+        let fail = |fx: &mut Matrix, fu: &mut Matrix| {
+            fx.fill(f64::NAN);
+            fu.fill(f64::NAN);
+        };
+        // W = [−(∂τ/∂q + diag k), −(∂τ/∂q̇ + diag b), B] row-major (n × (2n + nu)), solved for
+        // M⁻¹W in one pass of row axpys with M's sparse LᵀL factor: ∂q̈/∂(q, q̇) and ∂q̈/∂u.
+        let nu = self.b.ncols();
+        let cols = 2 * n + nu;
+        let w = &mut w[..n * cols];
+        let fill_w =
+            |w: &mut [f64], dq: &dyn Fn(usize, usize) -> f64, dv: &dyn Fn(usize, usize) -> f64| {
+                for i in 0..n {
+                    let row = &mut w[i * cols..(i + 1) * cols];
+                    for j in 0..n {
+                        row[j] = -dq(i, j);
+                        row[n + j] = -dv(i, j);
+                    }
+                    row[i] -= self.model.bodies[i].stiffness;
+                    row[n + i] -= self.model.bodies[i].damping;
+                    for k in 0..nu {
+                        row[2 * n + k] = self.b[(i, k)];
+                    }
+                }
+            };
         if self.contacts.is_empty() {
             let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
             let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
-            rnea_derivatives(&self.model, &mut d, &mut ws, q, v, qdd);
-            let rhs = &mut s.rhs;
-            for j in 0..n {
-                for i in 0..n {
-                    rhs[(i, j)] = -ws.dtau_dq[(i, j)];
-                    rhs[(i, n + j)] = -ws.dtau_dv[(i, j)];
+            let ok = match qdd_from {
+                Derivative::Control(u) => {
+                    self.tau(q, v, u, &mut tau[..]);
+                    aba_derivatives(&self.model, &mut d, &mut ws, q, v, tau)
                 }
+                _ => {
+                    rnea_derivatives(&self.model, &mut d, &mut ws, q, v, &xdot.as_slice()[n..]);
+                    ws.factor_mass_matrix()
+                }
+            };
+            if !ok {
+                return fail(fx, fu);
             }
-            m.copy_from(&ws.m);
+            fill_w(w, &|i, j| ws.dtau_dq[(i, j)], &|i, j| ws.dtau_dv[(i, j)]);
+            let (fl, fd, parents) = ws.factor();
+            ltl_solve_rows(fl, fd, parents, w, cols);
+        } else if !self.dual_contact_derivatives {
+            // Contacts, analytically: τ = RNEA(q, q̇, q̈) − τ_c(q, q̇), with τ_c = Σ J_cᵀ F_c.
+            let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+            let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
+            rnea_derivatives(&self.model, &mut d, &mut ws, q, v, &xdot.as_slice()[n..]);
+            cq.fill(0.0);
+            cv.fill(0.0);
+            add_contact_derivatives(
+                &self.model,
+                &d.x_world,
+                ws.world_motions(),
+                ws.world_velocities(),
+                &self.contacts,
+                &self.contact,
+                cq,
+                cv,
+            );
+            if !ws.factor_mass_matrix() {
+                return fail(fx, fu);
+            }
+            fill_w(w, &|i, j| ws.dtau_dq[(i, j)] - cq[(i, j)], &|i, j| {
+                ws.dtau_dv[(i, j)] - cv[(i, j)]
+            });
+            let (fl, fd, parents) = ws.factor();
+            ltl_solve_rows(fl, fd, parents, w, cols);
         } else {
             let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
             crba(&self.model, &mut d, q);
-            m.copy_from(&d.m);
+            let ok = ltl_factor(&d.m, &self.parents, l, inv_diag);
             drop(d);
-            self.dual_rnea_derivatives(q, v, qdd, &mut s.rhs);
-        }
-        // M = LᵀL with the tree's sparsity (no fill-in), then ∂q̈/∂(q, q̇) = M⁻¹ rhs and
-        // ∂q̈/∂u = M⁻¹B column by column, each solve O(n·depth).
-        let ok = ltl_factor(&m, &self.parents, &mut s.l, &mut s.inv_diag);
-        s.m = m;
-        if !ok {
-            fx.fill(f64::NAN);
-            fu.fill(f64::NAN);
-            return;
-        }
-        let rhs = &mut s.rhs;
-        for j in 0..n {
-            rhs[(j, j)] -= self.model.bodies[j].stiffness;
-            rhs[(j, n + j)] -= self.model.bodies[j].damping;
+            if !ok {
+                return fail(fx, fu);
+            }
+            // dual_rnea_derivatives writes −∂τ: undo the sign for fill_w's.
+            self.dual_rnea_derivatives(q, v, &xdot.as_slice()[n..], rhs);
+            fill_w(w, &|i, j| -rhs[(i, j)], &|i, j| -rhs[(i, n + j)]);
+            ltl_solve_rows(l, inv_diag, &self.parents, w, cols);
         }
         fx.fill(0.0);
+        fu.fill(0.0);
         for i in 0..n {
             fx[(i, n + i)] = 1.0;
+            let row = &w[i * cols..(i + 1) * cols];
+            for j in 0..2 * n {
+                fx[(n + i, j)] = row[j];
+            }
+            for k in 0..nu {
+                fu[(n + i, k)] = row[2 * n + k];
+            }
         }
-        // M⁻¹ by n sparse solves, then ∂q̈/∂(q, q̇) = M⁻¹ rhs and ∂q̈/∂u = M⁻¹B as matrix
-        // products (n solves instead of 2n + nu).
-        let minv = &mut s.minv;
-        for c in 0..n {
-            let col = &mut minv.as_mut_slice()[c * n..(c + 1) * n];
-            col.fill(0.0);
-            col[c] = 1.0;
-            ltl_solve(&s.l, &s.inv_diag, &self.parents, col);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn analytical_contact_jacobians_equal_the_dual_number_ones() {
+        let d = crate::urdf_dir();
+        let plant = RigidBodyPlant::from_files(
+            &d.join("half_cheetah.urdf"),
+            Some(&d.join("half_cheetah.toml")),
+        )
+        .unwrap();
+        let mut dual = RigidBodyPlant::from_files(
+            &d.join("half_cheetah.urdf"),
+            Some(&d.join("half_cheetah.toml")),
+        )
+        .unwrap();
+        dual.dual_contact_derivatives = true;
+        let mut in_contact = 0;
+        for s in 0..40 {
+            let t = s as f64;
+            // Torso heights from deep in the ground to well above it, moving and sliding.
+            let mut x = Vector::from_fn(18, |i, _| 0.4 * ((i as f64) * 1.7 + t).sin());
+            x[1] = -0.3 + 0.02 * t;
+            let u = Vector::from_fn(6, |i, _| 0.3 * ((i as f64) - t).cos());
+            let (mut fx, mut fu) = (Matrix::zeros(18, 18), Matrix::zeros(18, 6));
+            let (mut fx2, mut fu2) = (fx.clone(), fu.clone());
+            plant.jacobians(&x, &u, &mut fx, &mut fu);
+            dual.jacobians(&x, &u, &mut fx2, &mut fu2);
+            let scale = fx2.amax().max(1.0);
+            in_contact += usize::from(scale > 100.0);
+            assert!(
+                (&fx - &fx2).amax() < 1e-10 * scale,
+                "state {s}: analytical vs dual f_x differ by {:e} (scale {scale:e})",
+                (&fx - &fx2).amax()
+            );
+            assert!(
+                (&fu - &fu2).amax() < 1e-10 * fu2.amax().max(1.0),
+                "state {s}: f_u"
+            );
         }
-        lower_block_product(minv, rhs, fx);
-        fu.fill(0.0);
-        lower_block_product(minv, &self.b, fu);
+        assert!(in_contact > 10, "only {in_contact} states in stiff contact");
     }
 }

@@ -28,6 +28,7 @@ use crate::data::Data;
 use crate::kinematics::{update_transforms, update_world_placements};
 use crate::model::Model;
 use crate::spatial::{cross_force, cross_motion, skew, Rbi};
+use crate::spd::{ltl_factor, ltl_solve};
 
 /// Preallocated workspace and results of [`rnea_derivatives`] for one model.
 #[derive(Debug, Clone)]
@@ -39,6 +40,15 @@ pub struct RneaDerivativesData {
     /// M(q) = ∂τ/∂q̈ (n×n, armature on the diagonal), a by-product: M_kj = J_k·(Ycrb_j J_j)
     /// for k ⪯ j [kg·m² or kg].
     pub m: DMatrix<f64>,
+    /// Each body's own world inertia (compact).
+    iw: Vec<Rbi<f64>>,
+    /// The tree (parents) and M's LᵀL factor: L (n², row-major) and 1/L_ii (n), after
+    /// [`aba_derivatives`].
+    parents: Vec<Option<usize>>,
+    l: Vec<f64>,
+    inv_diag: Vec<f64>,
+    /// q̈ scratch (n).
+    qdd: Vec<f64>,
     /// Per joint j: c_j = Ycrb_j J_j and e_j = dY_jᵀ J_j − J_j ×* H_j (the k ⪯ j terms).
     cj: Vec<Vector6<f64>>,
     ej: Vec<Vector6<f64>>,
@@ -57,6 +67,24 @@ pub struct RneaDerivativesData {
 }
 
 impl RneaDerivativesData {
+    /// World joint motions Jⱼ = [ωⱼ; vⱼ] of the last call (length n).
+    pub fn world_motions(&self) -> &[Vector6<f64>] {
+        &self.j
+    }
+    /// World spatial body velocities of the last call (length n).
+    pub fn world_velocities(&self) -> &[Vector6<f64>] {
+        &self.v
+    }
+    /// Factors the M of the last [`rnea_derivatives`] as LᵀL (see [`Self::factor`]); false
+    /// when M is not positive definite.
+    pub fn factor_mass_matrix(&mut self) -> bool {
+        ltl_factor(&self.m, &self.parents, &mut self.l, &mut self.inv_diag)
+    }
+    /// M's LᵀL factor from the last [`aba_derivatives`]: (L row-major n², 1/L_ii, parents), for
+    /// [`crate::spd::ltl_solve`] and [`crate::spd::ltl_solve_rows`].
+    pub fn factor(&self) -> (&[f64], &[f64], &[Option<usize>]) {
+        (&self.l, &self.inv_diag, &self.parents)
+    }
     /// Workspace for `model`.
     pub fn new(model: &Model) -> Self {
         let n = model.nq();
@@ -73,6 +101,11 @@ impl RneaDerivativesData {
             dtau_dq: DMatrix::zeros(n, n),
             dtau_dv: DMatrix::zeros(n, n),
             m: DMatrix::zeros(n, n),
+            iw: vec![Rbi::of(&crate::spatial::Inertia::zero()); n],
+            parents: model.bodies.iter().map(|b| b.parent).collect(),
+            l: vec![0.0; n * n],
+            inv_diag: vec![0.0; n],
+            qdd: vec![0.0; n],
             cj: vec![z6; n],
             ej: vec![z6; n],
             j: vec![z6; n],
@@ -165,49 +198,149 @@ pub fn rnea_derivatives(
     qd: &[f64],
     qdd: &[f64],
 ) {
+    velocity_terms(model, data, ws, q, qd);
+    sum_inertias(model, ws);
+    acceleration_terms(model, ws, qd, qdd);
+    sum_forces(model, ws, qdd, data.out.as_mut_slice());
+    pair_terms(model, ws);
+}
+
+/// Forward dynamics and its derivatives in one sweep (Pinocchio's `computeABADerivatives`):
+/// q̈ = M⁻¹(τ − b(q, q̇)) with M and the bias b = RNEA(q, q̇, 0) from the derivatives' own
+/// velocity pass and M factored as LᵀL with the tree's sparsity (no ABA), then ∂τ/∂q, ∂τ/∂q̇ at
+/// that q̈ as [`rnea_derivatives`] gives them. Writes q̈ into `data.out`; M and its factor
+/// ([`RneaDerivativesData::factor`]) stay in `ws`. False (outputs unspecified) when M is not
+/// positive definite.
+pub fn aba_derivatives(
+    model: &Model,
+    data: &mut Data<f64>,
+    ws: &mut RneaDerivativesData,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+) -> bool {
     let n = model.nq();
-    let g = model.gravity;
-    let a0 = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
+    velocity_terms(model, data, ws, q, qd);
+    sum_inertias(model, ws);
+    // b = RNEA(q, q̇, 0) and M.
+    let zero = &mut ws.qdd[..n];
+    zero.fill(0.0);
+    let mut qdd = std::mem::take(&mut ws.qdd);
+    acceleration_terms(model, ws, qd, &qdd[..n]);
+    sum_forces(model, ws, &qdd[..n], data.out.as_mut_slice());
+    mass_matrix(model, ws);
+    if !ltl_factor(&ws.m, &ws.parents, &mut ws.l, &mut ws.inv_diag) {
+        ws.qdd = qdd;
+        return false;
+    }
+    for i in 0..n {
+        qdd[i] = tau[i] - data.out[i];
+    }
+    ltl_solve(&ws.l, &ws.inv_diag, &ws.parents, &mut qdd[..n]);
+    acceleration_terms(model, ws, qd, &qdd[..n]);
+    sum_forces(model, ws, &qdd[..n], data.out.as_mut_slice());
+    pair_terms(model, ws);
+    data.out.as_mut_slice().copy_from_slice(&qdd[..n]);
+    ws.qdd = qdd;
+    true
+}
+
+/// Per body, everything that does not depend on q̈: J, v, the world inertia I (compact), h = I v,
+/// İ, dVdq; Ycrb, dY, H start as the body's own.
+fn velocity_terms(
+    model: &Model,
+    data: &mut Data<f64>,
+    ws: &mut RneaDerivativesData,
+    q: &[f64],
+    qd: &[f64],
+) {
     // World ← body transforms (as body ← world Plücker transforms).
     update_transforms(model, data, q);
     update_world_placements(model, data);
-    // RNEA in world coordinates (gravity as the base's acceleration a₀ = −g), with the
-    // derivatives' per-body terms: J, v, a, world inertia I, h = I v, İ, f = I a + v ×* h.
-    for i in 0..n {
+    for i in 0..model.nq() {
         let x = data.x_world[i];
         let jw = x.inv_motion(&data.s[i]);
+        let vp = match model.bodies[i].parent {
+            Some(p) => ws.v[p],
+            None => Vector6::zeros(),
+        };
+        let v = vp + jw * qd[i];
+        // World inertia Xᵀ I X (compact transform), its momentum and its rate İ (compact).
+        let iw = x.tr_rbi(&data.rbi[i]);
+        ws.dy[i] = InertiaRate::of(&iw, &v);
+        ws.h[i] = iw.mul_motion(&v);
+        ws.iw[i] = iw;
+        ws.ycrb[i] = iw;
+        ws.j[i] = jw;
+        ws.v[i] = v;
+        ws.dvdq[i] = cross_motion(&vp, &jw);
+    }
+}
+
+/// Subtree sums of Ycrb, dY and H.
+fn sum_inertias(model: &Model, ws: &mut RneaDerivativesData) {
+    for i in (0..model.nq()).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            let (y, d, h) = (ws.ycrb[i], ws.dy[i], ws.h[i]);
+            ws.ycrb[p].add_assign(&y);
+            ws.dy[p].add_assign(&d);
+            ws.h[p] += h;
+        }
+    }
+}
+
+/// RNEA's forward pass in world coordinates (gravity as the base's acceleration a₀ = −g):
+/// a = a_λ + J q̈ + v × J q̇ (= v_λ × J q̇: J × J = 0), f = I a + v ×* h, and dAdq.
+fn acceleration_terms(model: &Model, ws: &mut RneaDerivativesData, qd: &[f64], qdd: &[f64]) {
+    let g = model.gravity;
+    let a0 = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
+    for i in 0..model.nq() {
         let (vp, ap) = match model.bodies[i].parent {
             Some(p) => (ws.v[p], ws.a[p]),
             None => (Vector6::zeros(), a0),
         };
-        let vj = jw * qd[i];
-        let v = vp + vj;
-        // a = a_λ + J q̈ + v × J q̇ (v × J q̇ = v_λ × J q̇: J × J = 0).
-        let a = ap + jw * qdd[i] + cross_motion(&v, &vj);
-        // World inertia Xᵀ I X (compact transform), its momentum and its rate İ (compact).
-        let iw = x.tr_rbi(&data.rbi[i]);
-        ws.dy[i] = InertiaRate::of(&iw, &v);
-        let h = iw.mul_motion(&v);
-        ws.f[i] = iw.mul_motion(&a) + cross_force(&v, &h);
-        ws.h[i] = h;
-        ws.ycrb[i] = iw;
-        ws.j[i] = jw;
-        ws.v[i] = v;
+        let (jw, v) = (ws.j[i], ws.v[i]);
+        let a = ap + jw * qdd[i] + cross_motion(&v, &(jw * qd[i]));
+        ws.f[i] = ws.iw[i].mul_motion(&a) + cross_force(&v, &ws.iw[i].mul_motion(&v));
         ws.a[i] = a;
-        ws.dvdq[i] = cross_motion(&vp, &jw);
         ws.dadq[i] = cross_motion(&ap, &jw) + cross_motion(&vp, &ws.dvdq[i]);
     }
-    // Subtree sums of Ycrb, dY, H and F; τⱼ = Jⱼ·Fⱼ (+ armature q̈ⱼ).
-    for i in (0..n).rev() {
-        data.out[i] = ws.j[i].dot(&ws.f[i]) + model.bodies[i].armature * qdd[i];
+}
+
+/// Subtree sums F of the body forces and τⱼ = Jⱼ·Fⱼ + armature q̈ⱼ into `tau`.
+fn sum_forces(model: &Model, ws: &mut RneaDerivativesData, qdd: &[f64], tau: &mut [f64]) {
+    for i in (0..model.nq()).rev() {
+        tau[i] = ws.j[i].dot(&ws.f[i]) + model.bodies[i].armature * qdd[i];
         if let Some(p) = model.bodies[i].parent {
-            let (y, d, h, f) = (ws.ycrb[i], ws.dy[i], ws.h[i], ws.f[i]);
-            ws.ycrb[p].add_assign(&y);
-            ws.dy[p].add_assign(&d);
-            ws.h[p] += h;
+            let f = ws.f[i];
             ws.f[p] += f;
         }
     }
+}
+
+/// M_kj = J_k·(Ycrb_j J_j) for k ⪯ j (0 for unrelated joints), armature on the diagonal; c_j.
+fn mass_matrix(model: &Model, ws: &mut RneaDerivativesData) {
+    let n = model.nq();
+    for j in 0..n {
+        ws.cj[j] = ws.ycrb[j].mul_motion(&ws.j[j]);
+    }
+    for k in 0..n {
+        for j in 0..n {
+            if ws.ancestor[k * n + j] {
+                let m = ws.j[k].dot(&ws.cj[j]);
+                ws.m[(k, j)] = m;
+                ws.m[(j, k)] = m;
+            } else if !ws.ancestor[j * n + k] {
+                ws.m[(j, k)] = 0.0;
+            }
+        }
+        ws.m[(k, k)] += model.bodies[k].armature;
+    }
+}
+
+/// The pair terms ∂τⱼ/∂qₖ, ∂τⱼ/∂q̇ₖ (module docs) and M.
+fn pair_terms(model: &Model, ws: &mut RneaDerivativesData) {
+    let n = model.nq();
     // The per-j terms, once per joint (not per pair).
     for j in 0..n {
         let jj = ws.j[j];

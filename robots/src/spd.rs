@@ -75,6 +75,49 @@ pub fn ltl_solve(l: &[f64], inv_diag: &[f64], parent: &[Option<usize>], b: &mut 
     }
 }
 
+/// X = M⁻¹W in place for many right-hand sides at once: `w` is n×m row-major (row i is
+/// w\[i·m..(i + 1)·m\]), so every step of the two substitutions is an axpy over a contiguous
+/// row of m values (vectorised) instead of a scalar chain per column.
+pub fn ltl_solve_rows(
+    l: &[f64],
+    inv_diag: &[f64],
+    parent: &[Option<usize>],
+    w: &mut [f64],
+    m: usize,
+) {
+    let n = inv_diag.len().min(w.len() / m.max(1));
+    // Lᵀy = w: rows from the leaves up; row i's value is final once its descendants are done.
+    for i in (0..n).rev() {
+        let (head, tail) = w.split_at_mut(i * m);
+        let yi = &mut tail[..m];
+        let s = inv_diag[i];
+        yi.iter_mut().for_each(|x| *x *= s);
+        let mut j = parent[i];
+        while let Some(jj) = j {
+            let a = l[i * n + jj];
+            for (d, x) in head[jj * m..(jj + 1) * m].iter_mut().zip(yi.iter()) {
+                *d -= a * *x;
+            }
+            j = parent[jj];
+        }
+    }
+    // Lx = y: rows from the roots down.
+    for i in 0..n {
+        let (head, tail) = w.split_at_mut(i * m);
+        let xi = &mut tail[..m];
+        let mut j = parent[i];
+        while let Some(jj) = j {
+            let a = l[i * n + jj];
+            for (d, x) in xi.iter_mut().zip(&head[jj * m..(jj + 1) * m]) {
+                *d -= a * *x;
+            }
+            j = parent[jj];
+        }
+        let s = inv_diag[i];
+        xi.iter_mut().for_each(|x| *x *= s);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,6 +181,18 @@ mod tests {
                     .unwrap();
                 let err = (nalgebra::DVector::from_vec(x) - &dense).amax();
                 assert!(err < 1e-10 * dense.amax(), "shape {k}: |x − dense| = {err}");
+            }
+            // Many right-hand sides at once, row-major, equal the column solves.
+            let cols = 5;
+            let mut w: Vec<f64> = (0..n * cols).map(|k| (k as f64 * 0.31).sin()).collect();
+            let orig = w.clone();
+            ltl_solve_rows(&l, &inv_d, parent, &mut w, cols);
+            for c in 0..cols {
+                let mut x: Vec<f64> = (0..n).map(|i| orig[i * cols + c]).collect();
+                ltl_solve(&l, &inv_d, parent, &mut x);
+                for i in 0..n {
+                    assert!((w[i * cols + c] - x[i]).abs() < 1e-12 * (1.0 + x[i].abs()));
+                }
             }
             let mut bad = m.clone();
             bad[(0, 0)] = -1.0;

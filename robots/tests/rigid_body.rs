@@ -210,15 +210,15 @@ fn plant_jacobians_are_exact_against_central_differences() {
             (&fu - &fu2).amax() < 1e-7 * fu2.amax().max(1.0),
             "n = {n}: f_u"
         );
-        // Given ẋ = f(x, u) (as the planner's adjoint passes it), the same Jacobians exactly.
+        // Given ẋ = f(x, u) by ABA (as the planner's adjoint passes it), the same Jacobians to
+        // rounding (`jacobians` forms q̈ in its own sweep, by M's factor instead of ABA).
         let mut xdot = Vector::zeros(2 * n);
         plant.dynamics(&x, &u, &mut xdot);
         let (mut fx3, mut fu3) = (Matrix::zeros(2 * n, 2 * n), Matrix::zeros(2 * n, act.len()));
         plant.jacobians_with_derivative(&x, &u, &xdot, &mut fx3, &mut fu3);
-        assert_eq!(
-            (&fx3, &fu3),
-            (&fx, &fu),
-            "n = {n}: with the derivative given"
+        assert!(
+            (&fx3 - &fx).amax() < 1e-12 * scale && (&fu3 - &fu).amax() < 1e-12 * scale,
+            "n = {n}: with the derivative given: {fx3} vs {fx}"
         );
     }
 }
@@ -579,6 +579,29 @@ fn analytical_rnea_derivatives_equal_the_dual_number_ones() {
             let mut d2 = Data::<f64>::new(model);
             rnea(model, &mut d2, &q, &v, &a, None);
             assert!((&data.out - &d2.out).amax() < 1e-12 * scale);
+            // The fused forward sweep: τ = RNEA(q, q̇, q̈) gives back q̈ (as ABA inverts RNEA) and
+            // the same derivatives.
+            let tau: Vec<f64> = d2.out.iter().copied().collect();
+            let mut d3 = Data::<f64>::new(model);
+            let mut ws3 = kle3_robots::RneaDerivativesData::new(model);
+            assert!(kle3_robots::rnea_derivatives::aba_derivatives(
+                model, &mut d3, &mut ws3, &q, &v, &tau
+            ));
+            assert!(
+                rel(d3.out.as_slice(), &a) < 1e-10,
+                "{}: q̈ from the sweep",
+                model.name
+            );
+            assert!(
+                (&ws3.dtau_dq - &dq).amax() < 1e-9 * scale,
+                "{}: fused ∂τ/∂q",
+                model.name
+            );
+            assert!(
+                (&ws3.dtau_dv - &dv).amax() < 1e-9 * scale,
+                "{}: fused ∂τ/∂q̇",
+                model.name
+            );
             // M as a by-product equals CRBA's.
             crba(model, &mut d2, &q);
             assert!(
