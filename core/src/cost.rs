@@ -13,6 +13,11 @@ pub trait TaskCost: Send + Sync {
     fn terminal(&self, x: &Vector) -> f64;
     /// ∂m/∂x (length nx) into `mx`.
     fn terminal_gradient(&self, x: &Vector, mx: &mut Vector);
+    /// Whether ℓ ≡ 0 (the pure-coverage task): the planner then skips the running cost and its
+    /// gradient, which would add exact zeros. Default false.
+    fn running_is_zero(&self) -> bool {
+        false
+    }
 }
 
 /// ℓ = ½(x − x̄)ᵀQ(x − x̄) + ½(u − ū)ᵀR(u − ū),  m = ½(x − x̄)ᵀQ_f(x − x̄).
@@ -152,6 +157,9 @@ impl TaskCost for QuadraticCost {
     }
     fn terminal_gradient(&self, x: &Vector, mx: &mut Vector) {
         self.qf.gradient(x, &self.x_ref, mx);
+    }
+    fn running_is_zero(&self) -> bool {
+        self.q.zero && self.r.zero
     }
 }
 

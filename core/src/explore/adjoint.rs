@@ -111,6 +111,8 @@ impl Adjoint {
         self.add_domain_pullback(p, h, &t.xs[h], &mut rho_h);
         self.rho[h] = rho_h;
         let mut ok = self.rho[h].iter().all(|v| v.is_finite());
+        // ℓ ≡ 0: its gradient would add exact zeros.
+        let zero_cost = p.cost.running_is_zero();
 
         for k in (0..h).rev() {
             let x = &t.xs[k];
@@ -161,12 +163,14 @@ impl Adjoint {
             small::gemv_tr(self.fu.as_slice(), w.as_slice(), self.g[k].as_mut_slice());
             self.rho[k + 1] = w;
             // Direct terms at x_k, with u_k = μ(x_k).
-            p.cost
-                .running_gradient(x, &t.mus[k], &mut self.lx, &mut self.lu);
             let mut rho_k = std::mem::take(&mut self.rho[k]);
             rho_k.copy_from(&self.xbar);
-            small::axpy(dt, self.lx.as_slice(), rho_k.as_mut_slice());
-            small::axpy(dt, self.lu.as_slice(), self.ubar.as_mut_slice());
+            if !zero_cost {
+                p.cost
+                    .running_gradient(x, &t.mus[k], &mut self.lx, &mut self.lu);
+                small::axpy(dt, self.lx.as_slice(), rho_k.as_mut_slice());
+                small::axpy(dt, self.lu.as_slice(), self.ubar.as_mut_slice());
+            }
             // ρ_k = x̄ + Π_xᵀg_k + μ_xᵀ(ū + Π_uᵀg_k): the pullback of g_k joins ū, so one
             // product with μ_xᵀ serves both.
             if k >= 1 {

@@ -255,6 +255,7 @@ impl Traj {
             return f64::INFINITY;
         }
         let lyap = p.policy.lyapunov();
+        let zero_cost = p.cost.running_is_zero();
         let beta_cap = window.and_then(|w| w.beta_cap);
         let last_window = self.last_window.take();
         let refused_at = self.refused_at.take();
@@ -326,7 +327,11 @@ impl Traj {
             if k >= 1 {
                 p.domain.project(x, &self.mus[k], &mut self.vs[k - 1]);
             }
-            self.cum[k + 1] = self.cum[k] + dt * p.cost.running(x, &self.mus[k]);
+            self.cum[k + 1] = if zero_cost {
+                self.cum[k]
+            } else {
+                self.cum[k] + dt * p.cost.running(x, &self.mus[k])
+            };
             p.advance(x, u, next, &mut self.kd[k], &mut self.stages[k]);
             if window.is_some() && outside(next) {
                 self.hit_limit = true;
