@@ -19,16 +19,21 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
             data.ycrb[p].add_assign(&add);
         }
     }
+    let Data {
+        m, ycrb, s, x_up, ..
+    } = data;
+    let m = m.as_mut_slice();
     for i in 0..n {
-        let mut f = data.ycrb[i].mul_motion(&data.s[i]);
-        data.m[(i, i)] = data.s[i].dot(&f) + c::<T>(model.bodies[i].armature);
+        let mut f = ycrb[i].mul_motion(&s[i]);
+        m[i * n + i] = s[i].dot(&f) + c::<T>(model.bodies[i].armature);
         let mut j = i;
         while let Some(p) = model.bodies[j].parent {
-            f = data.x_up[j].tr_force(&f);
+            f = x_up[j].tr_force(&f);
             j = p;
-            let h = data.s[j].dot(&f);
-            data.m[(i, j)] = h;
-            data.m[(j, i)] = h;
+            let h = s[j].dot(&f);
+            // Column-major: (i, j) at j·n + i.
+            m[j * n + i] = h;
+            m[i * n + j] = h;
         }
     }
 }
