@@ -177,11 +177,7 @@ impl BenchReport {
     /// Per stage: (name, what it is, median \[µs\] over the timed cycles). The medians of the
     /// parts need not add up to the median of the whole.
     pub fn stage_medians(&self) -> Vec<(&'static str, &'static str, f64)> {
-        let med = |f: &dyn Fn(&StageTimes) -> u64| {
-            let mut v: Vec<u64> = self.stages.iter().map(f).collect();
-            v.sort_unstable();
-            v.get(v.len() / 2).map_or(0.0, |&x| x as f64 * 1e-3)
-        };
+        let med = |f: &dyn Fn(&StageTimes) -> u64| self.stage_median(f) as f64 * 1e-3;
         vec![
             (
                 "importance",
@@ -218,13 +214,16 @@ impl BenchReport {
         ]
     }
 
+    /// The median of one per-cycle quantity over the timed cycles (0 without cycles).
+    fn stage_median(&self, f: &dyn Fn(&StageTimes) -> u64) -> u64 {
+        let mut v: Vec<u64> = self.stages.iter().map(f).collect();
+        v.sort_unstable();
+        v.get(v.len() / 2).copied().unwrap_or(0)
+    }
+
     /// Median line-search trials per cycle and median model steps they simulated.
     pub fn trial_medians(&self) -> (usize, usize) {
-        let med = |f: &dyn Fn(&StageTimes) -> usize| {
-            let mut v: Vec<usize> = self.stages.iter().map(f).collect();
-            v.sort_unstable();
-            v.get(v.len() / 2).copied().unwrap_or(0)
-        };
+        let med = |f: &dyn Fn(&StageTimes) -> usize| self.stage_median(&|s| f(s) as u64) as usize;
         (med(&|s| s.trials), med(&|s| s.trial_steps))
     }
 

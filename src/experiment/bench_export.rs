@@ -57,7 +57,7 @@ pub fn linear_cycle(c: &Kle3Controller, x0: &Vector) -> Result<Value, String> {
         - p.clone()
             .lu()
             .solve(&(0.5 * &g0))
-            .ok_or("V's Hessian is singular")?;
+            .ok_or("the Lyapunov function's Hessian is singular (V has free directions; the peers need V(x) = (x − x_c)ᵀP(x − x_c) with P invertible)")?;
     for t in 0..5 {
         let x = Vector::from_fn(nx, |i, _| {
             x0[i] + 0.1 * (((t * 5 + i * 3) % 7) as f64 - 3.0)

@@ -1,0 +1,74 @@
+//! `kle3 bench`'s stage breakdown and its export for the NumPy/JAX peers (tools/bench/).
+
+use std::path::PathBuf;
+
+use kle3::experiment::Experiment;
+
+fn example(name: &str) -> Experiment {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name);
+    Experiment::load(&path).unwrap()
+}
+
+#[test]
+fn the_bench_records_every_stage_of_every_planned_cycle() {
+    let b = example("cart_double_pendulum.toml")
+        .bench_cycles(30)
+        .unwrap();
+    assert_eq!(b.stages.len(), 30);
+    for (i, s) in b.stages.iter().enumerate() {
+        for (name, ns) in [
+            ("importance", s.importance_ns),
+            ("rollout", s.rollout_ns),
+            ("rollout_kl", s.rollout_kl_ns),
+            ("adjoint", s.adjoint_ns),
+            ("adjoint_kl", s.adjoint_kl_ns),
+            ("mu_star", s.mu_star_ns),
+        ] {
+            assert!(ns > 0, "cycle {i}: stage {name} took 0 ns");
+        }
+        assert!(s.total_ns() >= s.rollout_ns + s.adjoint_ns);
+    }
+    let (trials, steps) = b.trial_medians();
+    assert!(
+        trials >= 1 && steps >= trials,
+        "{trials} trials, {steps} steps"
+    );
+    let table = b.stage_table();
+    for name in ["importance", "rollout_kl", "line_search_kl", "model steps"] {
+        assert!(table.contains(name), "{table}");
+    }
+    let j = b.json("cart");
+    assert!(
+        j["stage_medians"]["adjoint_us"].as_f64().unwrap() > 0.0,
+        "{j}"
+    );
+    assert_eq!(j["horizon_steps"], 500);
+}
+
+#[test]
+fn the_export_carries_the_linear_cycle_and_names_why_when_it_cannot() {
+    let b = example("cart_double_pendulum.toml")
+        .bench_cycles(5)
+        .unwrap();
+    let v = b.linear_cycle.expect("the cart plans on its linearisation");
+    assert_eq!(v["model"]["h"], 500);
+    assert_eq!(
+        v["coverage"]["memory_whitened"].as_array().unwrap().len(),
+        100
+    );
+    assert_eq!(
+        v["coverage"]["samples_whitened"].as_array().unwrap().len(),
+        20
+    );
+    // K: the LQR is not saturated at its equilibrium, so the gain is not all zeros.
+    let k = v["model"]["k"][0].as_array().unwrap();
+    assert!(k.iter().any(|x| x.as_f64().unwrap().abs() > 1.0), "{k:?}");
+    assert!(v["kle3"]["j0"].as_f64().unwrap().is_finite());
+    // The quadrotor's V has free directions (position, the rotation matrix's redundant
+    // entries): outside what the peers implement, and the export says so.
+    let q = example("quadrotor_dynamics.toml").bench_cycles(3).unwrap();
+    let why = q.linear_cycle.expect_err("the quadrotor's V is singular");
+    assert!(why.contains("Hessian is singular"), "{why}");
+}
