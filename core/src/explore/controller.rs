@@ -426,6 +426,8 @@ impl Kle3Controller {
         importance: &mut dyn FnMut(&[Vector], &mut [f64]),
     ) -> Result<&CycleDiagnostics, ControlError> {
         self.check_state(x)?;
+        // Zero unless this cycle plans.
+        self.stage_times = StageTimes::default();
         // Window and stop times are compared at half a control period.
         let dt = self.settings.dt;
         self.diag.t = t;
@@ -764,5 +766,30 @@ mod tests {
             );
             assert!(kept < all, "no steps were kept: {kept} of {all}");
         }
+    }
+
+    #[test]
+    fn a_cycle_inside_a_window_reports_zero_stage_times() {
+        let (mut ctl, x) = controller();
+        let mut imp = |s: &[Vector], out: &mut [f64]| {
+            for (o, si) in out.iter_mut().zip(s) {
+                *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+            }
+        };
+        for i in 0..50 {
+            let t = 10.0 * i as f64;
+            let d = ctl
+                .plan(t, &(&x * (1.0 + 0.05 * i as f64)), &mut imp)
+                .unwrap()
+                .clone();
+            if d.lambda > 0.0 {
+                assert!(ctl.stage_times().rollout_ns > 0 && ctl.stage_times().trials > 0);
+                let inside = d.tau + 0.5 * d.lambda;
+                assert!(!ctl.plan(inside, &x, &mut imp).unwrap().planned);
+                assert_eq!(*ctl.stage_times(), StageTimes::default());
+                return;
+            }
+        }
+        panic!("no window committed in 50 cycles");
     }
 }
