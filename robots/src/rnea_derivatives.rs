@@ -202,6 +202,7 @@ pub fn rnea_derivatives(
     sum_inertias(model, ws);
     acceleration_terms(model, ws, qd, qdd);
     sum_forces(model, ws, qdd, data.out.as_mut_slice());
+    mass_matrix(model, ws);
     pair_terms(model, ws);
 }
 
@@ -338,13 +339,12 @@ fn mass_matrix(model: &Model, ws: &mut RneaDerivativesData) {
     }
 }
 
-/// The pair terms ∂τⱼ/∂qₖ, ∂τⱼ/∂q̇ₖ (module docs) and M.
+/// The pair terms ∂τⱼ/∂qₖ, ∂τⱼ/∂q̇ₖ (module docs), with the c_j of [`mass_matrix`].
 fn pair_terms(model: &Model, ws: &mut RneaDerivativesData) {
     let n = model.nq();
     // The per-j terms, once per joint (not per pair).
     for j in 0..n {
         let jj = ws.j[j];
-        ws.cj[j] = ws.ycrb[j].mul_motion(&jj);
         // dY is symmetric: dYᵀ J = dY J.
         ws.ej[j] = ws.dy[j].mul(&jj) - cross_force(&jj, &ws.h[j]);
     }
@@ -363,10 +363,6 @@ fn pair_terms(model: &Model, ws: &mut RneaDerivativesData) {
                 let (cj, ej) = (ws.cj[j], ws.ej[j]);
                 ws.dtau_dq[(j, k)] = ej.dot(&dvk) + cj.dot(&dak);
                 ws.dtau_dv[(j, k)] = 2.0 * cj.dot(&dvk) + ej.dot(&jk);
-                // M_kj = J_k·Ycrb_j J_j (symmetric).
-                let m = jk.dot(&cj);
-                ws.m[(k, j)] = m;
-                ws.m[(j, k)] = m;
             } else if ws.ancestor[j * n + k] {
                 // j ≺ k: the subtree of k.
                 ws.dtau_dq[(j, k)] = ws.j[j].dot(&gk);
@@ -374,10 +370,8 @@ fn pair_terms(model: &Model, ws: &mut RneaDerivativesData) {
             } else {
                 ws.dtau_dq[(j, k)] = 0.0;
                 ws.dtau_dv[(j, k)] = 0.0;
-                ws.m[(j, k)] = 0.0;
             }
         }
-        ws.m[(k, k)] += model.bodies[k].armature;
     }
 }
 

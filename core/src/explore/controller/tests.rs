@@ -1,0 +1,183 @@
+//! Unit tests of the controller that reach into its internals (trial rollouts, reuse).
+
+use super::*;
+use crate::linalg::diag;
+use crate::{Bounds, Dims, LinearPlant, LqrPolicy, QuadraticCost};
+
+/// A planar double integrator under LQR with a β_max, its memory filled, one cycle begun.
+fn controller() -> (Kle3Controller, Vector) {
+    let mut a = Matrix::zeros(4, 4);
+    a[(0, 2)] = 1.0;
+    a[(1, 3)] = 1.0;
+    let b = Matrix::from_row_slice(4, 2, &[0., 0., 0., 0., 1., 0., 0., 1.]);
+    let plant = LinearPlant::new(a, b)
+        .unwrap()
+        .with_dims(Dims::named(["px", "py", "vx", "vy"], ["ax", "ay"]))
+        .unwrap()
+        .with_bounds(Bounds::symmetric(2, 4.0).unwrap())
+        .unwrap();
+    let (x0, u0) = (Vector::zeros(4), Vector::zeros(2));
+    let policy = LqrPolicy::about(
+        &plant,
+        &x0,
+        &u0,
+        &Matrix::identity(4, 4),
+        &Matrix::identity(2, 2),
+    )
+    .unwrap();
+    let cost = QuadraticCost::new(
+        Matrix::identity(4, 4) * 0.1,
+        Matrix::zeros(2, 2),
+        Matrix::zeros(4, 4),
+        x0.clone(),
+        u0.clone(),
+    )
+    .unwrap();
+    let domain = SearchDomain::new(plant.dims(), &[("px", -1.0, 1.0), ("py", -1.0, 1.0)]).unwrap();
+    let settings = Kle3Settings {
+        dt: 0.02,
+        horizon: 0.5,
+        kl_weight: 20.0,
+        beta_max: Some(1.0),
+        ..Default::default()
+    };
+    let mut ctl = Kle3Controller::new(
+        Box::new(plant),
+        Box::new(policy),
+        Box::new(cost),
+        domain,
+        &diag(&[0.02, 0.02]),
+        &diag(&[0.05, 0.05]),
+        settings,
+    )
+    .unwrap();
+    let x = Vector::from_vec(vec![0.1, -0.2, 0.3, 0.0]);
+    for i in 0..20 {
+        ctl.remember(&(&x * (i as f64 / 20.0)), &u0);
+    }
+    let mut imp = |s: &[Vector], out: &mut [f64]| {
+        for (o, si) in out.iter_mut().zip(s) {
+            *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+        }
+    };
+    ctl.begin_cycle(&mut imp).unwrap();
+    (ctl, x)
+}
+
+#[test]
+fn a_trial_cut_short_by_beta_max_is_rejected_exactly_when_the_full_one_would_be() {
+    let (mut ctl, x) = controller();
+    let w = ctl.kl_weight();
+    ctl.objective(&x);
+    let delta = Vector::from_vec(vec![3.0, -2.0]);
+    let mut tried = (0, 0);
+    for (start, steps) in [(0, 1), (0, 5), (3, 10), (7, 18)] {
+        let trial = |ctl: &mut Kle3Controller, cap: Option<f64>| {
+            let window = TrialWindow {
+                start,
+                steps,
+                delta: &delta,
+                hold: true,
+                beta_cap: cap,
+                reuse: false,
+            };
+            let j = ctl.trial.simulate(
+                &ctl.p,
+                &mut ctl.coverage,
+                w,
+                &x,
+                Some(window),
+                Some(&ctl.nom),
+            );
+            (j, ctl.trial.beta)
+        };
+        let (j_full, beta) = trial(&mut ctl, None);
+        assert!(
+            j_full.is_finite() && beta.is_finite(),
+            "J {j_full}, β {beta}"
+        );
+        // A cap below β: cut short, J = +∞, so the line search's test fails as it would
+        // have on β; a cap at or above β: the same J to the last bit.
+        if beta > 0.0 {
+            let (j_cut, _) = trial(&mut ctl, Some(0.5 * beta));
+            assert_eq!(j_cut, f64::INFINITY, "window {start}+{steps}: β {beta}");
+            tried.0 += 1;
+        }
+        let (j_kept, b_kept) = trial(&mut ctl, Some(beta));
+        assert_eq!((j_kept, b_kept), (j_full, beta), "window {start}+{steps}");
+        tried.1 += 1;
+    }
+    assert!(tried.0 >= 2 && tried.1 == 4, "{tried:?}");
+}
+
+/// Runs `cycles` plans from states along a drifting path; returns every cycle's diagnostics.
+fn plans(reuse: bool, state_limit: bool, cycles: usize) -> (Vec<CycleDiagnostics>, usize) {
+    let (mut ctl, x) = controller();
+    ctl.reuse_trials = reuse;
+    if state_limit {
+        ctl.set_state_limits(&[(0, -0.35, 0.35)]).unwrap();
+    }
+    let mut imp = |s: &[Vector], out: &mut [f64]| {
+        for (o, si) in out.iter_mut().zip(s) {
+            *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+        }
+    };
+    let mut steps = 0;
+    let diags = (0..cycles)
+        .map(|i| {
+            let xi = &x * (1.0 + 0.05 * i as f64);
+            let t = 10.0 * i as f64;
+            let d = ctl.plan(t, &xi, &mut imp).unwrap().clone();
+            steps += ctl.stage_times().trial_steps;
+            d
+        })
+        .collect();
+    (diags, steps)
+}
+
+#[test]
+fn line_search_trials_reusing_the_previous_trials_steps_give_the_same_cycles_bit_for_bit() {
+    for state_limit in [false, true] {
+        let ((with, kept), (without, all)) =
+            (plans(true, state_limit, 30), plans(false, state_limit, 30));
+        // Debug strings: τ is NaN on cycles without a window, and NaN ≠ NaN.
+        assert_eq!(
+            format!("{with:?}"),
+            format!("{without:?}"),
+            "state limit {state_limit}"
+        );
+        let searched: usize = with.iter().map(|d| d.line_search_iterations).sum();
+        let committed = with.iter().filter(|d| d.lambda > 0.0).count();
+        eprintln!("{searched} trials, {committed} windows, steps {kept} of {all}");
+        assert!(
+            searched > 40 && committed > 3,
+            "{searched} trials, {committed} windows"
+        );
+        assert!(kept < all, "no steps were kept: {kept} of {all}");
+    }
+}
+
+#[test]
+fn a_cycle_inside_a_window_reports_zero_stage_times() {
+    let (mut ctl, x) = controller();
+    let mut imp = |s: &[Vector], out: &mut [f64]| {
+        for (o, si) in out.iter_mut().zip(s) {
+            *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+        }
+    };
+    for i in 0..50 {
+        let t = 10.0 * i as f64;
+        let d = ctl
+            .plan(t, &(&x * (1.0 + 0.05 * i as f64)), &mut imp)
+            .unwrap()
+            .clone();
+        if d.lambda > 0.0 {
+            assert!(ctl.stage_times().rollout_ns > 0 && ctl.stage_times().trials > 0);
+            let inside = d.tau + 0.5 * d.lambda;
+            assert!(!ctl.plan(inside, &x, &mut imp).unwrap().planned);
+            assert_eq!(*ctl.stage_times(), StageTimes::default());
+            return;
+        }
+    }
+    panic!("no window committed in 50 cycles");
+}
