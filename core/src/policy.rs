@@ -1,7 +1,8 @@
 //! The `EquilibriumPolicy` role: a stabilising feedback μ(x) with an optional Lyapunov function.
 
 use crate::linalg::{Matrix, Vector};
-use crate::small::bilinear;
+use crate::plant::Bounds;
+use crate::small::{self, bilinear};
 
 /// A Lyapunov function V(x) ≥ 0 for the closed loop ẋ = f(x, μ(x)) (dimensionless energy-like
 /// value; V = 0 at the equilibrium).
@@ -44,6 +45,95 @@ pub trait EquilibriumPolicy: Send + Sync {
     }
     /// The policy's Lyapunov function, if it has one.
     fn lyapunov(&self) -> Option<&dyn Lyapunov>;
+    /// μ as an affine map with saturation, when it is one (an LQR): the planner then evaluates
+    /// it inline in its loops instead of through this trait, with the same arithmetic. A policy
+    /// that returns `Some` must compute [`Self::control`] and
+    /// [`Self::add_jacobian_transpose_product`] as [`AffinePolicy`] does. Default `None`.
+    fn affine(&self) -> Option<&AffinePolicy> {
+        None
+    }
+}
+
+/// μ(x) = clamp(c − K x, lower, upper) per axis: K nu×nx (stored row-major), c and the bounds
+/// length nu, in the plant's units. On a saturated axis μ does not respond to x.
+#[derive(Debug, Clone)]
+pub struct AffinePolicy {
+    /// K row-major (nu × nx): row i contiguous.
+    k_rows: Vec<f64>,
+    /// c (length nu).
+    offset: Vec<f64>,
+    bounds: Bounds,
+}
+
+impl AffinePolicy {
+    /// From the gain K (nu×nx), the offset c (length nu) and the saturation bounds (length nu).
+    pub fn new(k: &Matrix, offset: &Vector, bounds: Bounds) -> Self {
+        assert_eq!(k.nrows(), offset.len(), "K and c sizes differ");
+        assert_eq!(k.nrows(), bounds.len(), "K and bounds sizes differ");
+        Self {
+            k_rows: k.transpose().as_slice().to_vec(),
+            offset: offset.as_slice().to_vec(),
+            bounds,
+        }
+    }
+
+    /// The unsaturated value of axis i, c_i − K_i x.
+    #[inline(always)]
+    fn raw(&self, i: usize, row: &[f64], x: &[f64]) -> f64 {
+        let mut kx = [0.0];
+        small::gemv_tr(row, x, &mut kx);
+        self.offset[i] - kx[0]
+    }
+
+    /// Whether axis i (gain row `row`) saturates at x.
+    #[inline(always)]
+    fn saturated(&self, i: usize, row: &[f64], x: &[f64]) -> bool {
+        let ui = self.raw(i, row, x);
+        ui < self.bounds.lower[i] || ui > self.bounds.upper[i]
+    }
+
+    /// μ(x) into `u` (x length nx, u length nu).
+    #[inline]
+    pub fn control(&self, x: &[f64], u: &mut [f64]) {
+        // The rows of K are the columns of Kᵀ, stored contiguously.
+        small::gemv_tr(&self.k_rows, x, u);
+        for (ui, c) in u.iter_mut().zip(&self.offset) {
+            *ui = c - *ui;
+        }
+        for ((ui, lo), hi) in u
+            .iter_mut()
+            .zip(self.bounds.lower.as_slice())
+            .zip(self.bounds.upper.as_slice())
+        {
+            *ui = ui.clamp(*lo, *hi);
+        }
+    }
+
+    /// ∂μ/∂x (nu×nx, column-major slice): −K with the rows of saturated axes zero.
+    pub fn jacobian(&self, x: &[f64], mu_x: &mut [f64]) {
+        let m = self.offset.len();
+        for (i, row) in self.k_rows.chunks_exact(x.len()).enumerate() {
+            let free = !self.saturated(i, row, x);
+            for (o, kij) in mu_x[i..].iter_mut().step_by(m).zip(row) {
+                *o = if free { -kij } else { 0.0 };
+            }
+        }
+    }
+
+    /// Adds μ_x(x)ᵀ ū = −Σ over unsaturated axes i of ūᵢ Kᵢ to `out` (length nx).
+    #[inline]
+    pub fn add_jacobian_transpose_product(&self, x: &[f64], ubar: &[f64], out: &mut [f64]) {
+        for (i, (row, ub)) in self.k_rows.chunks_exact(x.len()).zip(ubar).enumerate() {
+            if *ub != 0.0 && !self.saturated(i, row, x) {
+                small::axpy(-ub, row, out);
+            }
+        }
+    }
+
+    /// The saturation bounds.
+    pub fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
 }
 
 /// V(x) = (x − x₀)ᵀ P (x − x₀), with P symmetric positive semidefinite (nx×nx).

@@ -9,9 +9,10 @@
 //! μ⋆ and the mode insertion gradient follow.
 
 use crate::explore::coverage::Coverage;
-use crate::explore::rollout::{Problem, Traj};
+use crate::explore::rollout::{LinearStep, Problem, Traj};
 use crate::integrate::Integrator;
 use crate::linalg::{Matrix, Vector};
+use crate::policy::AffinePolicy;
 use crate::small;
 
 /// Scratch of the backward pass; preallocated.
@@ -77,7 +78,8 @@ impl Adjoint {
     fn add_domain_pullback(&mut self, p: &Problem, k: usize, x: &Vector, out_x: &mut Vector) {
         self.ubar.fill(0.0);
         let (gv, ubar) = (&self.gv[k - 1], &mut self.ubar);
-        p.domain.add_project_transpose(gv, out_x, ubar);
+        p.domain
+            .add_project_transpose(gv.as_slice(), out_x.as_mut_slice(), ubar.as_mut_slice());
         p.policy
             .add_jacobian_transpose_product(x, &self.ubar, &mut self.mu_x, out_x);
     }
@@ -113,6 +115,9 @@ impl Adjoint {
         let mut ok = self.rho[h].iter().all(|v| v.is_finite());
         // ℓ ≡ 0: its gradient would add exact zeros.
         let zero_cost = p.cost.running_is_zero();
+        if let (Some(ls), Some(a), true) = (&p.linear_step, p.policy.affine(), p.fused_linear) {
+            return self.run_linear(p, ls, a, t, zero_cost) && ok;
+        }
 
         for k in (0..h).rev() {
             let x = &t.xs[k];
@@ -174,13 +179,54 @@ impl Adjoint {
             // ρ_k = x̄ + Π_xᵀg_k + μ_xᵀ(ū + Π_uᵀg_k): the pullback of g_k joins ū, so one
             // product with μ_xᵀ serves both.
             if k >= 1 {
-                p.domain
-                    .add_project_transpose(&self.gv[k - 1], &mut rho_k, &mut self.ubar);
+                p.domain.add_project_transpose(
+                    self.gv[k - 1].as_slice(),
+                    rho_k.as_mut_slice(),
+                    self.ubar.as_mut_slice(),
+                );
             }
             p.policy
                 .add_jacobian_transpose_product(x, &self.ubar, &mut self.mu_x, &mut rho_k);
             ok &= rho_k.iter().all(|v| v.is_finite()) && self.g[k].iter().all(|v| v.is_finite());
             self.rho[k] = rho_k;
+        }
+        ok
+    }
+    /// The backward pass of [`Self::run`] for a linear model under an affine μ: the same
+    /// arithmetic in the same order (identical bits), on slices and without the roles' dynamic
+    /// calls. ρ_k = Φ_xᵀρ_{k+1} + dt·ℓ_x + Π_xᵀg_k + μ_xᵀ(Φ_uᵀρ_{k+1} + dt·ℓ_u + Π_uᵀg_k),
+    /// g_k = f_uᵀρ_{k+1}.
+    fn run_linear(
+        &mut self,
+        p: &Problem,
+        ls: &LinearStep,
+        a: &AffinePolicy,
+        t: &Traj,
+        zero_cost: bool,
+    ) -> bool {
+        let dt = p.dt;
+        let fu = self.fu.as_slice();
+        let mut ok = true;
+        for k in (0..p.h).rev() {
+            let (head, tail) = self.rho.split_at_mut(k + 1);
+            let (w, rho_k) = (tail[0].as_slice(), head[k].as_mut_slice());
+            let ubar = self.ubar.as_mut_slice();
+            small::gemv_tr(ls.phi_x(), w, rho_k);
+            small::gemv_tr(ls.phi_u(), w, ubar);
+            let g = self.g[k].as_mut_slice();
+            small::gemv_tr(fu, w, g);
+            if !zero_cost {
+                p.cost
+                    .running_gradient(&t.xs[k], &t.mus[k], &mut self.lx, &mut self.lu);
+                small::axpy(dt, self.lx.as_slice(), rho_k);
+                small::axpy(dt, self.lu.as_slice(), ubar);
+            }
+            if k >= 1 {
+                p.domain
+                    .add_project_transpose(self.gv[k - 1].as_slice(), rho_k, ubar);
+            }
+            a.add_jacobian_transpose_product(t.xs[k].as_slice(), ubar, rho_k);
+            ok &= rho_k.iter().chain(g.iter()).all(|v| v.is_finite());
         }
         ok
     }

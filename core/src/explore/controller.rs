@@ -200,6 +200,7 @@ impl Kle3Controller {
             state_limits: Vec::new(),
             linear_step,
             constant_jacobians,
+            fused_linear: true,
         };
         let nom = Traj::new(&p, d);
         let trial = Traj::new(&p, d);

@@ -169,7 +169,7 @@ impl SearchDomain {
     }
 
     /// Adds Π_xᵀ g to `gx` (length nx) and Π_uᵀ g to `gu` (length nu), for g of length d.
-    pub fn add_project_transpose(&self, g: &Vector, gx: &mut Vector, gu: &mut Vector) {
+    pub fn add_project_transpose(&self, g: &[f64], gx: &mut [f64], gu: &mut [f64]) {
         for (i, c) in self.components.iter().enumerate() {
             match *c {
                 Component::State(j) => gx[j] += g[i],

@@ -92,6 +92,9 @@ pub(crate) struct Problem {
     pub constant_jacobians: Option<(Matrix, Matrix)>,
     /// The step as an affine map, for a linear model.
     pub linear_step: Option<LinearStep>,
+    /// With a linear model and an affine μ ([`crate::policy::EquilibriumPolicy::affine`]), the
+    /// adjoint takes its fused loop (identical bits; false only in tests, to compare).
+    pub fused_linear: bool,
 }
 
 impl Problem {
@@ -255,6 +258,7 @@ impl Traj {
             return f64::INFINITY;
         }
         let lyap = p.policy.lyapunov();
+        let affine = p.policy.affine();
         let zero_cost = p.cost.running_is_zero();
         let beta_cap = window.and_then(|w| w.beta_cap);
         let last_window = self.last_window.take();
@@ -310,19 +314,22 @@ impl Traj {
             let (head, tail) = self.xs.split_at_mut(k + 1);
             let x = &head[k];
             let next = &mut tail[0];
-            p.policy.control(x, &mut self.mus[k]);
+            match affine {
+                Some(a) => a.control(x.as_slice(), self.mus[k].as_mut_slice()),
+                None => p.policy.control(x, &mut self.mus[k]),
+            }
             let u = &mut self.us[k];
-            u.copy_from(&self.mus[k]);
             let mut in_window = false;
-            if let Some(w) = window {
-                if k >= w.start && k < w.start + w.steps {
-                    if w.hold {
-                        u.copy_from(&self.mus[w.start]);
+            match window {
+                Some(w) if k >= w.start && k < w.start + w.steps => {
+                    let from = if w.hold { w.start } else { k };
+                    let (lo, hi) = (p.bounds.lower.as_slice(), p.bounds.upper.as_slice());
+                    for (i, ui) in u.as_mut_slice().iter_mut().enumerate() {
+                        *ui = (self.mus[from][i] + w.delta[i]).clamp(lo[i], hi[i]);
                     }
-                    *u += w.delta;
-                    p.bounds.clamp(u);
                     in_window = true;
                 }
+                _ => u.as_mut_slice().copy_from_slice(self.mus[k].as_slice()),
             }
             if k >= 1 {
                 p.domain.project(x, &self.mus[k], &mut self.vs[k - 1]);

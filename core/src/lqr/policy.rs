@@ -3,8 +3,7 @@
 use crate::linalg::{Matrix, Vector};
 use crate::linear::Linearized;
 use crate::plant::{check_len, Bounds, DimensionError, Plant};
-use crate::policy::{EquilibriumPolicy, Lyapunov, QuadraticLyapunov};
-use crate::small;
+use crate::policy::{AffinePolicy, EquilibriumPolicy, Lyapunov, QuadraticLyapunov};
 
 use super::care::solve_care;
 use super::dare::solve_dare;
@@ -29,11 +28,8 @@ pub struct LqrPolicy {
     solution: RiccatiSolution,
     lyapunov: QuadraticLyapunov,
     u0: Vector,
-    /// u₀ + K x₀, so that μ(x) = c − K x needs no temporary.
-    offset: Vector,
-    bounds: Bounds,
-    /// K row-major (nu × nx): row i contiguous, for the per-axis products of the hot path.
-    k_rows: Vec<f64>,
+    /// μ(x) = clamp(c − K x) with c = u₀ + K x₀.
+    affine: AffinePolicy,
 }
 
 impl LqrPolicy {
@@ -109,15 +105,13 @@ impl LqrPolicy {
         }
         let offset = u0 + &solution.k * x0;
         let lyapunov = QuadraticLyapunov::new(solution.p.clone(), x0.clone());
-        let k_rows = solution.k.transpose().as_slice().to_vec();
+        let affine = AffinePolicy::new(&solution.k, &offset, bounds);
         Ok(Self {
-            k_rows,
+            affine,
             kind,
             solution,
             lyapunov,
             u0: u0.clone(),
-            offset,
-            bounds,
         })
     }
 
@@ -143,22 +137,11 @@ impl LqrPolicy {
     }
     /// The saturation bounds.
     pub fn bounds(&self) -> &Bounds {
-        &self.bounds
+        self.affine.bounds()
     }
     /// Continuous or discrete.
     pub fn kind(&self) -> LqrKind {
         self.kind
-    }
-}
-
-impl LqrPolicy {
-    /// Whether axis i (gain row `row`) of μ saturates at x.
-    #[inline]
-    fn saturated(&self, i: usize, row: &[f64], xs: &[f64]) -> bool {
-        let mut kx = [0.0];
-        small::gemv_tr(row, xs, &mut kx);
-        let ui = self.offset[i] - kx[0];
-        ui < self.bounds.lower[i] || ui > self.bounds.upper[i]
     }
 }
 
@@ -170,24 +153,10 @@ impl EquilibriumPolicy for LqrPolicy {
         self.solution.k.nrows()
     }
     fn control(&self, x: &Vector, u: &mut Vector) {
-        // u = clamp(offset − K x): the rows of K are the columns of Kᵀ, stored contiguously.
-        small::gemv_tr(&self.k_rows, x.as_slice(), u.as_mut_slice());
-        for (ui, c) in u.as_mut_slice().iter_mut().zip(self.offset.as_slice()) {
-            *ui = c - *ui;
-        }
-        self.bounds.clamp(u);
+        self.affine.control(x.as_slice(), u.as_mut_slice());
     }
     fn jacobian(&self, x: &Vector, mu_x: &mut Matrix) {
-        // μ_x is column-major nu×nx: entry (i, j) at j·nu + i.
-        let (xs, m) = (x.as_slice(), self.k_rows.len() / x.len().max(1));
-        let out = mu_x.as_mut_slice();
-        for (i, row) in self.k_rows.chunks_exact(xs.len()).enumerate() {
-            // Saturated axes do not respond to x.
-            let free = !self.saturated(i, row, xs);
-            for (o, kij) in out[i..].iter_mut().step_by(m).zip(row) {
-                *o = if free { -kij } else { 0.0 };
-            }
-        }
+        self.affine.jacobian(x.as_slice(), mu_x.as_mut_slice());
     }
     fn add_jacobian_transpose_product(
         &self,
@@ -196,18 +165,14 @@ impl EquilibriumPolicy for LqrPolicy {
         _mu_x: &mut Matrix,
         out: &mut Vector,
     ) {
-        // μ_xᵀū = −Σ over unsaturated axes i of ūᵢ Kᵢ (Kᵢ the i-th row).
-        let xs = x.as_slice();
-        for (i, (row, ub)) in self
-            .k_rows
-            .chunks_exact(xs.len())
-            .zip(ubar.as_slice())
-            .enumerate()
-        {
-            if *ub != 0.0 && !self.saturated(i, row, xs) {
-                small::axpy(-ub, row, out.as_mut_slice());
-            }
-        }
+        self.affine.add_jacobian_transpose_product(
+            x.as_slice(),
+            ubar.as_slice(),
+            out.as_mut_slice(),
+        );
+    }
+    fn affine(&self) -> Option<&AffinePolicy> {
+        Some(&self.affine)
     }
     fn lyapunov(&self) -> Option<&dyn Lyapunov> {
         Some(&self.lyapunov)
