@@ -72,3 +72,34 @@ fn the_export_carries_the_linear_cycle_and_names_why_when_it_cannot() {
     let why = q.linear_cycle.expect_err("the quadrotor's V is singular");
     assert!(why.contains("Hessian is singular"), "{why}");
 }
+
+#[test]
+fn the_bench_measures_the_planning_rollout_against_rk4_at_dt_when_either_differs() {
+    // As shipped (RK4 at dt) there is nothing to compare.
+    let e = example("cart_double_pendulum.toml");
+    assert!(e.bench_cycles(2).unwrap().plan_step_error.is_none());
+    for (integrator, plan_dt) in [
+        (kle3_core::Integrator::Euler, None),
+        (kle3_core::Integrator::Rk4, Some(0.004)),
+    ] {
+        let mut e = example("cart_double_pendulum.toml");
+        e.explore.integrator = integrator;
+        e.explore.plan_dt = plan_dt;
+        let err = e.bench_cycles(2).unwrap().plan_step_error.unwrap();
+        assert_eq!(err.len(), 6, "{integrator:?}");
+        // The two rollouts differ (the reference taken from the planner itself would give 0).
+        for (name, abs, scale) in &err {
+            assert!(
+                abs.is_finite() && *abs > 0.0,
+                "{integrator:?} {name}: {abs}"
+            );
+            assert!(*scale > 0.0, "{integrator:?} {name}: {scale}");
+            // Euler at the control period: 1.1–1.7 % of the motion on every state here (and on
+            // the URDF model, README); 10 % fails a wrong step or reference.
+            if integrator == kle3_core::Integrator::Euler {
+                assert!(*abs < 0.1 * scale, "Euler {name}: {abs} of {scale}");
+            }
+        }
+        eprintln!("{integrator:?} {plan_dt:?}: {err:?}");
+    }
+}

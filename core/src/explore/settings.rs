@@ -68,7 +68,11 @@ pub struct Kle3Settings {
     pub horizon: f64,
     /// Memory window t_r \[s\] of past visited points used in q; round(t_r/dt) points. Default 0.2.
     pub memory: f64,
-    /// Integrator of the planning rollout (`euler` or `rk4`). Default rk4.
+    /// Integrator of the planning rollout (`euler` or `rk4`). Default rk4. `euler` evaluates the
+    /// model (and, in the adjoint, its Jacobians) once per planning step instead of four times:
+    /// on a nonlinear model a cycle about 3.5× cheaper, at first-order accuracy (`kle3 bench`
+    /// measures it against RK4 at dt; the README's speed section gives it for the cart); the
+    /// certified β·λ then holds for the model as Euler integrates it.
     pub integrator: Integrator,
     /// Number N of uniform samples of the search domain per cycle. Default 50.
     pub samples: usize,
