@@ -77,26 +77,32 @@ impl AffinePolicy {
         }
     }
 
-    /// The unsaturated value of axis i, c_i − K_i x.
+    /// The unsaturated value of axis i, c_i − K_i x (N = nx fixed at compile time, 0: run time).
     #[inline(always)]
-    fn raw(&self, i: usize, row: &[f64], x: &[f64]) -> f64 {
+    fn raw<const N: usize>(&self, i: usize, row: &[f64], x: &[f64]) -> f64 {
         let mut kx = [0.0];
-        small::gemv_tr(row, x, &mut kx);
+        small::gemv_tr_fixed::<N>(row, x, &mut kx);
         self.offset[i] - kx[0]
     }
 
     /// Whether axis i (gain row `row`) saturates at x.
     #[inline(always)]
-    fn saturated(&self, i: usize, row: &[f64], x: &[f64]) -> bool {
-        let ui = self.raw(i, row, x);
+    fn saturated<const N: usize>(&self, i: usize, row: &[f64], x: &[f64]) -> bool {
+        let ui = self.raw::<N>(i, row, x);
         ui < self.bounds.lower[i] || ui > self.bounds.upper[i]
     }
 
     /// μ(x) into `u` (x length nx, u length nu).
-    #[inline]
     pub fn control(&self, x: &[f64], u: &mut [f64]) {
+        small::dispatch_len!(x.len(), affine_control, (self, x, u))
+    }
+
+    /// [`Self::control`] with nx = N fixed at compile time (N = 0: run time), for loops that
+    /// fix it once.
+    #[inline(always)]
+    pub(crate) fn control_fixed<const N: usize>(&self, x: &[f64], u: &mut [f64]) {
         // The rows of K are the columns of Kᵀ, stored contiguously.
-        small::gemv_tr(&self.k_rows, x, u);
+        small::gemv_tr_fixed::<N>(&self.k_rows, x, u);
         for (ui, c) in u.iter_mut().zip(&self.offset) {
             *ui = c - *ui;
         }
@@ -113,7 +119,7 @@ impl AffinePolicy {
     pub fn jacobian(&self, x: &[f64], mu_x: &mut [f64]) {
         let m = self.offset.len();
         for (i, row) in self.k_rows.chunks_exact(x.len()).enumerate() {
-            let free = !self.saturated(i, row, x);
+            let free = !self.saturated::<0>(i, row, x);
             for (o, kij) in mu_x[i..].iter_mut().step_by(m).zip(row) {
                 *o = if free { -kij } else { 0.0 };
             }
@@ -121,11 +127,21 @@ impl AffinePolicy {
     }
 
     /// Adds μ_x(x)ᵀ ū = −Σ over unsaturated axes i of ūᵢ Kᵢ to `out` (length nx).
-    #[inline]
     pub fn add_jacobian_transpose_product(&self, x: &[f64], ubar: &[f64], out: &mut [f64]) {
+        small::dispatch_len!(x.len(), affine_pullback, (self, x, ubar, out))
+    }
+
+    /// [`Self::add_jacobian_transpose_product`] with nx = N fixed at compile time (0: run time).
+    #[inline(always)]
+    pub(crate) fn add_jacobian_transpose_product_fixed<const N: usize>(
+        &self,
+        x: &[f64],
+        ubar: &[f64],
+        out: &mut [f64],
+    ) {
         for (i, (row, ub)) in self.k_rows.chunks_exact(x.len()).zip(ubar).enumerate() {
-            if *ub != 0.0 && !self.saturated(i, row, x) {
-                small::axpy(-ub, row, out);
+            if *ub != 0.0 && !self.saturated::<N>(i, row, x) {
+                small::axpy_fixed::<N>(-ub, row, out);
             }
         }
     }
@@ -181,4 +197,14 @@ impl Lyapunov for QuadraticLyapunov {
         grad.gemv(2.0, &self.p, x, 0.0);
         grad.gemv(-2.0, &self.p, &self.x0, 1.0);
     }
+}
+
+/// [`AffinePolicy::control_fixed`] as a free function, for [`small::dispatch_len`].
+fn affine_control<const N: usize>(a: &AffinePolicy, x: &[f64], u: &mut [f64]) {
+    a.control_fixed::<N>(x, u)
+}
+
+/// [`AffinePolicy::add_jacobian_transpose_product_fixed`] as a free function.
+fn affine_pullback<const N: usize>(a: &AffinePolicy, x: &[f64], ubar: &[f64], out: &mut [f64]) {
+    a.add_jacobian_transpose_product_fixed::<N>(x, ubar, out)
 }

@@ -11,6 +11,15 @@
 /// Lengths up to this one get a fixed-size copy of each kernel.
 pub const MAX_FIXED: usize = 32;
 
+/// Calls `$f::<N>($args)` with N = `$n` when 1 ≤ n ≤ 32, else `$f::<0>` — for a loop that fixes
+/// its length once and calls the `*_fixed` kernels inside (N = 0: their run-time-length loops).
+macro_rules! dispatch_len {
+    ($n:expr, $f:ident, ($($arg:expr),*)) => {
+        $crate::small::with_fixed_len!($n, $f, $f::<0>($($arg),*), ($($arg),*))
+    };
+}
+pub(crate) use dispatch_len;
+
 /// Dispatches `$body` with `const N: usize` bound to `$n` when 1 ≤ n ≤ 32, else to `$dynamic`.
 macro_rules! with_fixed_len {
     ($n:expr, $fixed:ident, $dynamic:expr, ($($arg:expr),*)) => {
@@ -34,6 +43,46 @@ macro_rules! with_fixed_len {
             _ => $dynamic,
         }
     };
+}
+
+pub(crate) use with_fixed_len;
+
+/// [`gemv_tr`] with w's length N known at compile time (N = 0: the run-time-length loop);
+/// the same summation order either way.
+#[inline(always)]
+pub(crate) fn gemv_tr_fixed<const N: usize>(cols: &[f64], w: &[f64], out: &mut [f64]) {
+    if N == 0 {
+        gemv_tr_dyn(cols, w, out)
+    } else {
+        gemv_tr_n::<N>(cols, w, out)
+    }
+}
+
+/// [`gemv_acc2`] with y's length N known at compile time (N = 0: run time).
+#[inline(always)]
+pub(crate) fn gemv_acc2_fixed<const N: usize>(
+    c: &[f64],
+    a: (&[f64], &[f64]),
+    b: (&[f64], &[f64]),
+    y: &mut [f64],
+) {
+    if N == 0 {
+        y.copy_from_slice(c);
+        gemv_acc_dyn(a.0, a.1, y);
+        gemv_acc_dyn(b.0, b.1, y);
+    } else {
+        gemv_acc2_n::<N>(c, a, b, y)
+    }
+}
+
+/// [`axpy`] with the length N known at compile time (N = 0: run time).
+#[inline(always)]
+pub(crate) fn axpy_fixed<const N: usize>(alpha: f64, x: &[f64], y: &mut [f64]) {
+    if N == 0 {
+        axpy_dyn(alpha, x, y)
+    } else {
+        axpy_n::<N>(alpha, x, y)
+    }
 }
 
 /// y += A z for A = `cols` (n × z.len(), column-major) and y of length n.
@@ -70,12 +119,7 @@ pub fn gemv_acc2(c: &[f64], a: (&[f64], &[f64]), b: (&[f64], &[f64]), y: &mut [f
     let n = y.len();
     debug_assert_eq!(a.0.len(), n * a.1.len());
     debug_assert_eq!(b.0.len(), n * b.1.len());
-    let dynamic = |y: &mut [f64]| {
-        y.copy_from_slice(c);
-        gemv_acc_dyn(a.0, a.1, y);
-        gemv_acc_dyn(b.0, b.1, y);
-    };
-    with_fixed_len!(n, gemv_acc2_n, dynamic(y), (c, a, b, y))
+    dispatch_len!(n, gemv_acc2_fixed, (c, a, b, y))
 }
 
 #[inline(always)]
@@ -97,7 +141,7 @@ fn gemv_acc2_n<const N: usize>(c: &[f64], a: (&[f64], &[f64]), b: (&[f64], &[f64
 pub fn gemv_tr(cols: &[f64], w: &[f64], out: &mut [f64]) {
     let n = w.len();
     debug_assert_eq!(cols.len(), n * out.len());
-    with_fixed_len!(n, gemv_tr_n, gemv_tr_dyn(cols, w, out), (cols, w, out))
+    dispatch_len!(n, gemv_tr_fixed, (cols, w, out))
 }
 
 #[inline(always)]
@@ -117,7 +161,7 @@ fn gemv_tr_dyn(cols: &[f64], w: &[f64], out: &mut [f64]) {
 
 /// y += alpha·x (same lengths).
 pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    with_fixed_len!(y.len(), axpy_n, axpy_dyn(alpha, x, y), (alpha, x, y))
+    dispatch_len!(y.len(), axpy_fixed, (alpha, x, y))
 }
 
 #[inline(always)]

@@ -116,7 +116,7 @@ impl Adjoint {
         // ℓ ≡ 0: its gradient would add exact zeros.
         let zero_cost = p.cost.running_is_zero();
         if let (Some(ls), Some(a), true) = (&p.linear_step, p.policy.affine(), p.fused_linear) {
-            return self.run_linear(p, ls, a, t, zero_cost) && ok;
+            return small::dispatch_len!(p.nx, run_linear, (self, p, ls, a, t, zero_cost)) && ok;
         }
 
         for k in (0..h).rev() {
@@ -192,42 +192,43 @@ impl Adjoint {
         }
         ok
     }
-    /// The backward pass of [`Self::run`] for a linear model under an affine μ: the same
-    /// arithmetic in the same order (identical bits), on slices and without the roles' dynamic
-    /// calls. ρ_k = Φ_xᵀρ_{k+1} + dt·ℓ_x + Π_xᵀg_k + μ_xᵀ(Φ_uᵀρ_{k+1} + dt·ℓ_u + Π_uᵀg_k),
-    /// g_k = f_uᵀρ_{k+1}.
-    fn run_linear(
-        &mut self,
-        p: &Problem,
-        ls: &LinearStep,
-        a: &AffinePolicy,
-        t: &Traj,
-        zero_cost: bool,
-    ) -> bool {
-        let dt = p.dt;
-        let fu = self.fu.as_slice();
-        let mut ok = true;
-        for k in (0..p.h).rev() {
-            let (head, tail) = self.rho.split_at_mut(k + 1);
-            let (w, rho_k) = (tail[0].as_slice(), head[k].as_mut_slice());
-            let ubar = self.ubar.as_mut_slice();
-            small::gemv_tr(ls.phi_x(), w, rho_k);
-            small::gemv_tr(ls.phi_u(), w, ubar);
-            let g = self.g[k].as_mut_slice();
-            small::gemv_tr(fu, w, g);
-            if !zero_cost {
-                p.cost
-                    .running_gradient(&t.xs[k], &t.mus[k], &mut self.lx, &mut self.lu);
-                small::axpy(dt, self.lx.as_slice(), rho_k);
-                small::axpy(dt, self.lu.as_slice(), ubar);
-            }
-            if k >= 1 {
-                p.domain
-                    .add_project_transpose(self.gv[k - 1].as_slice(), rho_k, ubar);
-            }
-            a.add_jacobian_transpose_product(t.xs[k].as_slice(), ubar, rho_k);
-            ok &= rho_k.iter().chain(g.iter()).all(|v| v.is_finite());
+}
+
+/// The backward pass of [`Adjoint::run`] for a linear model under an affine μ, nx = N fixed at
+/// compile time (0: run time): the same arithmetic in the same order (identical bits), on
+/// slices and without the roles' dynamic calls.
+/// ρ_k = Φ_xᵀρ_{k+1} + dt·ℓ_x + Π_xᵀg_k + μ_xᵀ(Φ_uᵀρ_{k+1} + dt·ℓ_u + Π_uᵀg_k), g_k = f_uᵀρ_{k+1}.
+fn run_linear<const N: usize>(
+    adj: &mut Adjoint,
+    p: &Problem,
+    ls: &LinearStep,
+    a: &AffinePolicy,
+    t: &Traj,
+    zero_cost: bool,
+) -> bool {
+    let dt = p.dt;
+    let fu = adj.fu.as_slice();
+    let mut ok = true;
+    for k in (0..p.h).rev() {
+        let (head, tail) = adj.rho.split_at_mut(k + 1);
+        let (w, rho_k) = (tail[0].as_slice(), head[k].as_mut_slice());
+        let ubar = adj.ubar.as_mut_slice();
+        small::gemv_tr_fixed::<N>(ls.phi_x(), w, rho_k);
+        small::gemv_tr_fixed::<N>(ls.phi_u(), w, ubar);
+        let g = adj.g[k].as_mut_slice();
+        small::gemv_tr_fixed::<N>(fu, w, g);
+        if !zero_cost {
+            p.cost
+                .running_gradient(&t.xs[k], &t.mus[k], &mut adj.lx, &mut adj.lu);
+            small::axpy_fixed::<N>(dt, adj.lx.as_slice(), rho_k);
+            small::axpy(dt, adj.lu.as_slice(), ubar);
         }
-        ok
+        if k >= 1 {
+            p.domain
+                .add_project_transpose(adj.gv[k - 1].as_slice(), rho_k, ubar);
+        }
+        a.add_jacobian_transpose_product_fixed::<N>(t.xs[k].as_slice(), ubar, rho_k);
+        ok &= rho_k.iter().chain(g.iter()).all(|v| v.is_finite());
     }
+    ok
 }

@@ -11,8 +11,9 @@ use crate::explore::domain::SearchDomain;
 use crate::integrate::{Integrator, IntegratorWorkspace};
 use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Plant};
+use crate::policy::AffinePolicy;
 use crate::policy::EquilibriumPolicy;
-use crate::small::{gemv_acc, gemv_acc2};
+use crate::small::{self, gemv_acc, gemv_acc2};
 
 /// One integrator step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
 /// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
@@ -309,7 +310,15 @@ impl Traj {
                 0
             }
         };
-        for k in first..p.h {
+        // With a linear model under an affine μ the steps after the window (all of them without
+        // one) run in a loop with nx fixed at compile time; the same arithmetic, identical bits.
+        let fused = match (affine, &p.linear_step) {
+            (Some(a), Some(ls)) if p.fused_linear => Some((a, ls)),
+            _ => None,
+        };
+        let free_from = window.map_or(first, |w| (w.start + w.steps).max(first));
+        let generic_end = if fused.is_some() { free_from } else { p.h };
+        for k in first..generic_end {
             self.steps += 1;
             let (head, tail) = self.xs.split_at_mut(k + 1);
             let x = &head[k];
@@ -382,6 +391,21 @@ impl Traj {
                 }
             }
         }
+        if let Some((a, ls)) = fused {
+            let limits = window.is_some();
+            let refused = small::dispatch_len!(
+                p.nx,
+                free_steps,
+                (self, p, a, ls, free_from, limits, zero_cost)
+            );
+            if let Some(k) = refused {
+                self.hit_limit = true;
+                self.refused_by_limit = true;
+                self.refused_at = Some(k);
+                self.kl = f64::NAN;
+                return f64::INFINITY;
+            }
+        }
         let h = p.h;
         p.policy.control(&self.xs[h], &mut self.mus[h]);
         p.domain
@@ -402,4 +426,52 @@ impl Traj {
         self.kl_ns = t_kl.elapsed().as_nanos() as u64;
         j + kl_weight * self.kl
     }
+}
+
+/// Steps `from..H` of [`Traj::simulate`] under μ alone (after the window, or all of them
+/// without one) for a linear model under an affine μ, nx = N fixed at compile time (0: run
+/// time): μ(x_k), v_k, the running cost, x_{k+1} = φ₀ + Φ_x x_k + Φ_u μ(x_k), with the generic
+/// loop's arithmetic in its order. With `limits`, returns the first step whose x_{k+1} leaves a
+/// state limit.
+#[allow(clippy::too_many_arguments)]
+fn free_steps<const N: usize>(
+    t: &mut Traj,
+    p: &Problem,
+    a: &AffinePolicy,
+    ls: &LinearStep,
+    from: usize,
+    limits: bool,
+    zero_cost: bool,
+) -> Option<usize> {
+    let dt = p.dt;
+    for k in from..p.h {
+        t.steps += 1;
+        let (head, tail) = t.xs.split_at_mut(k + 1);
+        let (x, next) = (&head[k], &mut tail[0]);
+        let mu = &mut t.mus[k];
+        a.control_fixed::<N>(x.as_slice(), mu.as_mut_slice());
+        t.us[k].as_mut_slice().copy_from_slice(mu.as_slice());
+        if k >= 1 {
+            p.domain.project(x, mu, &mut t.vs[k - 1]);
+        }
+        t.cum[k + 1] = if zero_cost {
+            t.cum[k]
+        } else {
+            t.cum[k] + dt * p.cost.running(x, mu)
+        };
+        small::gemv_acc2_fixed::<N>(
+            ls.phi_0.as_slice(),
+            (ls.phi_x(), x.as_slice()),
+            (ls.phi_u(), mu.as_slice()),
+            next.as_mut_slice(),
+        );
+        if limits
+            && p.state_limits
+                .iter()
+                .any(|&(i, lo, hi)| !(next[i] >= lo && next[i] <= hi))
+        {
+            return Some(k);
+        }
+    }
+    None
 }

@@ -158,34 +158,49 @@ fn line_search_trials_reusing_the_previous_trials_steps_give_the_same_cycles_bit
 }
 
 #[test]
-fn the_fused_linear_adjoint_gives_the_generic_adjoints_bits_with_cost_and_saturation() {
-    // The same 30 cycles with the fused backward pass (linear model, affine μ) and without:
-    // every ρ_k and g_k, and so every diagnostic, identical bit for bit.
-    let run = |fused: bool| {
+fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_limits() {
+    // The same 30 cycles with the fused rollout and backward pass (linear model, affine μ) and
+    // without: every state, ρ_k and g_k, and so every diagnostic, identical bit for bit — with
+    // and without a state limit (trials refused on it inside the fused steps).
+    let run = |fused: bool, limit: bool| {
         let (mut ctl, x) = controller();
         ctl.p.fused_linear = fused;
+        if limit {
+            ctl.set_state_limits(&[(0, -0.35, 0.35)]).unwrap();
+        }
         let mut imp = |s: &[Vector], out: &mut [f64]| {
             for (o, si) in out.iter_mut().zip(s) {
                 *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
             }
         };
-        let (mut diags, mut rhos, mut saturated) = (Vec::new(), Vec::new(), 0);
+        let (mut diags, mut traj, mut saturated) = (Vec::new(), Vec::new(), 0);
         for i in 0..30 {
             // Growing states: the larger ones saturate μ (bounds ±4) along the rollout.
             let xi = &x * (1.0 + 0.3 * i as f64);
             diags.push(ctl.plan(100.0 * i as f64, &xi, &mut imp).unwrap().clone());
-            rhos.push((ctl.adj.rho.clone(), ctl.adj.g.clone()));
+            traj.push((
+                ctl.nom.xs.clone(),
+                ctl.trial.xs.clone(),
+                ctl.adj.rho.clone(),
+                ctl.adj.g.clone(),
+            ));
             saturated += ctl.nom.mus.iter().filter(|u| u.amax() >= 4.0).count();
         }
-        (format!("{diags:?}"), rhos, saturated)
+        (format!("{diags:?}"), traj, saturated, ctl.limit_refusals)
     };
-    let (fused, generic) = (run(true), run(false));
-    assert_eq!(fused.0, generic.0);
-    assert!(fused.1 == generic.1, "ρ or g differ");
-    assert!(
-        fused.2 > 0,
-        "no saturated step: the test would not cover it"
-    );
+    for limit in [false, true] {
+        let (fused, generic) = (run(true, limit), run(false, limit));
+        assert_eq!(fused.0, generic.0, "limit {limit}");
+        assert!(fused.1 == generic.1, "limit {limit}: x, ρ or g differ");
+        assert!(
+            fused.2 > 0,
+            "no saturated step: the test would not cover it"
+        );
+        assert_eq!(fused.3, generic.3);
+        if limit {
+            assert!(fused.3 > 0, "no trial refused on the limit");
+        }
+    }
 }
 
 #[test]
