@@ -160,7 +160,9 @@ pub(crate) struct TrialWindow<'a> {
     pub reuse: bool,
 }
 
-/// One simulated trajectory and what the adjoint needs of it. Preallocated.
+/// One simulated trajectory and what the adjoint needs of it. Preallocated. A trial simulated
+/// from a prefix ([`Traj::simulate`] with a window and the nominal trajectory) writes its
+/// entries from the window's start on; those before it are left as they were.
 pub(crate) struct Traj {
     /// x_0..x_H.
     pub xs: Vec<Vector>,
@@ -291,16 +293,15 @@ impl Traj {
         let first = match (kept, window, prefix) {
             (Some(end), _, _) => end,
             (None, Some(w), Some(nom)) => {
-                for k in 0..=w.start {
-                    self.xs[k].copy_from(&nom.xs[k]);
-                    self.cum[k] = nom.cum[k];
-                }
-                for k in 0..w.start {
-                    self.mus[k].copy_from(&nom.mus[k]);
-                    self.us[k].copy_from(&nom.us[k]);
-                }
-                for k in 0..w.start.saturating_sub(1) {
-                    self.vs[k].copy_from(&nom.vs[k]);
+                // What J reads of the steps before the window: the start state, the running cost
+                // up to it and, for the barrier, the points v_1..v_start−1 (v_start is formed
+                // again at the window's first step; the KL of the prefix is the cache's).
+                self.xs[w.start].copy_from(&nom.xs[w.start]);
+                self.cum[w.start] = nom.cum[w.start];
+                if p.barrier_weight > 0.0 {
+                    for k in 0..w.start.saturating_sub(1) {
+                        self.vs[k].copy_from(&nom.vs[k]);
+                    }
                 }
                 w.start
             }
