@@ -588,3 +588,34 @@ fn urdf_joint_limits_and_explore_within_enter_the_planning() {
     assert!(has("cart_slider", -0.8, 0.8), "{limits:?}");
     assert!(has("cart_slider", -5.0, 5.0), "{limits:?}");
 }
+
+#[test]
+fn the_model_certificate_is_checked_with_the_planners_own_integrator() {
+    // βλ is certified for the model as the planner integrates it; the window guard predicts
+    // with that integrator, and so must the check. Planning on the URDF cart with explicit
+    // Euler (the option that makes nonlinear planning real time, README): the rise over the
+    // model's Euler counterfactual stays within βλ up to one step's model error. Checked with
+    // RK4 instead (as before this test), the same run reported violations.
+    let text = std::fs::read_to_string(root().join("examples/cart_double_pendulum.toml"))
+        .unwrap()
+        .replace("duration = 20.0", "duration = 4.0")
+        .replace(
+            "[model]\ntype = \"linearized\"",
+            "[model]\ntype = \"urdf\"\nfile = \"../robots/urdf/cart_double_pendulum.urdf\"\n\
+             config = \"../robots/urdf/cart_double_pendulum.toml\"",
+        )
+        .replace("[explore]\n", "[explore]\nintegrator = \"euler\"\n");
+    assert!(text.contains("integrator = \"euler\"") && text.contains("type = \"urdf\"\nfile"));
+    let exp = Experiment::from_file(
+        ExperimentFile::parse(&text, &root().join("examples/cdp_euler.toml")).unwrap(),
+    )
+    .unwrap();
+    let report = exp.run(Some(1), Some(0)).unwrap();
+    let e = &report.trials[0].kl_e3;
+    assert!(
+        e.summary["windows"].as_u64().unwrap() > 20,
+        "{}",
+        e.summary["windows"]
+    );
+    assert_eq!(e.summary["bound_held_with_model_counterfactual"], true);
+}

@@ -1,9 +1,10 @@
 //! The certified bound V(x(t)) − V_μ(x(t)) ≤ βλ (paper, Lyapunov attractiveness), checked step by
 //! step inside each exploration window on the world. V_μ accumulates the rise V would have had
 //! under μ from the actual state: once with the planning model's counterfactual (what a robot can
-//! know, and what the window guard bounds) and once with the world's (what a simulation can know).
+//! know, and what the window guard bounds: one control period on the model as the planner
+//! integrates it) and once with the world's (what a simulation can know).
 
-use kle3_core::{EquilibriumPolicy, Plant, Vector};
+use kle3_core::{EquilibriumPolicy, Integrator, IntegratorWorkspace, Plant, Vector};
 
 /// Running totals of the check over a run.
 pub(super) struct CertificateCheck {
@@ -27,6 +28,7 @@ pub(super) struct CertificateCheck {
     x_mu: Vector,
     m_mu: Vector,
     m_u: Vector,
+    ws: IntegratorWorkspace,
 }
 
 /// The bound checked over one exploration window.
@@ -58,11 +60,14 @@ impl CertificateCheck {
             x_mu: Vector::zeros(nx),
             m_mu: Vector::zeros(nx),
             m_u: Vector::zeros(nx),
+            ws: IntegratorWorkspace::new(nx),
         }
     }
 
     /// One exploring step x → next under u (μ = μ(x)); `window_start` restarts the totals with
-    /// the window's βλ `bound`.
+    /// the window's βλ `bound`. `model` is the planning model and `integrator` the planner's
+    /// (its counterfactual is one control period by that integrator, as the window guard
+    /// predicts it).
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
@@ -70,7 +75,7 @@ impl CertificateCheck {
         window_start: bool,
         bound: f64,
         world: &dyn Plant,
-        model: &dyn Plant,
+        (model, integrator): (&dyn Plant, Integrator),
         policy: &dyn EquilibriumPolicy,
         (x, mu, u, next): (&Vector, &Vector, &Vector, &Vector),
         dt: f64,
@@ -87,8 +92,8 @@ impl CertificateCheck {
                 rise_world: f64::NEG_INFINITY,
             });
         }
-        model.step(x, mu, dt, &mut self.m_mu);
-        model.step(x, u, dt, &mut self.m_u);
+        integrator.step(model, x, mu, dt, &mut self.ws, &mut self.m_mu);
+        integrator.step(model, x, u, dt, &mut self.ws, &mut self.m_u);
         let v_next = v(next);
         self.excess_model += v_next - v(&self.m_mu);
         // The guard can only act on predictions: one step's model error is allowed.

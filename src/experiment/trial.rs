@@ -353,7 +353,7 @@ impl Experiment {
                     window_start,
                     bound,
                     tr.world.as_ref(),
-                    tr.controller.model(),
+                    (tr.controller.model(), tr.controller.settings().integrator),
                     tr.policy.as_ref(),
                     (&x, &mu, &u, &next),
                     dt,
