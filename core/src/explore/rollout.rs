@@ -94,7 +94,8 @@ pub(crate) struct Problem {
     /// The step as an affine map, for a linear model.
     pub linear_step: Option<LinearStep>,
     /// With a linear model and an affine μ ([`crate::policy::EquilibriumPolicy::affine`]), the
-    /// adjoint takes its fused loop (identical bits; false only in tests, to compare).
+    /// adjoint and the rollout steps outside a window take their fused loops (identical bits;
+    /// false only in tests, to compare).
     pub fused_linear: bool,
 }
 
