@@ -74,10 +74,14 @@ fn the_export_carries_the_linear_cycle_and_names_why_when_it_cannot() {
 }
 
 #[test]
-fn the_bench_measures_the_planning_rollout_against_rk4_at_dt_when_either_differs() {
-    // As shipped (RK4 at dt) there is nothing to compare.
+fn the_bench_measures_the_planning_rollout_against_the_models_own_step() {
+    // As shipped (RK4 at dt on the linearisation, planned through its exact affine step) the
+    // two rollouts agree to rounding.
     let e = example("cart_double_pendulum.toml");
-    assert!(e.bench_cycles(2).unwrap().plan_step_error.is_none());
+    let err = e.bench_cycles(2).unwrap().plan_step_error.unwrap();
+    for (name, abs, scale) in &err {
+        assert!(*abs <= 1e-9 * scale, "as shipped, {name}: {abs} of {scale}");
+    }
     for (integrator, plan_dt) in [
         (kle3_core::Integrator::Euler, None),
         (kle3_core::Integrator::Rk4, Some(0.004)),

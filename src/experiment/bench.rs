@@ -85,13 +85,10 @@ impl Experiment {
     }
 }
 
-/// The nominal rollout of the last plan against the same rollout by RK4 at the control period
-/// (see [`BenchReport::plan_step_error`]).
+/// The nominal rollout of the last plan against the same rollout by the model's own step at
+/// the control period (see [`BenchReport::plan_step_error`]).
 fn plan_step_error_of(c: &kle3_core::explore::Kle3Controller) -> Option<Vec<(String, f64, f64)>> {
     let s = c.settings();
-    if s.planning_dt() == s.dt && s.integrator == kle3_core::Integrator::Rk4 {
-        return None;
-    }
     let m = (s.planning_dt() / s.dt).round() as usize;
     let (model, policy) = (c.model(), c.policy());
     let xs = c.nominal_states();
@@ -131,11 +128,11 @@ pub struct BenchReport {
     pub times_us: Vec<f64>,
     /// Each timed cycle's stage breakdown, in the order the cycles ran.
     pub stages: Vec<StageTimes>,
-    /// With a planning step coarser than the control period (`plan_dt`) or a planning integrator
-    /// other than RK4: per state, the largest |x_plan(t) − x_fine(t)| over the horizon between
-    /// the nominal rollout under μ as planned and the same rollout on the planning model by RK4
-    /// at the control period (state units), and the largest |x_fine(t)| (for scale). `None`
-    /// when the planner integrates by RK4 at dt.
+    /// Per state, the largest |x_plan(t) − x_fine(t)| over the horizon between the nominal
+    /// rollout under μ as planned (the planner's integrator at `plan_dt`) and the same rollout by
+    /// the planning model's own step (`Plant::step`: RK4, with contacts its substeps) at the
+    /// control period (state units), and the largest |x_fine(t)| (for scale). `None` only
+    /// when no timed cycle ran.
     pub plan_step_error: Option<Vec<(String, f64, f64)>>,
     /// The first timed cycle's data and results for the NumPy/JAX cycles of `tools/bench/`
     /// ([`super::bench_export::linear_cycle`]), or why this experiment has none.
@@ -244,7 +241,7 @@ impl BenchReport {
             "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps)\n"
         );
         if let Some(e) = &self.plan_step_error {
-            out += "  planning rollout vs RK4 at the control period, nominal rollout under μ over the horizon: max |error| (max |x|)\n   ";
+            out += "  planning rollout vs the model's own step at the control period, nominal rollout under μ over the horizon: max |error| (max |x|)\n   ";
             for (name, err, scale) in e {
                 out += &format!(" {name} {err:.2e} ({scale:.2e});");
             }
