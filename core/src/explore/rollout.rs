@@ -262,7 +262,6 @@ impl Traj {
             return f64::INFINITY;
         }
         let lyap = p.policy.lyapunov();
-        let affine = p.policy.affine();
         let zero_cost = p.cost.running_is_zero();
         let beta_cap = window.and_then(|w| w.beta_cap);
         let last_window = self.last_window.take();
@@ -314,7 +313,7 @@ impl Traj {
         };
         // With a linear model under an affine μ the steps after the window (all of them without
         // one) run in a loop with nx fixed at compile time; the same arithmetic, identical bits.
-        let fused = match (affine, &p.linear_step) {
+        let fused = match (p.policy.affine(), &p.linear_step) {
             (Some(a), Some(ls)) if p.fused_linear => Some((a, ls)),
             _ => None,
         };
@@ -325,10 +324,7 @@ impl Traj {
             let (head, tail) = self.xs.split_at_mut(k + 1);
             let x = &head[k];
             let next = &mut tail[0];
-            match affine {
-                Some(a) => a.control(x.as_slice(), self.mus[k].as_mut_slice()),
-                None => p.policy.control(x, &mut self.mus[k]),
-            }
+            p.policy.control(x, &mut self.mus[k]);
             let u = &mut self.us[k];
             let mut in_window = false;
             match window {
