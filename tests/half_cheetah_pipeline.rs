@@ -118,6 +118,22 @@ fn the_shortened_half_cheetah_pipeline_runs_end_to_end() {
         let f = stage(&tmp, &runs, &format!("gallop_{m}.toml"), &short);
         kle3(&["run", &f, "--out", &r(&format!("gallop_{m}"))]);
     }
+    // The world's planner predicts what the world's step does: with soft contacts both take
+    // the contact model's 4 RK4 substeps per control period (before planning substeps, one RK4
+    // step per period left the world's trajectory by 0.08–0.23 rad/s on the joint rates over the
+    // horizon). The same operations: agreement to rounding.
+    let f = stage(&tmp, &runs, "gallop_true.toml", &short);
+    let bench: serde_json::Value =
+        serde_json::from_str(&kle3(&["bench", &f, "--cycles", "2", "--json"])).unwrap();
+    let err = bench["plan_step_error"].as_array().unwrap();
+    assert_eq!(err.len(), 18);
+    for e in err {
+        let (abs, scale) = (
+            e["max_abs_error"].as_f64().unwrap(),
+            e["max_abs"].as_f64().unwrap(),
+        );
+        assert!(abs <= 1e-9 * scale.max(1e-3), "{e}");
+    }
     // 4. The figures.
     let fa = r("figure_a");
     kle3(&[

@@ -30,6 +30,8 @@ pub struct IntegratorWorkspace {
     k3: Vector,
     k4: Vector,
     tmp: Vector,
+    /// The state between substeps ([`Integrator::step_n`]).
+    cur: Vector,
 }
 
 impl IntegratorWorkspace {
@@ -41,6 +43,7 @@ impl IntegratorWorkspace {
             k3: Vector::zeros(nx),
             k4: Vector::zeros(nx),
             tmp: Vector::zeros(nx),
+            cur: Vector::zeros(nx),
         }
     }
 }
@@ -52,6 +55,33 @@ impl Integrator {
             Integrator::Euler | Integrator::SemiImplicitEuler => 1,
             Integrator::Rk4 => 4,
         }
+    }
+
+    /// `substeps` steps of length dt/substeps under constant `u` (one control period of a stiff
+    /// model; [`Plant::substeps`]), writing x(t + dt) into `next` (`next` may not alias `x`).
+    /// `substeps` = 1 is [`Self::step`]; 0 is taken as 1. No allocation.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_n<P: Plant + ?Sized>(
+        self,
+        plant: &P,
+        x: &Vector,
+        u: &Vector,
+        dt: f64,
+        substeps: usize,
+        ws: &mut IntegratorWorkspace,
+        next: &mut Vector,
+    ) {
+        if substeps <= 1 {
+            return self.step(plant, x, u, dt, ws, next);
+        }
+        let h = dt / substeps as f64;
+        let mut cur = std::mem::take(&mut ws.cur);
+        cur.copy_from(x);
+        for _ in 0..substeps {
+            self.step(plant, &cur, u, h, ws, next);
+            cur.copy_from(next);
+        }
+        ws.cur = cur;
     }
 
     /// Advances `x` by `dt` seconds under constant `u`, writing the result into `next`

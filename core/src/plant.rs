@@ -270,12 +270,20 @@ pub trait Plant: Send + Sync {
         self.jacobians(x, &Vector::zeros(d.nu), &mut fx, h);
     }
 
+    /// Integrator steps per control period that [`Plant::step`] takes (a stiff model, e.g. soft
+    /// ground contact, needs several); the planner integrates its model with as many unless
+    /// `explore.substeps` says otherwise, so that it predicts what `step` does. Default 1.
+    fn substeps(&self) -> usize {
+        1
+    }
+
     /// Advances the state by `dt` seconds under a constant control u, writing x(t + dt) into
-    /// `next`. The default is one classical RK4 step (allocates a workspace; hot loops use
-    /// [`Integrator::step`] with their own [`IntegratorWorkspace`]).
+    /// `next`. The default is [`Plant::substeps`] classical RK4 steps of dt/substeps
+    /// (allocates a workspace; hot loops use [`Integrator::step_n`] with their own
+    /// [`IntegratorWorkspace`]).
     fn step(&self, x: &Vector, u: &Vector, dt: f64, next: &mut Vector) {
         let mut ws = IntegratorWorkspace::new(self.dims().nx);
-        Integrator::Rk4.step(self, x, u, dt, &mut ws, next);
+        Integrator::Rk4.step_n(self, x, u, dt, self.substeps(), &mut ws, next);
     }
 }
 

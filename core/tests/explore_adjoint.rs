@@ -60,16 +60,26 @@ fn adjoint_matches_finite_differences_on_a_linear_plant() {
     let plant = double_integrator_2d(50.0);
     let x0 = Vector::from_vec(vec![0.4, -0.3, 0.8, 0.5]);
     for integrator in [Integrator::Rk4, Integrator::Euler] {
-        let mut ctl = controller(&plant, &["px", "py"], 0.1, 1.0, settings(integrator));
-        prefill(&mut ctl, 4, 2);
-        check_gradient(&mut ctl, &x0, &format!("linear, states, {integrator:?}"));
-        let mut ctl = controller(&plant, &["px", "vy", "ax"], 0.1, 1.0, settings(integrator));
-        prefill(&mut ctl, 4, 2);
-        check_gradient(
-            &mut ctl,
-            &x0,
-            &format!("linear, states + controls, {integrator:?}"),
-        );
+        for substeps in [None, Some(3)] {
+            let s = Kle3Settings {
+                substeps,
+                ..settings(integrator)
+            };
+            let mut ctl = controller(&plant, &["px", "py"], 0.1, 1.0, s.clone());
+            prefill(&mut ctl, 4, 2);
+            check_gradient(
+                &mut ctl,
+                &x0,
+                &format!("linear, states, {integrator:?}, substeps {substeps:?}"),
+            );
+            let mut ctl = controller(&plant, &["px", "vy", "ax"], 0.1, 1.0, s);
+            prefill(&mut ctl, 4, 2);
+            check_gradient(
+                &mut ctl,
+                &x0,
+                &format!("linear, states + controls, {integrator:?}, substeps {substeps:?}"),
+            );
+        }
     }
 }
 
@@ -93,20 +103,82 @@ fn nonlinear_test_plant_jacobians_match_central_differences() {
 
 #[test]
 fn adjoint_matches_finite_differences_on_a_nonlinear_plant() {
-    let plant = TwoPendulums::new(100.0);
+    // Substeps from the settings (3) and from the plant's own `Plant::substeps` (4): the adjoint
+    // runs back through every substep's stages.
+    let mut stiff = TwoPendulums::new(100.0);
+    stiff.substeps = 4;
     let x0 = Vector::from_vec(vec![0.5, -0.4, 0.3, -0.6]);
     for integrator in [Integrator::Rk4, Integrator::Euler] {
-        let mut ctl = controller(&plant, &["q1", "q2"], 0.1, 1.0, settings(integrator));
-        prefill(&mut ctl, 4, 2);
-        check_gradient(&mut ctl, &x0, &format!("nonlinear, states, {integrator:?}"));
-        let mut ctl = controller(&plant, &["q1", "u2"], 0.2, 1.0, settings(integrator));
-        prefill(&mut ctl, 4, 2);
-        check_gradient(
-            &mut ctl,
-            &x0,
-            &format!("nonlinear, states + controls, {integrator:?}"),
-        );
+        for (plant, substeps) in [
+            (TwoPendulums::new(100.0), None),
+            (TwoPendulums::new(100.0), Some(3)),
+            (stiff.clone(), None),
+        ] {
+            let s = Kle3Settings {
+                substeps,
+                ..settings(integrator)
+            };
+            let label = format!("{integrator:?}, substeps {}", plant.substeps);
+            let mut ctl = controller(&plant, &["q1", "q2"], 0.1, 1.0, s.clone());
+            assert_eq!(ctl.substeps(), substeps.unwrap_or(plant.substeps));
+            prefill(&mut ctl, 4, 2);
+            check_gradient(&mut ctl, &x0, &format!("nonlinear, states, {label}"));
+            let mut ctl = controller(&plant, &["q1", "u2"], 0.2, 1.0, s);
+            prefill(&mut ctl, 4, 2);
+            check_gradient(
+                &mut ctl,
+                &x0,
+                &format!("nonlinear, states + controls, {label}"),
+            );
+        }
     }
+}
+
+#[test]
+fn the_planner_integrates_with_the_models_own_substeps() {
+    // The nominal rollout under μ, as planned, against the same rollout by the model's own
+    // `Plant::step` (RK4 in `substeps` steps): the same operations, the same bits. With the
+    // settings' substeps = 1 it is the coarser one-step rollout, which differs.
+    let mut plant = TwoPendulums::new(100.0);
+    plant.substeps = 4;
+    let x0 = Vector::from_vec(vec![0.5, -0.4, 0.3, -0.6]);
+    let by_step = |ctl: &Kle3Controller| {
+        let (dt, policy) = (ctl.settings().dt, ctl.policy());
+        let mut xs = vec![x0.clone()];
+        let mut u = Vector::zeros(2);
+        let mut next = x0.clone();
+        for _ in 1..ctl.nominal_states().len() {
+            let x = xs.last().unwrap();
+            policy.control(x, &mut u);
+            plant.step(x, &u, dt, &mut next);
+            xs.push(next.clone());
+        }
+        xs
+    };
+    let plan = |substeps: Option<usize>| {
+        let s = Kle3Settings {
+            substeps,
+            ..settings(Integrator::Rk4)
+        };
+        let mut ctl = controller(&plant, &["q1", "q2"], 0.1, 1.0, s);
+        prefill(&mut ctl, 4, 2);
+        ctl.plan(0.0, &x0, &mut bimodal).unwrap();
+        ctl
+    };
+    let ctl = plan(None);
+    assert_eq!(ctl.substeps(), 4);
+    assert_eq!(ctl.nominal_states(), &by_step(&ctl)[..]);
+    let coarse = plan(Some(1));
+    let worst = coarse
+        .nominal_states()
+        .iter()
+        .zip(ctl.nominal_states())
+        .map(|(a, b)| (a - b).amax())
+        .fold(0.0, f64::max);
+    assert!(
+        worst > 1e-9,
+        "one step per dt should differ from four: {worst:e}"
+    );
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! A planning step coarser than the control period (`plan_dt`): windows on the planning grid,
 //! the same cycles as without it when plan_dt = dt, and a refused plan_dt that is not a whole
-//! multiple of dt.
+//! multiple of dt; the substep count within its range.
 
 mod common;
 
@@ -86,5 +86,25 @@ fn a_plan_dt_that_is_not_a_whole_multiple_of_dt_is_refused() {
         };
         let e: SettingsError = s.validate().expect_err("refused");
         assert_eq!(e.field, "plan_dt", "{bad}: {e:?}");
+    }
+}
+
+#[test]
+fn a_substep_count_outside_1_to_1000_is_refused() {
+    for bad in [0, 1001] {
+        let s = Kle3Settings {
+            substeps: Some(bad),
+            ..Default::default()
+        };
+        let e: SettingsError = s.validate().expect_err("refused");
+        assert_eq!(e.field, "substeps", "{bad}: {e:?}");
+        assert_eq!(e.value, bad.to_string());
+    }
+    for good in [None, Some(1), Some(1000)] {
+        let s = Kle3Settings {
+            substeps: good,
+            ..Default::default()
+        };
+        s.validate().unwrap();
     }
 }

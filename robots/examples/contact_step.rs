@@ -1,5 +1,5 @@
-//! How far one RK4 step per control period (what the planner takes on a plant) is from the
-//! plant's own step (`Plant::step`: `contact.substeps` RK4 substeps with contacts) on the
+//! How far one RK4 step per control period (what the planner took on every plant before it took
+//! the plant's own substeps; `explore.substeps = 1` still does) is from the plant's own step (`Plant::step`: `contact.substeps` RK4 substeps with contacts) on the
 //! half-cheetah from its rest pose with u = 0, over 20 steps of 0.01 s (the gallop's horizon).
 //! Usage, from the repository root: cargo run --release -p kle3-robots --example contact_step
 

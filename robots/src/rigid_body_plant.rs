@@ -87,8 +87,6 @@ struct JacobianScratch {
     l: Vec<f64>,
     inv_diag: Vec<f64>,
     w: Vec<f64>,
-    /// The state during substeps of [`Plant::step`] (2n).
-    cur: Vector,
 }
 
 impl RigidBodyPlant {
@@ -158,7 +156,6 @@ impl RigidBodyPlant {
                 l: vec![0.0; n * n],
                 inv_diag: vec![0.0; n],
                 w: vec![0.0; n * (2 * n + nu)],
-                cur: Vector::zeros(2 * n),
             }),
             contact_forces: Mutex::new(vec![nalgebra::Vector6::zeros(); n]),
             model,
@@ -342,25 +339,18 @@ impl Plant for RigidBodyPlant {
             xdot[n + i] = d.out[i];
         }
     }
-    /// RK4, with `contact.substeps` substeps when there are contacts (stiff penalty forces).
-    fn step(&self, x: &Vector, u: &Vector, dt: f64, next: &mut Vector) {
-        let subs = if self.contacts.is_empty() {
+    /// `contact.substeps` when there are contacts (stiff penalty forces), else 1.
+    fn substeps(&self) -> usize {
+        if self.contacts.is_empty() {
             1
         } else {
             self.contact.substeps
-        };
+        }
+    }
+    /// [`Plant::substeps`] RK4 steps of dt/substeps.
+    fn step(&self, x: &Vector, u: &Vector, dt: f64, next: &mut Vector) {
         let mut ws = self.ws.lock().unwrap_or_else(|e| e.into_inner());
-        let h = dt / subs as f64;
-        if subs == 1 {
-            Integrator::Rk4.step(self, x, u, h, &mut ws, next);
-            return;
-        }
-        let mut s = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        s.cur.copy_from(x);
-        for _ in 0..subs {
-            Integrator::Rk4.step(self, &s.cur, u, h, &mut ws, next);
-            s.cur.copy_from(next);
-        }
+        Integrator::Rk4.step_n(self, x, u, dt, self.substeps(), &mut ws, next);
     }
 
     /// Exact Jacobians by differentiating inverse dynamics: with q̈ = f(q, q̇, τ(q, q̇, u)) and

@@ -65,9 +65,9 @@ impl CertificateCheck {
     }
 
     /// One exploring step x → next under u (μ = μ(x)); `window_start` restarts the totals with
-    /// the window's βλ `bound`. `model` is the planning model and `integrator` the planner's
-    /// (its counterfactual is one control period by that integrator, as the window guard
-    /// predicts it).
+    /// the window's βλ `bound`. `model` is the planning model, `integrator` and `substeps` the
+    /// planner's (its counterfactual is one control period by that integrator in as many
+    /// substeps, as the window guard predicts it).
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
@@ -75,7 +75,7 @@ impl CertificateCheck {
         window_start: bool,
         bound: f64,
         world: &dyn Plant,
-        (model, integrator): (&dyn Plant, Integrator),
+        (model, integrator, substeps): (&dyn Plant, Integrator, usize),
         policy: &dyn EquilibriumPolicy,
         (x, mu, u, next): (&Vector, &Vector, &Vector, &Vector),
         dt: f64,
@@ -92,8 +92,8 @@ impl CertificateCheck {
                 rise_world: f64::NEG_INFINITY,
             });
         }
-        integrator.step(model, x, mu, dt, &mut self.ws, &mut self.m_mu);
-        integrator.step(model, x, u, dt, &mut self.ws, &mut self.m_u);
+        integrator.step_n(model, x, mu, dt, substeps, &mut self.ws, &mut self.m_mu);
+        integrator.step_n(model, x, u, dt, substeps, &mut self.ws, &mut self.m_u);
         let v_next = v(next);
         self.excess_model += v_next - v(&self.m_mu);
         // The guard can only act on predictions: one step's model error is allowed.

@@ -353,7 +353,11 @@ impl Experiment {
                     window_start,
                     bound,
                     tr.world.as_ref(),
-                    (tr.controller.model(), tr.controller.settings().integrator),
+                    (
+                        tr.controller.model(),
+                        tr.controller.settings().integrator,
+                        tr.controller.substeps(),
+                    ),
                     tr.policy.as_ref(),
                     (&x, &mu, &u, &next),
                     dt,

@@ -131,37 +131,55 @@ impl Adjoint {
                 self.xbar.copy_from(&w);
                 self.ubar.fill(0.0);
             }
-            match p.integrator {
-                _ if p.linear_step.is_some() => {}
-                Integrator::Rk4 => {
-                    let [y2, y3, y4] = &t.stages[k];
-                    for (kb, c) in self
-                        .kb
-                        .iter_mut()
-                        .zip([dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0])
-                    {
-                        kb.copy_from(&w);
-                        *kb *= c;
+            // The planning step's substeps in reverse, s = n−1..0, each of length dt/n (n = 1:
+            // the plain step, the same operations as before substeps existed). On entry to
+            // substep s, x̄ is the adjoint w_s of its end state; ū accumulates over all of them.
+            let n = p.substeps;
+            let hs = dt / n as f64;
+            let substeps = if p.linear_step.is_some() { 0 } else { n };
+            for s in (0..substeps).rev() {
+                let i = k * n + s;
+                let y1 = if s == 0 {
+                    x
+                } else {
+                    &t.starts[k * (n - 1) + s - 1]
+                };
+                match p.integrator {
+                    Integrator::Rk4 => {
+                        let [y2, y3, y4] = &t.stages[i];
+                        for (kb, c) in
+                            self.kb
+                                .iter_mut()
+                                .zip([hs / 6.0, hs / 3.0, hs / 3.0, hs / 6.0])
+                        {
+                            kb.copy_from(&self.xbar);
+                            *kb *= c;
+                        }
+                        // Stage i at y_i: ȳ = f_xᵀ k̄_i, ū += f_uᵀ k̄_i, x̄ += ȳ, k̄_{i−1} += c ȳ.
+                        let kd = &t.kd[i];
+                        for (stage, y, c) in
+                            [(3usize, y4, hs), (2, y3, 0.5 * hs), (1, y2, 0.5 * hs)]
+                        {
+                            // f(y_{stage+1}, u) = k_{stage+1}.
+                            self.jac(p, y, u, &kd[stage]);
+                            self.ybar.gemv_tr(1.0, &self.fx, &self.kb[stage], 0.0);
+                            self.ubar.gemv_tr(1.0, &self.fu, &self.kb[stage], 1.0);
+                            self.xbar += &self.ybar;
+                            self.kb[stage - 1].axpy(c, &self.ybar, 1.0);
+                        }
+                        // Stage 1 at (y₁, u); at s = 0 (y₁ = x) its f_u is h(x) for g_k below.
+                        self.jac(p, y1, u, &kd[0]);
+                        self.xbar.gemv_tr(1.0, &self.fx, &self.kb[0], 1.0);
+                        self.ubar.gemv_tr(1.0, &self.fu, &self.kb[0], 1.0);
                     }
-                    // Stage i at y_i: ȳ = f_xᵀ k̄_i, ū += f_uᵀ k̄_i, x̄ += ȳ, k̄_{i−1} += c ȳ.
-                    let kd = &t.kd[k];
-                    for (stage, y, c) in [(3usize, y4, dt), (2, y3, 0.5 * dt), (1, y2, 0.5 * dt)] {
-                        // f(y_{stage+1}, u) = k_{stage+1}.
-                        self.jac(p, y, u, &kd[stage]);
-                        self.ybar.gemv_tr(1.0, &self.fx, &self.kb[stage], 0.0);
-                        self.ubar.gemv_tr(1.0, &self.fu, &self.kb[stage], 1.0);
-                        self.xbar += &self.ybar;
-                        self.kb[stage - 1].axpy(c, &self.ybar, 1.0);
+                    _ => {
+                        self.jac(p, y1, u, &t.kd[i][0]);
+                        // x̄ = w_s + hs·f_xᵀw_s, ū += hs·f_uᵀw_s (w_s = ρ_{k+1} at s = n−1).
+                        self.ybar.copy_from(&self.xbar);
+                        self.xbar.gemv_tr(hs, &self.fx, &self.ybar, 1.0);
+                        let beta = if s + 1 == n { 0.0 } else { 1.0 };
+                        self.ubar.gemv_tr(hs, &self.fu, &self.ybar, beta);
                     }
-                    // Stage 1 at (x, u); its f_u is h(x) for g_k below.
-                    self.jac(p, x, u, &kd[0]);
-                    self.xbar.gemv_tr(1.0, &self.fx, &self.kb[0], 1.0);
-                    self.ubar.gemv_tr(1.0, &self.fu, &self.kb[0], 1.0);
-                }
-                _ => {
-                    self.jac(p, x, u, &t.kd[k][0]);
-                    self.xbar.gemv_tr(dt, &self.fx, &w, 1.0);
-                    self.ubar.gemv_tr(dt, &self.fu, &w, 0.0);
                 }
             }
             // g_k = h(x_k)ᵀ ρ_{k+1} (f_u at stage 1 is h(x_k) for a control-affine model).

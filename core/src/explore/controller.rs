@@ -9,7 +9,7 @@ use crate::explore::domain::SearchDomain;
 use crate::explore::mu_star::{
     clamp_solution, clamp_with_cap, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
 };
-use crate::explore::rollout::{LinearStep, Problem, Traj, TrialWindow};
+use crate::explore::rollout::{LinearStep, Problem, StepScratch, Traj, TrialWindow};
 use crate::explore::settings::{Kle3Settings, QpMethod, TauRule, WindowControl};
 use crate::integrate::IntegratorWorkspace;
 use crate::linalg::{check_pd, check_shape, Matrix, Vector};
@@ -109,8 +109,7 @@ struct Guard {
     pred_mu: Vector,
     pred_u: Vector,
     mu: Vector,
-    k: [Vector; 4],
-    stages: [Vector; 3],
+    step: StepScratch,
     /// Integrator scratch for a control period when it differs from the planning step.
     ws: IntegratorWorkspace,
     /// Windows ended early so far.
@@ -168,9 +167,16 @@ impl Kle3Controller {
             model.jacobians(&Vector::zeros(nx), &Vector::zeros(nu), &mut a, &mut b);
             (a, b)
         });
-        let linear_step = constant_jacobians
-            .is_some()
-            .then(|| LinearStep::new(model.as_ref(), settings.integrator, settings.planning_dt()));
+        // The model's own substeps unless the settings say otherwise (a plant may say 0: one).
+        let substeps = settings.substeps.unwrap_or_else(|| model.substeps()).max(1);
+        let linear_step = constant_jacobians.is_some().then(|| {
+            LinearStep::new(
+                model.as_ref(),
+                settings.integrator,
+                settings.planning_dt(),
+                substeps,
+            )
+        });
         let d = domain.dim();
         let mut coverage = Coverage::new(
             &domain,
@@ -192,6 +198,7 @@ impl Kle3Controller {
             domain,
             bounds,
             integrator: settings.integrator,
+            substeps,
             dt: settings.planning_dt(),
             h,
             nx,
@@ -240,8 +247,7 @@ impl Kle3Controller {
                 pred_mu: Vector::zeros(nx),
                 pred_u: Vector::zeros(nx),
                 mu: Vector::zeros(nu),
-                k: std::array::from_fn(|_| Vector::zeros(nx)),
-                stages: std::array::from_fn(|_| Vector::zeros(nx)),
+                step: StepScratch::new(&p),
                 ws: IntegratorWorkspace::new(nx),
                 cuts: 0,
             },
@@ -303,6 +309,11 @@ impl Kle3Controller {
     /// The search domain.
     pub fn domain(&self) -> &SearchDomain {
         &self.p.domain
+    }
+    /// Integrator steps per planning step as planned: `settings().substeps`, or the model's
+    /// own [`Plant::substeps`] (≥ 1).
+    pub fn substeps(&self) -> usize {
+        self.p.substeps
     }
     /// The planning model.
     pub fn model(&self) -> &dyn Plant {
@@ -586,14 +597,18 @@ impl Kle3Controller {
         }
         self.p.policy.control(x, &mut g.mu);
         if self.settings.planning_dt() == self.settings.dt {
-            self.p.advance(x, u, &mut g.pred_u, &mut g.k, &mut g.stages);
-            self.p
-                .advance(x, &g.mu, &mut g.pred_mu, &mut g.k, &mut g.stages);
+            self.p.advance_with(x, u, &mut g.pred_u, &mut g.step);
+            self.p.advance_with(x, &g.mu, &mut g.pred_mu, &mut g.step);
         } else {
             // The next control period, not a planning step.
-            let (model, dt, int) = (self.p.model.as_ref(), self.settings.dt, self.p.integrator);
-            int.step(model, x, u, dt, &mut g.ws, &mut g.pred_u);
-            int.step(model, x, &g.mu, dt, &mut g.ws, &mut g.pred_mu);
+            let (model, dt, int, n) = (
+                self.p.model.as_ref(),
+                self.settings.dt,
+                self.p.integrator,
+                self.p.substeps,
+            );
+            int.step_n(model, x, u, dt, n, &mut g.ws, &mut g.pred_u);
+            int.step_n(model, x, &g.mu, dt, n, &mut g.ws, &mut g.pred_mu);
         }
         let next = v.difference(&g.pred_u, &g.pred_mu);
         let bound = self.win.beta * self.win.lambda;

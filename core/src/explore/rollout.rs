@@ -3,7 +3,8 @@
 //!
 //!   J = Σ_{k<H} ℓ(x_k, μ(x_k))·dt + m(x_H) + w_KL·D_KL(p ‖ q(v_1..v_H)) + w_b·Σ_{k=1..H} b(v_k)·dt,
 //!
-//! with v_k = Π[x_k; μ(x_k)] and x_{k+1} = Φ(x_k, u_k) one step of the chosen integrator.
+//! with v_k = Π[x_k; μ(x_k)] and x_{k+1} = Φ(x_k, u_k) one planning step: `substeps` steps of
+//! the chosen integrator, u_k held.
 
 use crate::cost::TaskCost;
 use crate::explore::coverage::Coverage;
@@ -15,7 +16,7 @@ use crate::policy::AffinePolicy;
 use crate::policy::EquilibriumPolicy;
 use crate::small::{self, gemv_acc, gemv_acc2};
 
-/// One integrator step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
+/// One planning step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
 /// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
 pub(crate) struct LinearStep {
     pub phi_0: Vector,
@@ -43,26 +44,27 @@ impl LinearStep {
         );
     }
 
-    pub fn new(model: &dyn Plant, integrator: Integrator, dt: f64) -> Self {
+    /// The map of `substeps` steps of `integrator` over dt.
+    pub fn new(model: &dyn Plant, integrator: Integrator, dt: f64, substeps: usize) -> Self {
         let d = model.dims();
         let (nx, nu) = (d.nx, d.nu);
         let mut ws = IntegratorWorkspace::new(nx);
         let (zx, zu) = (Vector::zeros(nx), Vector::zeros(nu));
         let mut phi_0 = Vector::zeros(nx);
-        integrator.step(model, &zx, &zu, dt, &mut ws, &mut phi_0);
+        integrator.step_n(model, &zx, &zu, dt, substeps, &mut ws, &mut phi_0);
         let mut col = Vector::zeros(nx);
         let mut phi_x = Matrix::zeros(nx, nx);
         for i in 0..nx {
             let mut e = zx.clone();
             e[i] = 1.0;
-            integrator.step(model, &e, &zu, dt, &mut ws, &mut col);
+            integrator.step_n(model, &e, &zu, dt, substeps, &mut ws, &mut col);
             phi_x.set_column(i, &(&col - &phi_0));
         }
         let mut phi_u = Matrix::zeros(nx, nu);
         for i in 0..nu {
             let mut e = zu.clone();
             e[i] = 1.0;
-            integrator.step(model, &zx, &e, dt, &mut ws, &mut col);
+            integrator.step_n(model, &zx, &e, dt, substeps, &mut ws, &mut col);
             phi_u.set_column(i, &(&col - &phi_0));
         }
         Self {
@@ -81,6 +83,8 @@ pub(crate) struct Problem {
     pub domain: SearchDomain,
     pub bounds: Bounds,
     pub integrator: Integrator,
+    /// Integrator steps per planning step (≥ 1), each dt/substeps long.
+    pub substeps: usize,
     pub dt: f64,
     pub h: usize,
     pub nx: usize,
@@ -100,20 +104,44 @@ pub(crate) struct Problem {
 }
 
 impl Problem {
-    /// One integrator step x → `next` under constant u; RK4 stage states y₂, y₃, y₄ into `stages`.
+    /// One planning step x → `next` under constant u: `substeps` integrator steps of
+    /// dt/substeps; per substep s its derivatives into `k[s]`, its RK4 stage states y₂, y₃, y₄
+    /// into `stages[s]`, and for s ≥ 1 its start state into `starts[s − 1]` (the slices'
+    /// lengths: substeps, substeps, substeps − 1).
     pub fn advance(
         &self,
         x: &Vector,
         u: &Vector,
         next: &mut Vector,
-        k: &mut [Vector; 4],
-        stages: &mut [Vector; 3],
+        k: &mut [[Vector; 4]],
+        stages: &mut [[Vector; 3]],
+        starts: &mut [Vector],
     ) {
-        let dt = self.dt;
         if let Some(ls) = &self.linear_step {
             ls.apply(x, u, next);
             return;
         }
+        let n = self.substeps;
+        // dt/1 is dt: one substep is the plain step, bit for bit.
+        let h = self.dt / n as f64;
+        for s in 0..n {
+            let (done, rest) = starts.split_at_mut(s.min(n - 1));
+            let y0 = if s == 0 { x } else { &done[s - 1] };
+            let out = if s + 1 == n { &mut *next } else { &mut rest[0] };
+            self.substep(y0, u, h, out, &mut k[s], &mut stages[s]);
+        }
+    }
+
+    /// One integrator step of length h (see [`Self::advance`]).
+    fn substep(
+        &self,
+        x: &Vector,
+        u: &Vector,
+        dt: f64,
+        next: &mut Vector,
+        k: &mut [Vector; 4],
+        stages: &mut [Vector; 3],
+    ) {
         let [k1, k2, k3, k4] = k;
         match self.integrator {
             Integrator::Rk4 => {
@@ -140,6 +168,33 @@ impl Problem {
                 next.axpy(dt, k1, 1.0);
             }
         }
+    }
+}
+
+/// Scratch of one planning step off the stored trajectory ([`Problem::advance`]'s per-substep
+/// derivatives, stage and start states), for predictions that are not kept.
+#[derive(Debug, Clone)]
+pub(crate) struct StepScratch {
+    pub k: Vec<[Vector; 4]>,
+    pub stages: Vec<[Vector; 3]>,
+    pub starts: Vec<Vector>,
+}
+
+impl StepScratch {
+    pub fn new(p: &Problem) -> Self {
+        let z = || Vector::zeros(p.nx);
+        Self {
+            k: vec![[z(), z(), z(), z()]; p.substeps],
+            stages: vec![[z(), z(), z()]; p.substeps],
+            starts: vec![z(); p.substeps - 1],
+        }
+    }
+}
+
+impl Problem {
+    /// [`Self::advance`] into scratch that is not kept.
+    pub fn advance_with(&self, x: &Vector, u: &Vector, next: &mut Vector, sc: &mut StepScratch) {
+        self.advance(x, u, next, &mut sc.k, &mut sc.stages, &mut sc.starts);
     }
 }
 
@@ -173,11 +228,15 @@ pub(crate) struct Traj {
     pub mus: Vec<Vector>,
     /// v_1..v_H (index k − 1).
     pub vs: Vec<Vector>,
-    /// RK4 stage states y₂, y₃, y₄ per step.
+    /// RK4 stage states y₂, y₃, y₄ per substep (index k·substeps + s).
     pub stages: Vec<[Vector; 3]>,
-    /// Stage derivatives k₁..k₄ = f(x, u), f(y₂, u), f(y₃, u), f(y₄, u) per step (k₁ only for
-    /// Euler; unused for a linear model), which the adjoint's Jacobians reuse.
+    /// Stage derivatives k₁..k₄ = f(y₁, u), f(y₂, u), f(y₃, u), f(y₄, u) per substep (index
+    /// k·substeps + s; k₁ only for Euler; unused for a linear model), which the adjoint's
+    /// Jacobians reuse.
     pub kd: Vec<[Vector; 4]>,
+    /// Start states y₁ of substeps s = 1..substeps−1 (index k·(substeps − 1) + s − 1; that of
+    /// s = 0 is x_k). Empty with one substep.
+    pub starts: Vec<Vector>,
     /// cum[k] = Σ_{k'<k} ℓ(x_k', μ(x_k'))·dt.
     cum: Vec<f64>,
     /// β: largest [V(Φ(x, u)) − V(Φ(x, μ))]/dt over the window steps (−∞ without a window).
@@ -198,8 +257,7 @@ pub(crate) struct Traj {
     refused_at: Option<usize>,
     /// Whether that refusal was by a state limit (else by the β cap).
     refused_by_limit: bool,
-    k: [Vector; 4],
-    side_stages: [Vector; 3],
+    side: StepScratch,
     x_mu: Vector,
     du: Vector,
 }
@@ -213,8 +271,9 @@ impl Traj {
             us: vec![Vector::zeros(nu); h],
             mus: vec![Vector::zeros(nu); h + 1],
             vs: vec![Vector::zeros(d); h],
-            stages: vec![[z(), z(), z()]; h],
-            kd: vec![[z(), z(), z(), z()]; h],
+            stages: vec![[z(), z(), z()]; h * p.substeps],
+            kd: vec![[z(), z(), z(), z()]; h * p.substeps],
+            starts: vec![z(); h * (p.substeps - 1)],
             cum: vec![0.0; h + 1],
             beta: f64::NEG_INFINITY,
             kl: 0.0,
@@ -225,8 +284,7 @@ impl Traj {
             last_window: None,
             refused_at: None,
             refused_by_limit: false,
-            k: [z(), z(), z(), z()],
-            side_stages: [z(), z(), z()],
+            side: StepScratch::new(p),
             x_mu: z(),
             du: Vector::zeros(nu),
         }
@@ -346,7 +404,15 @@ impl Traj {
             } else {
                 self.cum[k] + dt * p.cost.running(x, &self.mus[k])
             };
-            p.advance(x, u, next, &mut self.kd[k], &mut self.stages[k]);
+            let n = p.substeps;
+            p.advance(
+                x,
+                u,
+                next,
+                &mut self.kd[k * n..(k + 1) * n],
+                &mut self.stages[k * n..(k + 1) * n],
+                &mut self.starts[k * (n - 1)..(k + 1) * (n - 1)],
+            );
             if window.is_some() && outside(next) {
                 self.hit_limit = true;
                 self.refused_by_limit = true;
@@ -369,13 +435,7 @@ impl Traj {
                             self.x_mu.copy_from(next);
                             gemv_acc(ls.phi_u(), self.du.as_slice(), self.x_mu.as_mut_slice());
                         }
-                        None => p.advance(
-                            x,
-                            &self.mus[k],
-                            &mut self.x_mu,
-                            &mut self.k,
-                            &mut self.side_stages,
-                        ),
+                        None => p.advance_with(x, &self.mus[k], &mut self.x_mu, &mut self.side),
                     }
                     let rate = v.difference(next, &self.x_mu) / dt;
                     self.rates[k] = rate;

@@ -74,6 +74,12 @@ pub struct Kle3Settings {
     /// measures it against RK4 at dt; the README's speed section gives it for the cart); the
     /// certified β·λ then holds for the model as Euler integrates it.
     pub integrator: Integrator,
+    /// Integrator steps per planning step (each plan_dt/substeps long; the window guard's
+    /// one-control-period prediction takes as many of dt/substeps). `None` (default): the
+    /// planning model's own [`crate::Plant::substeps`] — e.g. a rigid body with soft contacts
+    /// takes its `contact.substeps` — so the planner predicts what the model's `step` does.
+    /// Between 1 and 1000.
+    pub substeps: Option<usize>,
     /// Number N of uniform samples of the search domain per cycle. Default 50.
     pub samples: usize,
     /// Keep the first set of samples for every cycle instead of redrawing. Default false.
@@ -135,6 +141,7 @@ impl Default for Kle3Settings {
             horizon: 0.2,
             memory: 0.2,
             integrator: Integrator::Rk4,
+            substeps: None,
             samples: 50,
             fixed_samples: false,
             seed: 0,
@@ -223,6 +230,11 @@ impl Kle3Settings {
         }
         if self.integrator == Integrator::SemiImplicitEuler {
             return err("integrator", "semi_implicit_euler", "`euler` or `rk4` for the planning rollout (its discrete adjoint is implemented for these)");
+        }
+        if let Some(n) = self.substeps {
+            if !(1..=1000).contains(&n) {
+                return err("substeps", n, "an integer from 1 to 1000");
+            }
         }
         if self.samples == 0 {
             return err("samples", self.samples, "at least 1");

@@ -12,6 +12,8 @@ pub struct TwoPendulums {
     pub dims: Dims,
     pub bounds: Bounds,
     pub fd_jacobians: bool,
+    /// What [`Plant::substeps`] returns (1 unless a test sets it).
+    pub substeps: usize,
 }
 
 impl TwoPendulums {
@@ -20,6 +22,7 @@ impl TwoPendulums {
             dims: Dims::named(["q1", "q2", "v1", "v2"], ["u1", "u2"]).second_order(2),
             bounds: Bounds::symmetric(2, limit).unwrap(),
             fd_jacobians: false,
+            substeps: 1,
         }
     }
 }
@@ -30,6 +33,9 @@ impl Plant for TwoPendulums {
     }
     fn control_bounds(&self) -> &Bounds {
         &self.bounds
+    }
+    fn substeps(&self) -> usize {
+        self.substeps
     }
     fn dynamics(&self, x: &Vector, u: &Vector, xdot: &mut Vector) {
         let (q1, q2, v1, v2) = (x[0], x[1], x[2], x[3]);
