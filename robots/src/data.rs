@@ -42,6 +42,10 @@ pub struct Data<T: RealField + Copy> {
     /// For a revolute joint about a coordinate axis ±e_k: (k, +1 or −1) — its transform then
     /// mixes two rows of X_tree (12 products instead of Rodrigues and a 3×3 product).
     pub coordinate_axis: Vec<Option<(usize, bool)>>,
+    /// For a joint whose S is a unit 6-vector ±e_K (a revolute joint about a coordinate axis:
+    /// K < 3; a prismatic joint along one: K = 3 + axis): (K, +1 or −1) — CRBA then takes
+    /// I·S as a column of I and Sᵀf as ±f_K.
+    pub s_axis: Vec<Option<(usize, bool)>>,
     /// Joint-space output (τ from RNEA, q̈ from ABA), length n.
     pub out: DVector<T>,
     /// Mass matrix (CRBA), n×n.
@@ -57,7 +61,25 @@ impl<T: RealField + Copy> Data<T> {
         let z6 = Vector6::zeros();
         Self {
             x_up: vec![Xform::identity(); n],
-            s: vec![z6; n],
+            // Constant per joint (revolute [a; 0], prismatic [0; a]); `update_transforms`
+            // rewrites it only for joints it does not specialise.
+            s: model
+                .bodies
+                .iter()
+                .map(|b| {
+                    let z = T::zero();
+                    match b.kind {
+                        crate::model::JointKind::Revolute(a) => {
+                            let a = a.map(crate::spatial::c::<T>);
+                            Vector6::new(a.x, a.y, a.z, z, z, z)
+                        }
+                        crate::model::JointKind::Prismatic(a) => {
+                            let a = a.map(crate::spatial::c::<T>);
+                            Vector6::new(z, z, z, a.x, a.y, a.z)
+                        }
+                    }
+                })
+                .collect(),
             v: vec![z6; n],
             a: vec![z6; n],
             f: vec![z6; n],
@@ -94,6 +116,20 @@ impl<T: RealField + Copy> Data<T> {
                         (others && a[k].abs() == 1.0).then_some((k, a[k] > 0.0))
                     }),
                     crate::model::JointKind::Prismatic(_) => None,
+                })
+                .collect(),
+            s_axis: model
+                .bodies
+                .iter()
+                .map(|b| {
+                    let (a, offset) = match b.kind {
+                        crate::model::JointKind::Revolute(a) => (a, 0),
+                        crate::model::JointKind::Prismatic(a) => (a, 3),
+                    };
+                    (0..3).find_map(|k| {
+                        let others = (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0);
+                        (others && a[k].abs() == 1.0).then_some((offset + k, a[k] > 0.0))
+                    })
                 })
                 .collect(),
             out: DVector::zeros(n),

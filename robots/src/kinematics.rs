@@ -43,26 +43,48 @@ pub fn update_transforms<T: RealField + Copy>(model: &Model, data: &mut Data<T>,
             // (c, ±s) and row k untouched; r = X_tree's (a revolute X_J has none). The same
             // numbers as Rodrigues' formula and the full product, bit for bit: c is formed as
             // Rodrigues forms the diagonal, 1 − (1 − cos q), and the products it drops are by 0.
+            // S = [±e_k; 0] is constant (set by `Data::new`).
             let (s, co) = (q[i].sin(), q[i].cos());
             let cc = T::one() - (T::one() - co);
             let s = if positive { s } else { -s };
-            let (ri, rj) = ((k + 1) % 3, (k + 2) % 3);
             let t = &data.x_tree[i];
-            let mut e = t.e;
-            for col in 0..3 {
-                let (ti, tj) = (t.e[(ri, col)], t.e[(rj, col)]);
-                e[(ri, col)] = cc * ti + s * tj;
-                e[(rj, col)] = -s * ti + cc * tj;
-            }
+            // The rows as constants: a run-time row index would keep E in memory.
+            let e = match k {
+                0 => mix_rows::<T, 1, 2>(&t.e, cc, s),
+                1 => mix_rows::<T, 2, 0>(&t.e, cc, s),
+                _ => mix_rows::<T, 0, 1>(&t.e, cc, s),
+            };
             data.x_up[i] = Xform { e, r: t.r };
-            let a = data.axis[i];
-            data.s[i] = Vector6::new(a.x, a.y, a.z, T::zero(), T::zero(), T::zero());
+            continue;
+        }
+        if let JointKind::Prismatic(_) = b.kind {
+            // X_J = (1, a·q): X_J ∘ X_tree = (E_tree, r_tree + E_treeᵀ a q) — `compose`'s
+            // numbers without its product by the identity. S = [0; a] is constant.
+            let t = &data.x_tree[i];
+            let r = t.r + t.e.tr_mul(&(data.axis[i] * q[i]));
+            data.x_up[i] = Xform { e: t.e, r };
             continue;
         }
         let (xj, s) = joint_transform(&b.kind, &data.axis[i], q[i]);
         data.x_up[i] = xj.compose(&data.x_tree[i]);
         data.s[i] = s;
     }
+}
+
+/// E with rows RI and RJ replaced by (c·E_RI + s·E_RJ, −s·E_RI + c·E_RJ).
+#[inline(always)]
+fn mix_rows<T: RealField + Copy, const RI: usize, const RJ: usize>(
+    e: &Matrix3<T>,
+    cc: T,
+    s: T,
+) -> Matrix3<T> {
+    let mut out = *e;
+    for col in 0..3 {
+        let (ti, tj) = (e[(RI, col)], e[(RJ, col)]);
+        out[(RI, col)] = cc * ti + s * tj;
+        out[(RJ, col)] = -s * ti + cc * tj;
+    }
+    out
 }
 
 /// Fills `data.x_world` (body ← base Plücker transforms: each body's placement in the base
@@ -114,7 +136,7 @@ mod tests {
     use crate::spatial::{rpy, Inertia};
 
     #[test]
-    fn coordinate_axis_transforms_equal_rodrigues_bit_for_bit() {
+    fn coordinate_axis_and_prismatic_transforms_equal_the_general_ones_bit_for_bit() {
         let mut b = ModelBuilder::new("axes");
         let axes = [
             Vector3::x(),
@@ -125,19 +147,21 @@ mod tests {
             -Vector3::z(),
             Vector3::new(0.3, -0.2, 0.9),
         ];
+        // Then prismatic joints (their own shortcut: X_tree's rotation kept, not multiplied by
+        // the identity), along a coordinate axis and along a general one.
+        let slides = [Vector3::x(), -Vector3::z(), Vector3::new(0.6, 0.0, -0.8)];
+        let kinds = axes
+            .iter()
+            .map(|a| JointKind::Revolute(*a))
+            .chain(slides.iter().map(|a| JointKind::Prismatic(*a)));
         let mut parent = None;
-        for (k, a) in axes.iter().enumerate() {
+        for (k, kind) in kinds.enumerate() {
             let t = k as f64;
             let rot = rpy(0.3 * t - 1.0, 0.2 + 0.1 * t, -0.4 * t);
             let p = Vector3::new(0.1 * t, -0.05, 0.2);
-            parent = Some(b.body(
-                &format!("j{k}"),
-                parent,
-                JointKind::Revolute(*a),
-                (rot, p),
-                Inertia::zero(),
-            ));
+            parent = Some(b.body(&format!("j{k}"), parent, kind, (rot, p), Inertia::zero()));
         }
+        let n = axes.len() + slides.len();
         let model = b.build();
         let mut fast = Data::<f64>::new(&model);
         let mut slow = Data::<f64>::new(&model);
@@ -147,15 +171,20 @@ mod tests {
             6
         );
         for s in 0..50 {
-            let q: Vec<f64> = (0..axes.len())
+            let q: Vec<f64> = (0..n)
                 .map(|i| (s as f64 * 0.37 + i as f64).sin() * 3.0)
                 .collect();
             update_transforms(&model, &mut fast, &q);
             update_transforms(&model, &mut slow, &q);
-            for i in 0..axes.len() {
-                assert_eq!(fast.x_up[i].e, slow.x_up[i].e, "state {s}, joint {i}");
-                assert_eq!(fast.x_up[i].r, slow.x_up[i].r, "state {s}, joint {i}");
-                assert_eq!(fast.s[i], slow.s[i]);
+            for (i, b) in model.bodies.iter().enumerate() {
+                // The general joint transform composed with X_tree, and S.
+                let (xj, s_ref) = joint_transform(&b.kind, &slow.axis[i], q[i]);
+                let reference = xj.compose(&slow.x_tree[i]);
+                for d in [&fast, &slow] {
+                    assert_eq!(d.x_up[i].e, reference.e, "state {s}, joint {i}");
+                    assert_eq!(d.x_up[i].r, reference.r, "state {s}, joint {i}");
+                    assert_eq!(d.s[i], s_ref, "state {s}, joint {i}");
+                }
             }
         }
     }

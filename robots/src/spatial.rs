@@ -211,6 +211,34 @@ impl<T: RealField + Copy> Rbi<T> {
             .copy_from(&(Matrix3::identity() * self.m));
         out
     }
+    /// I·S for S = ±e_K, a unit 6-vector (K < 3: a revolute joint about coordinate axis K,
+    /// [±e_K; 0]; K ≥ 3: a prismatic joint along axis K − 3, [0; ±e_{K−3}]): one column of the
+    /// 6×6 inertia, [`Self::mul_motion`]'s numbers (up to the sign of zeros) without its
+    /// products by 0. With I = [[Ī, h×], [h×ᵀ, m]]: K < 3 gives [Ī e_K; −h × e_K], K ≥ 3 gives
+    /// [h × e_k; m e_k].
+    #[inline]
+    pub fn mul_axis<const K: usize>(&self, positive: bool) -> Vector6<T> {
+        let (z, h) = (T::zero(), &self.h);
+        // h × e_k for k = K mod 3.
+        let hx = match K % 3 {
+            0 => Vector3::new(z, h.z, -h.y),
+            1 => Vector3::new(-h.z, z, h.x),
+            _ => Vector3::new(h.y, -h.x, z),
+        };
+        let (n, f) = if K < 3 {
+            (self.ibar.column(K).into_owned(), -hx)
+        } else {
+            let mut f = Vector3::zeros();
+            f[K - 3] = self.m;
+            (hx, f)
+        };
+        let v = Vector6::new(n.x, n.y, n.z, f.x, f.y, f.z);
+        if positive {
+            v
+        } else {
+            -v
+        }
+    }
     /// self += o.
     #[inline]
     pub fn add_assign(&mut self, o: &Self) {
@@ -221,6 +249,34 @@ impl<T: RealField + Copy> Rbi<T> {
 }
 
 impl<T: RealField + Copy> Xform<T> {
+    /// [`Self::tr_rbi`] with Ī's symmetry used: its upper triangle computed and mirrored
+    /// (about 50 multiply-adds fewer; the lower triangle then equals the upper bit for bit,
+    /// where `tr_rbi` rounds the two separately).
+    #[inline]
+    pub fn tr_rbi_symmetric(&self, i: &Rbi<T>) -> Rbi<T> {
+        let (e, r, m) = (&self.e, &self.r, i.m);
+        let hp = e.tr_mul(&i.h);
+        let y = i.ibar * e;
+        let diag = (r.dot(&hp) * c::<T>(2.0)) + r.dot(r) * m;
+        let mut ibar = Matrix3::zeros();
+        for a in 0..3 {
+            for b in a..3 {
+                // (EᵀĪE)_ab = Σ_k E_ka (ĪE)_kb.
+                let rot = e[(0, a)] * y[(0, b)] + e[(1, a)] * y[(1, b)] + e[(2, a)] * y[(2, b)];
+                let mut v = rot - (hp[a] * r[b] + r[a] * hp[b] + r[a] * r[b] * m);
+                if a == b {
+                    v += diag;
+                }
+                ibar[(a, b)] = v;
+                ibar[(b, a)] = v;
+            }
+        }
+        Rbi {
+            m,
+            h: hp + r * m,
+            ibar,
+        }
+    }
     /// Xᵀ I X for a rigid-body inertia (B → A coordinates), in compact form: with h' = Eᵀh,
     ///   h_A = h' + m r,  Ī_A = EᵀĪE − (h' rᵀ + r h'ᵀ) − m r rᵀ + (2 r·h' + m r·r)·1,
     /// i.e. EᵀĪE − \[r\]×\[h'\]× − \[h' + m r\]×\[r\]× written out (a×b× = b aᵀ − (a·b)1). About 75
@@ -331,14 +387,49 @@ mod tests {
             assert!((rbi.matrix() - body.matrix::<f64>()).amax() < 1e-14);
             let xm = x.matrix();
             let exact = xm.transpose() * body.matrix::<f64>() * xm;
-            let fast = x.tr_rbi(&rbi).matrix();
-            assert!(
-                (fast - exact).amax() < 1e-12 * exact.amax(),
-                "case {k}: {}",
-                (fast - exact).amax()
-            );
+            for (name, fast) in [
+                ("tr_rbi", x.tr_rbi(&rbi)),
+                ("tr_rbi_symmetric", x.tr_rbi_symmetric(&rbi)),
+            ] {
+                let fast = fast.matrix();
+                assert!(
+                    (fast - exact).amax() < 1e-12 * exact.amax(),
+                    "{name}, case {k}: {}",
+                    (fast - exact).amax()
+                );
+            }
+            let sym = x.tr_rbi_symmetric(&rbi).ibar;
+            assert_eq!(sym, sym.transpose(), "case {k}");
             let m = Vector6::from_fn(|i, _| (i as f64 + t).sin());
             assert!((rbi.mul_motion(&m) - body.matrix::<f64>() * m).amax() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn the_inertia_times_a_unit_motion_axis_is_the_full_product() {
+        let a = Matrix3::from_fn(|i, j| ((i * 5 + j * 2) as f64).cos());
+        let body = Inertia {
+            mass: 1.7,
+            com: Vector3::new(0.1, -0.2, 0.05),
+            inertia_com: a * a.transpose() + Matrix3::identity() * 0.1,
+        };
+        let rbi = Rbi::<f64>::of(&body);
+        for positive in [true, false] {
+            let sign = if positive { 1.0 } else { -1.0 };
+            let got = [
+                rbi.mul_axis::<0>(positive),
+                rbi.mul_axis::<1>(positive),
+                rbi.mul_axis::<2>(positive),
+                rbi.mul_axis::<3>(positive),
+                rbi.mul_axis::<4>(positive),
+                rbi.mul_axis::<5>(positive),
+            ];
+            for (k, g) in got.iter().enumerate() {
+                let mut s = Vector6::zeros();
+                s[k] = sign;
+                // The same numbers as the general product (zeros' signs aside: == ignores them).
+                assert_eq!(*g, rbi.mul_motion(&s), "axis {k}, {positive}");
+            }
         }
     }
 
