@@ -5,17 +5,25 @@ use nalgebra::{RealField, Vector6};
 use crate::data::Data;
 use crate::kinematics::update_transforms;
 use crate::model::Model;
-use crate::spatial::c;
+use crate::spatial::{c, ROT_IDENTITY};
 
 /// Writes M(q) (n×n, symmetric positive definite, armature on the diagonal) into `data.m`.
 pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
     update_transforms(model, data, q);
     let n = model.nq();
-    // Composite inertias in compact form (10 numbers; Xᵀ I X in ~75 operations).
+    // Composite inertias in compact form (10 numbers), Xᵀ I X by the rotation's shape
+    // (`Data::rot_shape`: an unrotated X_tree leaves a plane rotation or none).
     data.ycrb.copy_from_slice(&data.rbi);
     for i in (0..n).rev() {
         if let Some(p) = model.bodies[i].parent {
-            let add = data.x_up[i].tr_rbi_symmetric(&data.ycrb[i]);
+            let x = &data.x_up[i];
+            let add = match data.rot_shape[i] {
+                0 => x.tr_rbi_shaped::<0>(&data.ycrb[i]),
+                1 => x.tr_rbi_shaped::<1>(&data.ycrb[i]),
+                2 => x.tr_rbi_shaped::<2>(&data.ycrb[i]),
+                ROT_IDENTITY => x.tr_rbi_shaped::<ROT_IDENTITY>(&data.ycrb[i]),
+                _ => x.tr_rbi_symmetric(&data.ycrb[i]),
+            };
             data.ycrb[p].add_assign(&add);
         }
     }
@@ -25,6 +33,7 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
         s,
         x_up,
         s_axis,
+        rot_shape,
         ..
     } = data;
     let m = m.as_mut_slice();
@@ -41,7 +50,14 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
         m[i * n + i] = s_dot(s_axis[i], &s[i], &f) + c::<T>(model.bodies[i].armature);
         let mut j = i;
         while let Some(p) = model.bodies[j].parent {
-            f = x_up[j].tr_force(&f);
+            let x = &x_up[j];
+            f = match rot_shape[j] {
+                0 => x.tr_force_shaped::<0>(&f),
+                1 => x.tr_force_shaped::<1>(&f),
+                2 => x.tr_force_shaped::<2>(&f),
+                ROT_IDENTITY => x.tr_force_shaped::<ROT_IDENTITY>(&f),
+                _ => x.tr_force(&f),
+            };
             j = p;
             let h = s_dot(s_axis[j], &s[j], &f);
             // Column-major: (i, j) at j·n + i.

@@ -46,6 +46,8 @@ pub struct Data<T: RealField + Copy> {
     /// K < 3; a prismatic joint along one: K = 3 + axis): (K, +1 or −1) — CRBA then takes
     /// I·S as a column of I and Sᵀf as ±f_K.
     pub s_axis: Vec<Option<(usize, bool)>>,
+    /// The shape of each `x_up` rotation known from the model ([`crate::spatial::ROT_GENERAL`]).
+    pub rot_shape: Vec<usize>,
     /// Joint-space output (τ from RNEA, q̈ from ABA), length n.
     pub out: DVector<T>,
     /// Mass matrix (CRBA), n×n.
@@ -130,6 +132,22 @@ impl<T: RealField + Copy> Data<T> {
                         let others = (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0);
                         (others && a[k].abs() == 1.0).then_some((offset + k, a[k] > 0.0))
                     })
+                })
+                .collect(),
+            rot_shape: model
+                .bodies
+                .iter()
+                .map(|b| {
+                    let unrotated = b.x_tree.e == nalgebra::Matrix3::identity();
+                    match b.kind {
+                        _ if !unrotated => crate::spatial::ROT_GENERAL,
+                        crate::model::JointKind::Prismatic(_) => crate::spatial::ROT_IDENTITY,
+                        crate::model::JointKind::Revolute(a) => (0..3)
+                            .find(|&k| {
+                                (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0) && a[k].abs() == 1.0
+                            })
+                            .unwrap_or(crate::spatial::ROT_GENERAL),
+                    }
                 })
                 .collect(),
             out: DVector::zeros(n),

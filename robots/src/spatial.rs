@@ -248,7 +248,78 @@ impl<T: RealField + Copy> Rbi<T> {
     }
 }
 
+/// What is known of a transform's rotation E from the model alone: [`ROT_GENERAL`], or
+/// [`ROT_IDENTITY`] (a prismatic joint whose X_tree does not rotate), or K < 3: a rotation about
+/// e_K (a revolute joint about ±e_K whose X_tree does not rotate: row and column K of E are e_K,
+/// the other four entries the plane's). [`Xform::tr_force_shaped`] and
+/// [`Xform::tr_rbi_shaped`] skip the products by the known zeros and ones.
+pub const ROT_GENERAL: usize = 3;
+/// See [`ROT_GENERAL`].
+pub const ROT_IDENTITY: usize = 4;
+
+/// Eᵀv for a rotation of shape K ([`ROT_GENERAL`]).
+#[inline(always)]
+fn rot_tr<T: RealField + Copy, const K: usize>(e: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    match K {
+        ROT_IDENTITY => *v,
+        0..=2 => {
+            let (i, j) = ((K + 1) % 3, (K + 2) % 3);
+            let mut out = *v;
+            out[i] = e[(i, i)] * v[i] + e[(j, i)] * v[j];
+            out[j] = e[(i, j)] * v[i] + e[(j, j)] * v[j];
+            out
+        }
+        _ => e.tr_mul(v),
+    }
+}
+
 impl<T: RealField + Copy> Xform<T> {
+    /// [`Self::tr_force`] for a rotation of shape K ([`ROT_GENERAL`]; the numbers of the dense
+    /// product up to the sign of zeros when E has that shape).
+    #[inline(always)]
+    pub fn tr_force_shaped<const K: usize>(&self, f: &Vector6<T>) -> Vector6<T> {
+        let ff = rot_tr::<T, K>(&self.e, &f.fixed_rows::<3>(3).into_owned());
+        let n = rot_tr::<T, K>(&self.e, &f.fixed_rows::<3>(0).into_owned()) + self.r.cross(&ff);
+        Vector6::new(n.x, n.y, n.z, ff.x, ff.y, ff.z)
+    }
+    /// [`Self::tr_rbi_symmetric`] for a rotation of shape K < 3 or [`ROT_IDENTITY`] (for
+    /// [`ROT_GENERAL`] it is `tr_rbi_symmetric`): EᵀĪE as Eᵀ applied to the rows of EᵀĪ.
+    #[inline(always)]
+    pub fn tr_rbi_shaped<const K: usize>(&self, i: &Rbi<T>) -> Rbi<T> {
+        if K == ROT_GENERAL {
+            return self.tr_rbi_symmetric(i);
+        }
+        let (e, r, m) = (&self.e, &self.r, i.m);
+        let hp = rot_tr::<T, K>(e, &i.h);
+        // B = EᵀĪ column by column; EᵀĪE = (EᵀBᵀ)ᵀ = EᵀBᵀ (symmetric): Eᵀ on B's rows.
+        let b = Matrix3::from_columns(&[
+            rot_tr::<T, K>(e, &i.ibar.column(0).into_owned()),
+            rot_tr::<T, K>(e, &i.ibar.column(1).into_owned()),
+            rot_tr::<T, K>(e, &i.ibar.column(2).into_owned()),
+        ]);
+        let rot = Matrix3::from_columns(&[
+            rot_tr::<T, K>(e, &b.row(0).transpose()),
+            rot_tr::<T, K>(e, &b.row(1).transpose()),
+            rot_tr::<T, K>(e, &b.row(2).transpose()),
+        ]);
+        let diag = (r.dot(&hp) * c::<T>(2.0)) + r.dot(r) * m;
+        let mut ibar = Matrix3::zeros();
+        for a in 0..3 {
+            for bb in a..3 {
+                let mut v = rot[(a, bb)] - (hp[a] * r[bb] + r[a] * hp[bb] + r[a] * r[bb] * m);
+                if a == bb {
+                    v += diag;
+                }
+                ibar[(a, bb)] = v;
+                ibar[(bb, a)] = v;
+            }
+        }
+        Rbi {
+            m,
+            h: hp + r * m,
+            ibar,
+        }
+    }
     /// [`Self::tr_rbi`] with Ī's symmetry used: its upper triangle computed and mirrored
     /// (about 50 multiply-adds fewer; the lower triangle then equals the upper bit for bit,
     /// where `tr_rbi` rounds the two separately).
@@ -402,6 +473,66 @@ mod tests {
             assert_eq!(sym, sym.transpose(), "case {k}");
             let m = Vector6::from_fn(|i, _| (i as f64 + t).sin());
             assert!((rbi.mul_motion(&m) - body.matrix::<f64>() * m).amax() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn shaped_transforms_equal_the_dense_ones() {
+        // A rotation of each shape: about e_0, e_1, e_2 (as `update_transforms` makes it from an
+        // unrotated X_tree: c = 1 − (1 − cos q), exact zeros off the plane) and the identity.
+        let a = Matrix3::from_fn(|i, j| ((i * 5 + j * 2) as f64).cos());
+        let body = Inertia {
+            mass: 1.3,
+            com: Vector3::new(0.2, -0.1, 0.07),
+            inertia_com: a * a.transpose() + Matrix3::identity() * 0.1,
+        };
+        let rbi = Rbi::<f64>::of(&body);
+        let f = Vector6::from_fn(|i, _| (1.7 * i as f64).sin());
+        let r = Vector3::new(0.3, -0.2, 0.5);
+        for q in [0.4, -2.1] {
+            let (s, cc) = (f64::sin(q), 1.0 - (1.0 - f64::cos(q)));
+            let plane = |k: usize| {
+                let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+                let mut e = Matrix3::identity();
+                e[(i, i)] = cc;
+                e[(i, j)] = s;
+                e[(j, i)] = -s;
+                e[(j, j)] = cc;
+                Xform { e, r }
+            };
+            let id = Xform {
+                e: Matrix3::identity(),
+                r,
+            };
+            let cases: [(Xform<f64>, Vector6<f64>, Rbi<f64>); 4] = [
+                (
+                    plane(0),
+                    plane(0).tr_force_shaped::<0>(&f),
+                    plane(0).tr_rbi_shaped::<0>(&rbi),
+                ),
+                (
+                    plane(1),
+                    plane(1).tr_force_shaped::<1>(&f),
+                    plane(1).tr_rbi_shaped::<1>(&rbi),
+                ),
+                (
+                    plane(2),
+                    plane(2).tr_force_shaped::<2>(&f),
+                    plane(2).tr_rbi_shaped::<2>(&rbi),
+                ),
+                (
+                    id,
+                    id.tr_force_shaped::<ROT_IDENTITY>(&f),
+                    id.tr_rbi_shaped::<ROT_IDENTITY>(&rbi),
+                ),
+            ];
+            for (k, (x, tf, ti)) in cases.iter().enumerate() {
+                assert_eq!(*tf, x.tr_force(&f), "shape {k}, q {q}");
+                let dense = x.tr_rbi(&rbi);
+                assert_eq!(ti.h, dense.h, "shape {k}");
+                assert!((ti.ibar - dense.ibar).amax() < 1e-15, "shape {k}");
+                assert_eq!(ti.ibar, ti.ibar.transpose());
+            }
         }
     }
 

@@ -99,13 +99,22 @@ fn random_tree(rng: &mut ChaCha8Rng, n: usize) -> Model {
         } else {
             Some((r(0.0, 1.0) * i as f64) as usize)
         };
-        let axis = Vector3::new(r(-1.0, 1.0), r(-1.0, 1.0), r(-1.0, 1.0)) * r(0.5, 3.0);
+        let mut axis = Vector3::new(r(-1.0, 1.0), r(-1.0, 1.0), r(-1.0, 1.0)) * r(0.5, 3.0);
+        // Half the joints about or along ±e_k, and half of all without a rotation in X_tree:
+        // the shapes the algorithms take shortcuts for (`Data::s_axis`, `Data::rot_shape`).
+        if r(0.0, 1.0) < 0.5 {
+            axis = Vector3::zeros();
+            axis[(r(0.0, 3.0) as usize).min(2)] = if r(0.0, 1.0) < 0.5 { 1.0 } else { -1.0 };
+        }
         let kind = if r(0.0, 1.0) < 0.3 {
             JointKind::Prismatic(axis)
         } else {
             JointKind::Revolute(axis)
         };
-        let rot = rpy(r(-3.0, 3.0), r(-1.5, 1.5), r(-3.0, 3.0));
+        let mut rot = rpy(r(-3.0, 3.0), r(-1.5, 1.5), r(-3.0, 3.0));
+        if r(0.0, 1.0) < 0.5 {
+            rot = Matrix3::identity();
+        }
         let p = Vector3::new(r(-0.5, 0.5), r(-0.5, 0.5), r(-0.5, 0.5));
         let l = Matrix3::new(
             r(-1.0, 1.0),
@@ -131,13 +140,16 @@ fn random_tree(rng: &mut ChaCha8Rng, n: usize) -> Model {
 #[test]
 fn aba_inverts_rnea_and_crba_agrees_with_rnea_on_random_trees() {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
-    for trial in 0..20 {
+    let (mut shapes_seen, mut axes_seen) = (std::collections::BTreeSet::new(), 0);
+    for trial in 0..40 {
         let n = 1 + trial % 9;
         let mut model = random_tree(&mut rng, n);
         for b in &mut model.bodies {
             b.armature = if trial % 2 == 0 { 0.05 } else { 0.0 };
         }
         let mut d = Data::<f64>::new(&model);
+        shapes_seen.extend(d.rot_shape.iter().copied());
+        axes_seen += d.s_axis.iter().filter(|a| a.is_some()).count();
         let q: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
         let v: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
         let a: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
@@ -181,6 +193,9 @@ fn aba_inverts_rnea_and_crba_agrees_with_rnea_on_random_trees() {
         aba(&model, &mut d, &q, &v, &tau_e, Some(&fe));
         assert!(rel(d.out.as_slice(), &a) < 1e-10, "with external forces");
     }
+    // Every rotation shape (about e_0, e_1, e_2, general, identity) and unit axes occurred.
+    assert_eq!(shapes_seen.len(), 5, "{shapes_seen:?}");
+    assert!(axes_seen > 20, "{axes_seen}");
 }
 
 #[test]
