@@ -348,6 +348,21 @@ impl Coverage {
             );
             self.v_w_part = vw;
         }
+        if keep == 0 {
+            // Every row fresh: the packed block is the columns' layout itself.
+            let block = &mut self.t_part[..rows * n];
+            exponents(
+                &self.v_w_part,
+                from,
+                rows,
+                &self.v_sq_part,
+                &self.s_w,
+                &self.s_sq,
+                block,
+            );
+            exp_in_place(block);
+            return;
+        }
         // The fresh rows packed into e_col-sized blocks would need a copy: form them in the
         // free tail of t_part (beyond rows·N), then exp and scatter into each column.
         let (head, tail) = self.t_part.split_at_mut(rows * n);

@@ -508,7 +508,10 @@ fn free_steps<const N: usize>(
         let (x, next) = (&head[k], &mut tail[0]);
         let mu = &mut t.mus[k];
         a.control_fixed::<N>(x.as_slice(), mu.as_mut_slice());
-        t.us[k].as_mut_slice().copy_from_slice(mu.as_slice());
+        // Element by element: a slice copy is a memcpy call, for a control of a few entries.
+        for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
+            *u = *m;
+        }
         if k >= 1 {
             p.domain.project(x, mu, &mut t.vs[k - 1]);
         }
