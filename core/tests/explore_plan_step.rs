@@ -6,7 +6,7 @@ mod common;
 
 use common::{bimodal, controller_with_lqr, double_integrator_2d};
 use kle3_core::explore::{Kle3Settings, Mode, SettingsError};
-use kle3_core::{Integrator, IntegratorWorkspace, Vector};
+use kle3_core::{Integrator, IntegratorWorkspace, Plant, Vector};
 
 const DT: f64 = 0.02;
 
@@ -107,4 +107,32 @@ fn a_substep_count_outside_1_to_1000_is_refused() {
         };
         s.validate().unwrap();
     }
+}
+
+#[test]
+fn a_model_asking_for_more_than_1000_substeps_is_refused_unless_the_settings_override() {
+    let mut plant = common::TwoPendulums::new(10.0);
+    plant.substeps = 5000;
+    let build = |s: Kle3Settings| {
+        let d = plant.dims().clone();
+        let dom = kle3_core::explore::SearchDomain::new(&d, &[("q1", -1.0, 1.0)]).unwrap();
+        kle3_core::explore::Kle3Controller::new(
+            Box::new(plant.clone()),
+            Box::new(common::lqr(&plant, 1.0, 1.0)),
+            Box::new(common::quad_cost(4, 2, 0.5, 0.1, 1.0)),
+            dom,
+            &kle3_core::Matrix::identity(1, 1),
+            &kle3_core::Matrix::identity(2, 2),
+            s,
+        )
+    };
+    let e = build(Kle3Settings::default()).err().expect("refused");
+    let msg = e.to_string();
+    assert!(msg.contains("substeps") && msg.contains("5000"), "{msg}");
+    let ok = build(Kle3Settings {
+        substeps: Some(2),
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(ok.substeps(), 2);
 }

@@ -10,7 +10,7 @@ use crate::explore::mu_star::{
     clamp_solution, clamp_with_cap, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
 };
 use crate::explore::rollout::{LinearStep, Problem, StepScratch, Traj, TrialWindow};
-use crate::explore::settings::{Kle3Settings, QpMethod, TauRule, WindowControl};
+use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
 use crate::integrate::IntegratorWorkspace;
 use crate::linalg::{check_pd, check_shape, Matrix, Vector};
 use crate::plant::{check_len, Plant};
@@ -169,6 +169,14 @@ impl Kle3Controller {
         });
         // The model's own substeps unless the settings say otherwise (a plant may say 0: one).
         let substeps = settings.substeps.unwrap_or_else(|| model.substeps()).max(1);
+        if substeps > 1000 {
+            return Err(SettingsError {
+                field: "substeps",
+                value: format!("{substeps} (the planning model's Plant::substeps)"),
+                expected: "at most 1000 integrator steps per planning step: set `substeps`",
+            }
+            .into());
+        }
         let linear_step = constant_jacobians.is_some().then(|| {
             LinearStep::new(
                 model.as_ref(),
