@@ -257,6 +257,34 @@ pub const ROT_GENERAL: usize = 3;
 /// See [`ROT_GENERAL`].
 pub const ROT_IDENTITY: usize = 4;
 
+/// The compact inertia of [`Xform::tr_rbi`]'s formula from R = EᵀĪE (`rot(a, b)`, read for
+/// a ≤ b only: the upper triangle, mirrored), h' = Eᵀh, r and m.
+#[inline(always)]
+fn shifted_rbi<T: RealField + Copy>(
+    rot: impl Fn(usize, usize) -> T,
+    hp: &Vector3<T>,
+    r: &Vector3<T>,
+    m: T,
+) -> Rbi<T> {
+    let diag = (r.dot(hp) * c::<T>(2.0)) + r.dot(r) * m;
+    let mut ibar = Matrix3::zeros();
+    for a in 0..3 {
+        for b in a..3 {
+            let mut v = rot(a, b) - (hp[a] * r[b] + r[a] * hp[b] + r[a] * r[b] * m);
+            if a == b {
+                v += diag;
+            }
+            ibar[(a, b)] = v;
+            ibar[(b, a)] = v;
+        }
+    }
+    Rbi {
+        m,
+        h: hp + r * m,
+        ibar,
+    }
+}
+
 /// Eᵀv for a rotation of shape K ([`ROT_GENERAL`]).
 #[inline(always)]
 fn rot_tr<T: RealField + Copy, const K: usize>(e: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
@@ -302,23 +330,7 @@ impl<T: RealField + Copy> Xform<T> {
             rot_tr::<T, K>(e, &b.row(1).transpose()),
             rot_tr::<T, K>(e, &b.row(2).transpose()),
         ]);
-        let diag = (r.dot(&hp) * c::<T>(2.0)) + r.dot(r) * m;
-        let mut ibar = Matrix3::zeros();
-        for a in 0..3 {
-            for bb in a..3 {
-                let mut v = rot[(a, bb)] - (hp[a] * r[bb] + r[a] * hp[bb] + r[a] * r[bb] * m);
-                if a == bb {
-                    v += diag;
-                }
-                ibar[(a, bb)] = v;
-                ibar[(bb, a)] = v;
-            }
-        }
-        Rbi {
-            m,
-            h: hp + r * m,
-            ibar,
-        }
+        shifted_rbi(|a, b| rot[(a, b)], &hp, r, m)
     }
     /// [`Self::tr_rbi`] with Ī's symmetry used: its upper triangle computed and mirrored
     /// (about 50 multiply-adds fewer; the lower triangle then equals the upper bit for bit,
@@ -328,25 +340,11 @@ impl<T: RealField + Copy> Xform<T> {
         let (e, r, m) = (&self.e, &self.r, i.m);
         let hp = e.tr_mul(&i.h);
         let y = i.ibar * e;
-        let diag = (r.dot(&hp) * c::<T>(2.0)) + r.dot(r) * m;
-        let mut ibar = Matrix3::zeros();
-        for a in 0..3 {
-            for b in a..3 {
-                // (EᵀĪE)_ab = Σ_k E_ka (ĪE)_kb.
-                let rot = e[(0, a)] * y[(0, b)] + e[(1, a)] * y[(1, b)] + e[(2, a)] * y[(2, b)];
-                let mut v = rot - (hp[a] * r[b] + r[a] * hp[b] + r[a] * r[b] * m);
-                if a == b {
-                    v += diag;
-                }
-                ibar[(a, b)] = v;
-                ibar[(b, a)] = v;
-            }
-        }
-        Rbi {
-            m,
-            h: hp + r * m,
-            ibar,
-        }
+        // (EᵀĪE)_ab = Σ_k E_ka (ĪE)_kb.
+        let rot = |a: usize, b: usize| {
+            e[(0, a)] * y[(0, b)] + e[(1, a)] * y[(1, b)] + e[(2, a)] * y[(2, b)]
+        };
+        shifted_rbi(rot, &hp, r, m)
     }
     /// Xᵀ I X for a rigid-body inertia (B → A coordinates), in compact form: with h' = Eᵀh,
     ///   h_A = h' + m r,  Ī_A = EᵀĪE − (h' rᵀ + r h'ᵀ) − m r rᵀ + (2 r·h' + m r·r)·1,
