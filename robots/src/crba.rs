@@ -34,6 +34,7 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
         x_up,
         s_axis,
         rot_shape,
+        plain_path,
         ..
     } = data;
     let m = m.as_mut_slice();
@@ -49,6 +50,18 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
         };
         m[i * n + i] = s_dot(s_axis[i], &s[i], &f) + c::<T>(model.bodies[i].armature);
         let mut j = i;
+        // A path of general rotations only takes the loop without the shape dispatch (which
+        // costs such a column ≈ 3 %: the panda's).
+        if plain_path[i] {
+            while let Some(p) = model.bodies[j].parent {
+                f = x_up[j].tr_force(&f);
+                j = p;
+                let h = s_dot(s_axis[j], &s[j], &f);
+                m[j * n + i] = h;
+                m[i * n + j] = h;
+            }
+            continue;
+        }
         while let Some(p) = model.bodies[j].parent {
             let x = &x_up[j];
             f = match rot_shape[j] {

@@ -48,6 +48,9 @@ pub struct Data<T: RealField + Copy> {
     pub s_axis: Vec<Option<(usize, bool)>>,
     /// The shape of each `x_up` rotation known from the model ([`crate::spatial::ROT_GENERAL`]).
     pub rot_shape: Vec<usize>,
+    /// Whether every transform on body i's path to the root that CRBA applies has a general
+    /// rotation (then its column takes the loop without the shape dispatch).
+    pub plain_path: Vec<bool>,
     /// Joint-space output (τ from RNEA, q̈ from ABA), length n.
     pub out: DVector<T>,
     /// Mass matrix (CRBA), n×n.
@@ -61,7 +64,7 @@ impl<T: RealField + Copy> Data<T> {
     pub fn new(model: &Model) -> Self {
         let n = model.nq();
         let z6 = Vector6::zeros();
-        Self {
+        let mut d = Self {
             x_up: vec![Xform::identity(); n],
             // Constant per joint (revolute [a; 0], prismatic [0; a]); `update_transforms`
             // rewrites it only for joints it does not specialise.
@@ -150,9 +153,22 @@ impl<T: RealField + Copy> Data<T> {
                     }
                 })
                 .collect(),
+            plain_path: Vec::new(),
             out: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
             x_world: vec![Xform::identity(); n],
-        }
+        };
+        d.plain_path = (0..n)
+            .map(|i| {
+                let mut j = i;
+                let mut plain = true;
+                while let Some(p) = model.bodies[j].parent {
+                    plain &= d.rot_shape[j] == crate::spatial::ROT_GENERAL;
+                    j = p;
+                }
+                plain
+            })
+            .collect();
+        d
     }
 }

@@ -141,6 +141,7 @@ fn random_tree(rng: &mut ChaCha8Rng, n: usize) -> Model {
 fn aba_inverts_rnea_and_crba_agrees_with_rnea_on_random_trees() {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let (mut shapes_seen, mut axes_seen) = (std::collections::BTreeSet::new(), 0);
+    let mut paths_seen = [0usize; 2];
     for trial in 0..40 {
         let n = 1 + trial % 9;
         let mut model = random_tree(&mut rng, n);
@@ -150,6 +151,12 @@ fn aba_inverts_rnea_and_crba_agrees_with_rnea_on_random_trees() {
         let mut d = Data::<f64>::new(&model);
         shapes_seen.extend(d.rot_shape.iter().copied());
         axes_seen += d.s_axis.iter().filter(|a| a.is_some()).count();
+        // Columns of both CRBA loops: a path through general rotations only, and one not.
+        for (b, &plain) in model.bodies.iter().zip(&d.plain_path) {
+            if b.parent.is_some() {
+                paths_seen[usize::from(plain)] += 1;
+            }
+        }
         let q: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
         let v: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
         let a: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
@@ -196,6 +203,7 @@ fn aba_inverts_rnea_and_crba_agrees_with_rnea_on_random_trees() {
     // Every rotation shape (about e_0, e_1, e_2, general, identity) and unit axes occurred.
     assert_eq!(shapes_seen.len(), 5, "{shapes_seen:?}");
     assert!(axes_seen > 20, "{axes_seen}");
+    assert!(paths_seen.iter().all(|&c| c > 10), "{paths_seen:?}");
 }
 
 #[test]
