@@ -82,6 +82,16 @@ impl<T: RealField + Copy> Xform<T> {
         let ev = self.e * (v - self.r.cross(&w));
         Vector6::new(ew.x, ew.y, ew.z, ev.x, ev.y, ev.z)
     }
+    /// [`Self::motion`] for a rotation of shape K ([`ROT_GENERAL`]; the same numbers up to the
+    /// sign of zeros).
+    #[inline(always)]
+    pub fn motion_shaped<const K: usize>(&self, m: &Vector6<T>) -> Vector6<T> {
+        let w = m.fixed_rows::<3>(0).into_owned();
+        let v = m.fixed_rows::<3>(3).into_owned();
+        let ew = rot_mul::<T, K>(&self.e, &w);
+        let ev = rot_mul::<T, K>(&self.e, &(v - self.r.cross(&w)));
+        Vector6::new(ew.x, ew.y, ew.z, ev.x, ev.y, ev.z)
+    }
     /// X⁻¹ m (B → A) for a motion vector.
     #[inline]
     pub fn inv_motion(&self, m: &Vector6<T>) -> Vector6<T> {
@@ -109,11 +119,30 @@ impl<T: RealField + Copy> Xform<T> {
     /// Xᵀ I X = [[A + \[r\]×Bᵀ − D\[r\]×, D], [Dᵀ, C]]. About 250 multiply-adds instead of the 432 of
     /// two 6×6 products.
     pub fn tr_inertia(&self, i: &Matrix6<T>) -> Matrix6<T> {
+        self.tr_inertia_shaped::<ROT_GENERAL>(i)
+    }
+    /// [`Self::tr_inertia`] for a rotation of shape K ([`ROT_GENERAL`]): the congruences EᵀBE
+    /// of its 3×3 blocks skip the products by E's known zeros and ones — the same numbers (up
+    /// to the sign of zeros: every sum it shortens has at most two nonzero terms).
+    #[inline(always)]
+    pub fn tr_inertia_shaped<const K: usize>(&self, i: &Matrix6<T>) -> Matrix6<T> {
         let e = &self.e;
         let blk = |r: usize, c: usize| i.fixed_view::<3, 3>(r, c).into_owned();
-        let a = e.tr_mul(&(blk(0, 0) * e));
-        let b = e.tr_mul(&(blk(0, 3) * e));
-        let cc = e.tr_mul(&(blk(3, 3) * e));
+        let congruence = |m: Matrix3<T>| {
+            if K == ROT_GENERAL {
+                return e.tr_mul(&(m * e));
+            }
+            // M E from E's known nonzeros, then Eᵀ on each column of the product.
+            let me = mul_rot::<T, K>(&m, e);
+            Matrix3::from_columns(&[
+                rot_tr::<T, K>(e, &me.column(0).into_owned()),
+                rot_tr::<T, K>(e, &me.column(1).into_owned()),
+                rot_tr::<T, K>(e, &me.column(2).into_owned()),
+            ])
+        };
+        let a = congruence(blk(0, 0));
+        let b = congruence(blk(0, 3));
+        let cc = congruence(blk(3, 3));
         let rx = skew(&self.r);
         let d = b + rx * cc;
         let tl = a + rx * b.transpose() - d * rx;
@@ -251,8 +280,9 @@ impl<T: RealField + Copy> Rbi<T> {
 /// What is known of a transform's rotation E from the model alone: [`ROT_GENERAL`], or
 /// [`ROT_IDENTITY`] (a prismatic joint whose X_tree does not rotate), or K < 3: a rotation about
 /// e_K (a revolute joint about ±e_K whose X_tree does not rotate: row and column K of E are e_K,
-/// the other four entries the plane's). [`Xform::tr_force_shaped`] and
-/// [`Xform::tr_rbi_shaped`] skip the products by the known zeros and ones.
+/// the other four entries the plane's). [`Xform::tr_force_shaped`], [`Xform::motion_shaped`],
+/// [`Xform::tr_inertia_shaped`] and [`Xform::tr_rbi_shaped`] skip the products by the known
+/// zeros and ones (the first three with the dense products' numbers).
 pub const ROT_GENERAL: usize = 3;
 /// See [`ROT_GENERAL`].
 pub const ROT_IDENTITY: usize = 4;
@@ -282,6 +312,37 @@ fn shifted_rbi<T: RealField + Copy>(
         m,
         h: hp + r * m,
         ibar,
+    }
+}
+
+/// M E for a rotation of shape K < 3 or [`ROT_IDENTITY`] ([`ROT_GENERAL`]): column K of E is
+/// e_K, the other two columns have their nonzeros in rows i, j = K + 1, K + 2 (mod 3).
+#[inline(always)]
+fn mul_rot<T: RealField + Copy, const K: usize>(m: &Matrix3<T>, e: &Matrix3<T>) -> Matrix3<T> {
+    if K == ROT_IDENTITY {
+        return *m;
+    }
+    let (i, j) = ((K + 1) % 3, (K + 2) % 3);
+    let (mi, mj) = (m.column(i).into_owned(), m.column(j).into_owned());
+    let mut out = *m;
+    out.set_column(i, &(mi * e[(i, i)] + mj * e[(j, i)]));
+    out.set_column(j, &(mi * e[(i, j)] + mj * e[(j, j)]));
+    out
+}
+
+/// E v for a rotation of shape K ([`ROT_GENERAL`]).
+#[inline(always)]
+fn rot_mul<T: RealField + Copy, const K: usize>(e: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    match K {
+        ROT_IDENTITY => *v,
+        0..=2 => {
+            let (i, j) = ((K + 1) % 3, (K + 2) % 3);
+            let mut out = *v;
+            out[i] = e[(i, i)] * v[i] + e[(i, j)] * v[j];
+            out[j] = e[(j, i)] * v[i] + e[(j, j)] * v[j];
+            out
+        }
+        _ => e * v,
     }
 }
 
@@ -524,7 +585,32 @@ mod tests {
                     id.tr_rbi_shaped::<ROT_IDENTITY>(&rbi),
                 ),
             ];
-            for (k, (x, tf, ti)) in cases.iter().enumerate() {
+            let big = Matrix6::from_fn(|i, j| ((i * 7 + j * 3) as f64).sin());
+            let big = big * big.transpose() + Matrix6::identity();
+            let shaped_motion_and_inertia = [
+                (
+                    plane(0).motion_shaped::<0>(&f),
+                    plane(0).tr_inertia_shaped::<0>(&big),
+                ),
+                (
+                    plane(1).motion_shaped::<1>(&f),
+                    plane(1).tr_inertia_shaped::<1>(&big),
+                ),
+                (
+                    plane(2).motion_shaped::<2>(&f),
+                    plane(2).tr_inertia_shaped::<2>(&big),
+                ),
+                (
+                    id.motion_shaped::<ROT_IDENTITY>(&f),
+                    id.tr_inertia_shaped::<ROT_IDENTITY>(&big),
+                ),
+            ];
+            for (k, ((x, tf, ti), (mo, ia))) in
+                cases.iter().zip(&shaped_motion_and_inertia).enumerate()
+            {
+                // The same numbers as the dense products (== ignores the sign of zeros).
+                assert_eq!(*mo, x.motion(&f), "shape {k}, q {q}");
+                assert_eq!(*ia, x.tr_inertia(&big), "shape {k}, q {q}");
                 assert_eq!(*tf, x.tr_force(&f), "shape {k}, q {q}");
                 let dense = x.tr_rbi(&rbi);
                 assert_eq!(ti.h, dense.h, "shape {k}");

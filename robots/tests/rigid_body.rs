@@ -164,6 +164,12 @@ fn aba_inverts_rnea_and_crba_agrees_with_rnea_on_random_trees() {
         let tau: Vec<f64> = d.out.iter().copied().collect();
         aba(&model, &mut d, &q, &v, &tau, None);
         let a2: Vec<f64> = d.out.iter().copied().collect();
+        // The rotation-shape shortcuts give ABA the dense transforms' numbers, bit for bit
+        // (the shipped runs' worlds are ABA: they must not change).
+        let mut dense = Data::<f64>::new(&model);
+        dense.rot_shape.fill(kle3_robots::spatial::ROT_GENERAL);
+        aba(&model, &mut dense, &q, &v, &tau, None);
+        assert_eq!(dense.out, d.out, "trial {trial}: shaped ABA vs dense");
         assert!(
             rel(&a2, &a) < 1e-10,
             "trial {trial}: ABA(RNEA(a)) = {a2:?} vs {a:?}"
