@@ -110,10 +110,13 @@ pub struct Linearized {
     x0: Vector,
     u0: Vector,
     f0: Vector,
+    /// The source plant's [`Plant::substeps`]: a stiff model's linearisation is as stiff.
+    substeps: usize,
 }
 
 impl Linearized {
-    /// Linearises `plant` about (x₀, u₀) using the plant's own [`Plant::jacobians`].
+    /// Linearises `plant` about (x₀, u₀) using the plant's own [`Plant::jacobians`]; it keeps
+    /// the plant's [`Plant::substeps`] (its stiffness is the plant's).
     pub fn new<P: Plant + ?Sized>(
         plant: &P,
         x0: &Vector,
@@ -144,6 +147,7 @@ impl Linearized {
             x0: x0.clone(),
             u0: u0.clone(),
             f0,
+            substeps: plant.substeps(),
         })
     }
 
@@ -196,5 +200,8 @@ impl Plant for Linearized {
     }
     fn has_constant_jacobians(&self) -> bool {
         true
+    }
+    fn substeps(&self) -> usize {
+        self.substeps
     }
 }

@@ -167,6 +167,9 @@ fn the_planner_integrates_with_the_models_own_substeps() {
     };
     let ctl = plan(None);
     assert_eq!(ctl.substeps(), 4);
+    // A linearisation is as stiff as its plant: it keeps the substeps.
+    let lin = kle3_core::Linearized::new(&plant, &x0, &Vector::zeros(2)).unwrap();
+    assert_eq!(lin.substeps(), 4);
     assert_eq!(ctl.nominal_states(), &by_step(&ctl)[..]);
     let coarse = plan(Some(1));
     let worst = coarse
