@@ -78,7 +78,9 @@ fn the_bench_measures_the_planning_rollout_against_the_models_own_step() {
     // As shipped (RK4 at dt on the linearisation, planned through its exact affine step) the
     // two rollouts agree to rounding.
     let e = example("cart_double_pendulum.toml");
-    let err = e.bench_cycles(2).unwrap().plan_step_error.unwrap();
+    let report = e.bench_cycles(2).unwrap();
+    assert_eq!(report.planning, "rk4, 1 substep per 0.002 s step");
+    let err = report.plan_step_error.unwrap();
     for (name, abs, scale) in &err {
         assert!(*abs <= 1e-9 * scale, "as shipped, {name}: {abs} of {scale}");
     }

@@ -125,6 +125,7 @@ fn the_shortened_half_cheetah_pipeline_runs_end_to_end() {
     let f = stage(&tmp, &runs, "gallop_true.toml", &short);
     let bench: serde_json::Value =
         serde_json::from_str(&kle3(&["bench", &f, "--cycles", "2", "--json"])).unwrap();
+    assert_eq!(bench["planning"], "rk4, 4 substeps per 0.01 s step");
     let err = bench["plan_step_error"].as_array().unwrap();
     assert_eq!(err.len(), 18);
     for e in err {

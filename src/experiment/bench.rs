@@ -80,6 +80,19 @@ impl Experiment {
             plan_step_error,
             control_period_us: tr.controller.settings().dt * 1e6,
             horizon_steps: tr.controller.horizon_steps(),
+            planning: {
+                let s = tr.controller.settings();
+                let n = tr.controller.substeps();
+                let int = serde_json::to_value(s.integrator)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_owned))
+                    .unwrap_or_else(|| format!("{:?}", s.integrator));
+                format!(
+                    "{int}, {n} substep{} per {} s step",
+                    if n == 1 { "" } else { "s" },
+                    s.planning_dt()
+                )
+            },
             cycles_that_planned: planned,
         })
     }
@@ -141,6 +154,10 @@ pub struct BenchReport {
     pub control_period_us: f64,
     /// Planning steps H of each cycle.
     pub horizon_steps: usize,
+    /// How the planner integrates its model: the integrator, its steps per planning step
+    /// (`Kle3Controller::substeps`) and the planning step \[s\], e.g. `rk4, 4 substeps per
+    /// 0.01 s step`.
+    pub planning: String,
     /// Timed cycles that ran the whole plan (not cut short by a stop rule): all of them.
     pub cycles_that_planned: usize,
 }
@@ -162,10 +179,11 @@ impl BenchReport {
     /// One line for a terminal.
     pub fn line(&self, config: &str) -> String {
         format!(
-            "{config}: {} planning cycles (H = {} steps), median {:.1} µs, p90 {:.1} µs; control \
-             period {:.0} µs: {:.1}× real time when every period plans",
+            "{config}: {} planning cycles (H = {} steps; {}), median {:.1} µs, p90 {:.1} µs; \
+             control period {:.0} µs: {:.1}× real time when every period plans",
             self.times_us.len(),
             self.horizon_steps,
+            self.planning,
             self.median_us(),
             self.p90_us(),
             self.control_period_us,
@@ -263,6 +281,7 @@ impl BenchReport {
             "config": config,
             "cycles": self.times_us.len(),
             "horizon_steps": self.horizon_steps,
+            "planning": self.planning,
             "median_us": self.median_us(),
             "p90_us": self.p90_us(),
             "control_period_us": self.control_period_us,
