@@ -64,6 +64,36 @@ impl<T: RealField + Copy> Data<T> {
     pub fn new(model: &Model) -> Self {
         let n = model.nq();
         let z6 = Vector6::zeros();
+        use crate::model::JointKind;
+        use crate::spatial::{ROT_GENERAL, ROT_IDENTITY};
+        // S = ±e_K for a joint about or along a coordinate axis (K < 3 revolute, 3 + axis
+        // prismatic); the other per-joint shortcuts follow from it.
+        let s_axis: Vec<Option<(usize, bool)>> = model
+            .bodies
+            .iter()
+            .map(|b| {
+                let (a, offset) = match b.kind {
+                    JointKind::Revolute(a) => (a, 0),
+                    JointKind::Prismatic(a) => (a, 3),
+                };
+                (0..3).find_map(|k| {
+                    let others = (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0);
+                    (others && a[k].abs() == 1.0).then_some((offset + k, a[k] > 0.0))
+                })
+            })
+            .collect();
+        let coordinate_axis = s_axis.iter().map(|a| a.filter(|&(k, _)| k < 3)).collect();
+        let rot_shape = model
+            .bodies
+            .iter()
+            .zip(&s_axis)
+            .map(|(b, axis)| match (b.kind, axis) {
+                _ if b.x_tree.e != nalgebra::Matrix3::identity() => ROT_GENERAL,
+                (JointKind::Prismatic(_), _) => ROT_IDENTITY,
+                (JointKind::Revolute(_), Some((k, _))) => *k,
+                (JointKind::Revolute(_), None) => ROT_GENERAL,
+            })
+            .collect();
         let mut d = Self {
             x_up: vec![Xform::identity(); n],
             // Constant per joint (revolute [a; 0], prismatic [0; a]); `update_transforms`
@@ -74,11 +104,11 @@ impl<T: RealField + Copy> Data<T> {
                 .map(|b| {
                     let z = T::zero();
                     match b.kind {
-                        crate::model::JointKind::Revolute(a) => {
+                        JointKind::Revolute(a) => {
                             let a = a.map(crate::spatial::c::<T>);
                             Vector6::new(a.x, a.y, a.z, z, z, z)
                         }
-                        crate::model::JointKind::Prismatic(a) => {
+                        JointKind::Prismatic(a) => {
                             let a = a.map(crate::spatial::c::<T>);
                             Vector6::new(z, z, z, a.x, a.y, a.z)
                         }
@@ -112,47 +142,9 @@ impl<T: RealField + Copy> Data<T> {
                     | crate::model::JointKind::Prismatic(a) => a.map(crate::spatial::c),
                 })
                 .collect(),
-            coordinate_axis: model
-                .bodies
-                .iter()
-                .map(|b| match b.kind {
-                    crate::model::JointKind::Revolute(a) => (0..3).find_map(|k| {
-                        let others = (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0);
-                        (others && a[k].abs() == 1.0).then_some((k, a[k] > 0.0))
-                    }),
-                    crate::model::JointKind::Prismatic(_) => None,
-                })
-                .collect(),
-            s_axis: model
-                .bodies
-                .iter()
-                .map(|b| {
-                    let (a, offset) = match b.kind {
-                        crate::model::JointKind::Revolute(a) => (a, 0),
-                        crate::model::JointKind::Prismatic(a) => (a, 3),
-                    };
-                    (0..3).find_map(|k| {
-                        let others = (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0);
-                        (others && a[k].abs() == 1.0).then_some((offset + k, a[k] > 0.0))
-                    })
-                })
-                .collect(),
-            rot_shape: model
-                .bodies
-                .iter()
-                .map(|b| {
-                    let unrotated = b.x_tree.e == nalgebra::Matrix3::identity();
-                    match b.kind {
-                        _ if !unrotated => crate::spatial::ROT_GENERAL,
-                        crate::model::JointKind::Prismatic(_) => crate::spatial::ROT_IDENTITY,
-                        crate::model::JointKind::Revolute(a) => (0..3)
-                            .find(|&k| {
-                                (0..3).filter(|&i| i != k).all(|i| a[i] == 0.0) && a[k].abs() == 1.0
-                            })
-                            .unwrap_or(crate::spatial::ROT_GENERAL),
-                    }
-                })
-                .collect(),
+            coordinate_axis,
+            s_axis,
+            rot_shape,
             plain_path: Vec::new(),
             out: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
@@ -163,7 +155,7 @@ impl<T: RealField + Copy> Data<T> {
                 let mut j = i;
                 let mut plain = true;
                 while let Some(p) = model.bodies[j].parent {
-                    plain &= d.rot_shape[j] == crate::spatial::ROT_GENERAL;
+                    plain &= d.rot_shape[j] == ROT_GENERAL;
                     j = p;
                 }
                 plain
