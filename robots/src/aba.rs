@@ -6,7 +6,7 @@ use nalgebra::{RealField, Vector3, Vector6};
 use crate::data::Data;
 use crate::kinematics::update_transforms;
 use crate::model::Model;
-use crate::spatial::{c, cross_force, cross_motion, Xform, ROT_IDENTITY};
+use crate::spatial::{c, cross_force, cross_motion};
 
 /// Forward dynamics: writes q̈ (length n) into `data.out`. `f_ext`: optional external forces
 /// on each body, in body coordinates. Armature is included in Dᵢ.
@@ -26,7 +26,7 @@ pub fn aba<T: RealField + Copy>(
             Some(p) => data.v[p],
             None => Vector6::zeros(),
         };
-        data.v[i] = motion(data.rot_shape[i], &data.x_up[i], &vp) + vj;
+        data.v[i] = data.x_up[i].motion_by(data.rot_shape[i], &vp) + vj;
         data.c[i] = cross_motion(&data.v[i], &vj);
         data.ia[i] = data.inertia[i];
         let iv = data.inertia[i] * data.v[i];
@@ -43,18 +43,9 @@ pub fn aba<T: RealField + Copy>(
             let ui = data.u_vec[i];
             let ia = data.ia[i] - ui * ui.transpose() / data.d[i];
             let pa = data.f[i] + ia * data.c[i] + ui * (data.u[i] / data.d[i]);
-            let x = &data.x_up[i];
-            let (ia_p, fp) = match data.rot_shape[i] {
-                0 => (x.tr_inertia_shaped::<0>(&ia), x.tr_force_shaped::<0>(&pa)),
-                1 => (x.tr_inertia_shaped::<1>(&ia), x.tr_force_shaped::<1>(&pa)),
-                2 => (x.tr_inertia_shaped::<2>(&ia), x.tr_force_shaped::<2>(&pa)),
-                ROT_IDENTITY => (
-                    x.tr_inertia_shaped::<ROT_IDENTITY>(&ia),
-                    x.tr_force_shaped::<ROT_IDENTITY>(&pa),
-                ),
-                _ => (x.tr_inertia(&ia), x.tr_force(&pa)),
-            };
-            data.ia[p] += ia_p;
+            let (x, shape) = (&data.x_up[i], data.rot_shape[i]);
+            data.ia[p] += x.tr_inertia_by(shape, &ia);
+            let fp = x.tr_force_by(shape, &pa);
             data.f[p] += fp;
         }
     }
@@ -65,21 +56,9 @@ pub fn aba<T: RealField + Copy>(
             Some(p) => data.a[p],
             None => a0,
         };
-        let a = motion(data.rot_shape[i], &data.x_up[i], &ap) + data.c[i];
+        let a = data.x_up[i].motion_by(data.rot_shape[i], &ap) + data.c[i];
         let qdd = (data.u[i] - data.u_vec[i].dot(&a)) / data.d[i];
         data.out[i] = qdd;
         data.a[i] = a + data.s[i] * qdd;
-    }
-}
-
-/// X m by the rotation's known shape (`Data::rot_shape`; the same numbers as [`Xform::motion`]).
-#[inline(always)]
-fn motion<T: RealField + Copy>(shape: usize, x: &Xform<T>, m: &Vector6<T>) -> Vector6<T> {
-    match shape {
-        0 => x.motion_shaped::<0>(m),
-        1 => x.motion_shaped::<1>(m),
-        2 => x.motion_shaped::<2>(m),
-        ROT_IDENTITY => x.motion_shaped::<ROT_IDENTITY>(m),
-        _ => x.motion(m),
     }
 }

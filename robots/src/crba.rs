@@ -5,7 +5,7 @@ use nalgebra::{RealField, Vector6};
 use crate::data::Data;
 use crate::kinematics::update_transforms;
 use crate::model::Model;
-use crate::spatial::{c, ROT_IDENTITY};
+use crate::spatial::c;
 
 /// Writes M(q) (n×n, symmetric positive definite, armature on the diagonal) into `data.m`.
 pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
@@ -16,14 +16,7 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
     data.ycrb.copy_from_slice(&data.rbi);
     for i in (0..n).rev() {
         if let Some(p) = model.bodies[i].parent {
-            let x = &data.x_up[i];
-            let add = match data.rot_shape[i] {
-                0 => x.tr_rbi_shaped::<0>(&data.ycrb[i]),
-                1 => x.tr_rbi_shaped::<1>(&data.ycrb[i]),
-                2 => x.tr_rbi_shaped::<2>(&data.ycrb[i]),
-                ROT_IDENTITY => x.tr_rbi_shaped::<ROT_IDENTITY>(&data.ycrb[i]),
-                _ => x.tr_rbi_symmetric(&data.ycrb[i]),
-            };
+            let add = data.x_up[i].tr_rbi_by(data.rot_shape[i], &data.ycrb[i]);
             data.ycrb[p].add_assign(&add);
         }
     }
@@ -63,14 +56,7 @@ pub fn crba<T: RealField + Copy>(model: &Model, data: &mut Data<T>, q: &[T]) {
             continue;
         }
         while let Some(p) = model.bodies[j].parent {
-            let x = &x_up[j];
-            f = match rot_shape[j] {
-                0 => x.tr_force_shaped::<0>(&f),
-                1 => x.tr_force_shaped::<1>(&f),
-                2 => x.tr_force_shaped::<2>(&f),
-                ROT_IDENTITY => x.tr_force_shaped::<ROT_IDENTITY>(&f),
-                _ => x.tr_force(&f),
-            };
+            f = x_up[j].tr_force_by(rot_shape[j], &f);
             j = p;
             let h = s_dot(s_axis[j], &s[j], &f);
             // Column-major: (i, j) at j·n + i.

@@ -362,7 +362,40 @@ fn rot_tr<T: RealField + Copy, const K: usize>(e: &Matrix3<T>, v: &Vector3<T>) -
     }
 }
 
+/// Calls `$f::<K>` for the run-time rotation shape `$shape` ([`ROT_GENERAL`]: the dense form).
+macro_rules! by_shape {
+    ($shape:expr, $x:ident . $f:ident ($($arg:expr),*), $dense:ident) => {
+        match $shape {
+            0 => $x.$f::<0>($($arg),*),
+            1 => $x.$f::<1>($($arg),*),
+            2 => $x.$f::<2>($($arg),*),
+            ROT_IDENTITY => $x.$f::<ROT_IDENTITY>($($arg),*),
+            _ => $x.$dense($($arg),*),
+        }
+    };
+}
+
 impl<T: RealField + Copy> Xform<T> {
+    /// [`Self::tr_force`] for a rotation of run-time shape `shape` (`Data::rot_shape`).
+    #[inline(always)]
+    pub fn tr_force_by(&self, shape: usize, f: &Vector6<T>) -> Vector6<T> {
+        by_shape!(shape, self.tr_force_shaped(f), tr_force)
+    }
+    /// [`Self::motion`] for a rotation of run-time shape `shape`.
+    #[inline(always)]
+    pub fn motion_by(&self, shape: usize, m: &Vector6<T>) -> Vector6<T> {
+        by_shape!(shape, self.motion_shaped(m), motion)
+    }
+    /// [`Self::tr_inertia`] for a rotation of run-time shape `shape`.
+    #[inline(always)]
+    pub fn tr_inertia_by(&self, shape: usize, i: &Matrix6<T>) -> Matrix6<T> {
+        by_shape!(shape, self.tr_inertia_shaped(i), tr_inertia)
+    }
+    /// [`Self::tr_rbi_symmetric`] for a rotation of run-time shape `shape`.
+    #[inline(always)]
+    pub fn tr_rbi_by(&self, shape: usize, i: &Rbi<T>) -> Rbi<T> {
+        by_shape!(shape, self.tr_rbi_shaped(i), tr_rbi_symmetric)
+    }
     /// [`Self::tr_force`] for a rotation of shape K ([`ROT_GENERAL`]; the numbers of the dense
     /// product up to the sign of zeros when E has that shape).
     #[inline(always)]
@@ -563,55 +596,24 @@ mod tests {
                 e: Matrix3::identity(),
                 r,
             };
-            let cases: [(Xform<f64>, Vector6<f64>, Rbi<f64>); 4] = [
-                (
-                    plane(0),
-                    plane(0).tr_force_shaped::<0>(&f),
-                    plane(0).tr_rbi_shaped::<0>(&rbi),
-                ),
-                (
-                    plane(1),
-                    plane(1).tr_force_shaped::<1>(&f),
-                    plane(1).tr_rbi_shaped::<1>(&rbi),
-                ),
-                (
-                    plane(2),
-                    plane(2).tr_force_shaped::<2>(&f),
-                    plane(2).tr_rbi_shaped::<2>(&rbi),
-                ),
-                (
-                    id,
-                    id.tr_force_shaped::<ROT_IDENTITY>(&f),
-                    id.tr_rbi_shaped::<ROT_IDENTITY>(&rbi),
-                ),
-            ];
             let big = Matrix6::from_fn(|i, j| ((i * 7 + j * 3) as f64).sin());
             let big = big * big.transpose() + Matrix6::identity();
-            let shaped_motion_and_inertia = [
-                (
-                    plane(0).motion_shaped::<0>(&f),
-                    plane(0).tr_inertia_shaped::<0>(&big),
-                ),
-                (
-                    plane(1).motion_shaped::<1>(&f),
-                    plane(1).tr_inertia_shaped::<1>(&big),
-                ),
-                (
-                    plane(2).motion_shaped::<2>(&f),
-                    plane(2).tr_inertia_shaped::<2>(&big),
-                ),
-                (
-                    id.motion_shaped::<ROT_IDENTITY>(&f),
-                    id.tr_inertia_shaped::<ROT_IDENTITY>(&big),
-                ),
-            ];
-            for (k, ((x, tf, ti), (mo, ia))) in
-                cases.iter().zip(&shaped_motion_and_inertia).enumerate()
-            {
+            for (k, x) in [
+                (0, plane(0)),
+                (1, plane(1)),
+                (2, plane(2)),
+                (ROT_IDENTITY, id),
+            ] {
+                let (mo, ia, tf, ti) = (
+                    x.motion_by(k, &f),
+                    x.tr_inertia_by(k, &big),
+                    x.tr_force_by(k, &f),
+                    x.tr_rbi_by(k, &rbi),
+                );
                 // The same numbers as the dense products (== ignores the sign of zeros).
-                assert_eq!(*mo, x.motion(&f), "shape {k}, q {q}");
-                assert_eq!(*ia, x.tr_inertia(&big), "shape {k}, q {q}");
-                assert_eq!(*tf, x.tr_force(&f), "shape {k}, q {q}");
+                assert_eq!(mo, x.motion(&f), "shape {k}, q {q}");
+                assert_eq!(ia, x.tr_inertia(&big), "shape {k}, q {q}");
+                assert_eq!(tf, x.tr_force(&f), "shape {k}, q {q}");
                 let dense = x.tr_rbi(&rbi);
                 assert_eq!(ti.h, dense.h, "shape {k}");
                 assert!((ti.ibar - dense.ibar).amax() < 1e-15, "shape {k}");

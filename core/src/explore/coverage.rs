@@ -348,25 +348,15 @@ impl Coverage {
             );
             self.v_w_part = vw;
         }
-        if keep == 0 {
-            // Every row fresh: the packed block is the columns' layout itself.
-            let block = &mut self.t_part[..rows * n];
-            exponents(
-                &self.v_w_part,
-                from,
-                rows,
-                &self.v_sq_part,
-                &self.s_w,
-                &self.s_sq,
-                block,
-            );
-            exp_in_place(block);
-            return;
-        }
-        // The fresh rows packed into e_col-sized blocks would need a copy: form them in the
-        // free tail of t_part (beyond rows·N), then exp and scatter into each column.
+        // The fresh rows packed (`fresh` values per sample). With every row fresh that is the
+        // columns' own layout; otherwise form them in the free tail of t_part (beyond rows·N)
+        // and scatter into rows keep.. of each column.
         let (head, tail) = self.t_part.split_at_mut(rows * n);
-        let block = &mut tail[..fresh * n];
+        let block = if keep == 0 {
+            head
+        } else {
+            &mut tail[..fresh * n]
+        };
         exponents(
             &self.v_w_part,
             from + keep,
@@ -377,8 +367,11 @@ impl Coverage {
             block,
         );
         exp_in_place(block);
-        for (col, b) in head.chunks_exact_mut(rows).zip(block.chunks_exact(fresh)) {
-            col[keep..].copy_from_slice(b);
+        if keep > 0 {
+            let (head, tail) = self.t_part.split_at_mut(rows * n);
+            for (col, b) in head.chunks_exact_mut(rows).zip(tail.chunks_exact(fresh)) {
+                col[keep..].copy_from_slice(b);
+            }
         }
     }
 
