@@ -98,21 +98,35 @@ impl AffinePolicy {
     }
 
     /// [`Self::control`] with nx = N fixed at compile time (N = 0: run time), for loops that
-    /// fix it once.
+    /// fix it once. Returns whether every axis is inside its bounds unclamped (false if one
+    /// saturated, or on NaN).
     #[inline(always)]
-    pub(crate) fn control_fixed<const N: usize>(&self, x: &[f64], u: &mut [f64]) {
+    pub(crate) fn control_fixed<const N: usize>(&self, x: &[f64], u: &mut [f64]) -> bool {
         // The rows of K are the columns of Kᵀ, stored contiguously.
         small::gemv_tr_fixed::<N>(&self.k_rows, x, u);
         for (ui, c) in u.iter_mut().zip(&self.offset) {
             *ui = c - *ui;
         }
+        let mut inside = true;
         for ((ui, lo), hi) in u
             .iter_mut()
             .zip(self.bounds.lower.as_slice())
             .zip(self.bounds.upper.as_slice())
         {
+            inside &= *ui >= *lo && *ui <= *hi;
             *ui = ui.clamp(*lo, *hi);
         }
+        inside
+    }
+
+    /// K (nu × nx) row-major: row i contiguous.
+    pub(crate) fn gain_rows(&self) -> &[f64] {
+        &self.k_rows
+    }
+
+    /// The offset c (length nu).
+    pub(crate) fn offset(&self) -> &[f64] {
+        &self.offset
     }
 
     /// ∂μ/∂x (nu×nx, column-major slice): −K with the rows of saturated axes zero.
@@ -201,7 +215,7 @@ impl Lyapunov for QuadraticLyapunov {
 
 /// [`AffinePolicy::control_fixed`] as a free function, for [`small::dispatch_len`].
 fn affine_control<const N: usize>(a: &AffinePolicy, x: &[f64], u: &mut [f64]) {
-    a.control_fixed::<N>(x, u)
+    a.control_fixed::<N>(x, u);
 }
 
 /// [`AffinePolicy::add_jacobian_transpose_product_fixed`] as a free function.

@@ -75,6 +75,26 @@ pub(crate) fn gemv_acc2_fixed<const N: usize>(
     }
 }
 
+/// y = c + A z for A = `cols` (n × z.len(), column-major) and c, y of length N known at compile
+/// time (N = 0: run time).
+#[inline(always)]
+pub(crate) fn gemv_affine_fixed<const N: usize>(c: &[f64], cols: &[f64], z: &[f64], y: &mut [f64]) {
+    if N == 0 {
+        y.copy_from_slice(c);
+        gemv_acc_dyn(cols, z, y);
+    } else {
+        let y: &mut [f64; N] = y.try_into().expect("length N");
+        let mut acc: [f64; N] = c.try_into().expect("length N");
+        for (col, zj) in cols.chunks_exact(N).zip(z) {
+            let col: &[f64; N] = col.try_into().expect("length N");
+            for i in 0..N {
+                acc[i] += col[i] * zj;
+            }
+        }
+        *y = acc;
+    }
+}
+
 /// [`axpy`] with the length N known at compile time (N = 0: run time).
 #[inline(always)]
 pub(crate) fn axpy_fixed<const N: usize>(alpha: f64, x: &[f64], y: &mut [f64]) {

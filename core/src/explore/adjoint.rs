@@ -224,6 +224,10 @@ fn run_linear<const N: usize>(
     t: &Traj,
     zero_cost: bool,
 ) -> bool {
+    let closed = p.closed_loop.as_ref().map(|cl| cl.a());
+    if N > 0 && zero_cost {
+        return run_linear_lean::<N>(adj, p, ls, a, t, closed);
+    }
     let dt = p.dt;
     let fu = adj.fu.as_slice();
     let mut ok = true;
@@ -231,8 +235,18 @@ fn run_linear<const N: usize>(
         let (head, tail) = adj.rho.split_at_mut(k + 1);
         let (w, rho_k) = (tail[0].as_slice(), head[k].as_mut_slice());
         let ubar = adj.ubar.as_mut_slice();
-        small::gemv_tr_fixed::<N>(ls.phi_x(), w, rho_k);
-        small::gemv_tr_fixed::<N>(ls.phi_u(), w, ubar);
+        match closed {
+            // μ unsaturated at x_k: Φ_xᵀw + μ_xᵀΦ_uᵀw = Aᵀw with A = Φ_x − Φ_u K, one
+            // product on the chain from ρ_{k+1} to ρ_k instead of two in sequence.
+            Some(a_cl) if t.unsaturated[k] => {
+                small::gemv_tr_fixed::<N>(a_cl, w, rho_k);
+                ubar.fill(0.0);
+            }
+            _ => {
+                small::gemv_tr_fixed::<N>(ls.phi_x(), w, rho_k);
+                small::gemv_tr_fixed::<N>(ls.phi_u(), w, ubar);
+            }
+        }
         let g = adj.g[k].as_mut_slice();
         small::gemv_tr_fixed::<N>(fu, w, g);
         if !zero_cost {
@@ -247,6 +261,47 @@ fn run_linear<const N: usize>(
         }
         a.add_jacobian_transpose_product_fixed::<N>(t.xs[k].as_slice(), ubar, rho_k);
         ok &= rho_k.iter().chain(g.iter()).all(|v| v.is_finite());
+    }
+    ok
+}
+
+/// [`run_linear`] for N > 0 without a running cost, ρ_{k+1} carried in registers from one step
+/// to the next (the same arithmetic in the same order, identical bits).
+#[inline(always)]
+fn run_linear_lean<const N: usize>(
+    adj: &mut Adjoint,
+    p: &Problem,
+    ls: &LinearStep,
+    a: &AffinePolicy,
+    t: &Traj,
+    closed: Option<&[f64]>,
+) -> bool {
+    let fu = adj.fu.as_slice();
+    let mut w: [f64; N] = adj.rho[p.h].as_slice().try_into().expect("length N");
+    let mut ok = true;
+    for k in (0..p.h).rev() {
+        let mut rho = [0.0; N];
+        let ubar = adj.ubar.as_mut_slice();
+        match closed {
+            Some(a_cl) if t.unsaturated[k] => {
+                small::gemv_tr_fixed::<N>(a_cl, &w, &mut rho);
+                ubar.fill(0.0);
+            }
+            _ => {
+                small::gemv_tr_fixed::<N>(ls.phi_x(), &w, &mut rho);
+                small::gemv_tr_fixed::<N>(ls.phi_u(), &w, ubar);
+            }
+        }
+        let g = adj.g[k].as_mut_slice();
+        small::gemv_tr_fixed::<N>(fu, &w, g);
+        if k >= 1 {
+            p.domain
+                .add_project_transpose(adj.gv[k - 1].as_slice(), &mut rho, ubar);
+        }
+        a.add_jacobian_transpose_product_fixed::<N>(t.xs[k].as_slice(), ubar, &mut rho);
+        ok &= rho.iter().chain(g.iter()).all(|v| v.is_finite());
+        adj.rho[k].as_mut_slice().copy_from_slice(&rho);
+        w = rho;
     }
     ok
 }

@@ -9,7 +9,7 @@ use crate::explore::domain::SearchDomain;
 use crate::explore::mu_star::{
     clamp_solution, clamp_with_cap, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
 };
-use crate::explore::rollout::{LinearStep, Problem, StepScratch, Traj, TrialWindow};
+use crate::explore::rollout::{ClosedLoop, LinearStep, Problem, StepScratch, Traj, TrialWindow};
 use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
 use crate::integrate::IntegratorWorkspace;
 use crate::linalg::{check_pd, check_shape, Matrix, Vector};
@@ -185,6 +185,10 @@ impl Kle3Controller {
                 substeps,
             )
         });
+        let closed_loop = match (&linear_step, policy.affine(), settings.closed_loop) {
+            (Some(ls), Some(a), true) => ClosedLoop::new(ls, a, h),
+            _ => None,
+        };
         let d = domain.dim();
         let mut coverage = Coverage::new(
             &domain,
@@ -216,6 +220,7 @@ impl Kle3Controller {
             linear_step,
             constant_jacobians,
             fused_linear: true,
+            closed_loop,
         };
         let nom = Traj::new(&p, d);
         let trial = Traj::new(&p, d);
@@ -322,6 +327,11 @@ impl Kle3Controller {
     /// own [`Plant::substeps`] (≥ 1).
     pub fn substeps(&self) -> usize {
         self.p.substeps
+    }
+    /// Whether the free steps and the adjoint run on the closed loop's powers
+    /// ([`Kle3Settings::closed_loop`] set, and a linear model under an affine μ whose table fits).
+    pub fn uses_closed_loop(&self) -> bool {
+        self.p.closed_loop.is_some()
     }
     /// The planning model.
     pub fn model(&self) -> &dyn Plant {

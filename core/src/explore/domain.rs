@@ -160,8 +160,14 @@ impl SearchDomain {
 
     /// x_v = Π [x; u] (length d) into `out`.
     pub fn project(&self, x: &Vector, u: &Vector, out: &mut Vector) {
-        for (i, c) in self.components.iter().enumerate() {
-            out[i] = match *c {
+        self.project_slices(x.as_slice(), u.as_slice(), out.as_mut_slice());
+    }
+
+    /// [`Self::project`] on slices (x length nx, u length nu, out length d).
+    #[inline]
+    pub fn project_slices(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
+        for (o, c) in out.iter_mut().zip(&self.components) {
+            *o = match *c {
                 Component::State(j) => x[j],
                 Component::Control(j) => u[j],
             };

@@ -12,9 +12,15 @@ use crate::explore::domain::SearchDomain;
 use crate::integrate::{Integrator, IntegratorWorkspace};
 use crate::linalg::{Matrix, Vector};
 use crate::plant::{Bounds, Plant};
-use crate::policy::AffinePolicy;
 use crate::policy::EquilibriumPolicy;
 use crate::small::{self, gemv_acc, gemv_acc2};
+
+mod closed_loop;
+mod free_steps;
+
+use free_steps::free_steps_fused;
+
+pub(crate) use closed_loop::ClosedLoop;
 
 /// One planning step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
 /// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
@@ -101,6 +107,9 @@ pub(crate) struct Problem {
     /// adjoint and the rollout steps outside a window take their fused loops (identical bits;
     /// false only in tests, to compare).
     pub fused_linear: bool,
+    /// With the fused loops, the closed loop's powers: the free steps as independent products
+    /// while μ does not saturate (None: step by step, as [`Self::fused_linear`] alone).
+    pub closed_loop: Option<ClosedLoop>,
 }
 
 impl Problem {
@@ -192,6 +201,14 @@ impl StepScratch {
 }
 
 impl Problem {
+    /// Whether x (length nx) is inside every state limit (false on NaN).
+    #[inline(always)]
+    pub fn inside_limits(&self, x: &[f64]) -> bool {
+        self.state_limits
+            .iter()
+            .all(|&(i, lo, hi)| x[i] >= lo && x[i] <= hi)
+    }
+
     /// [`Self::advance`] into scratch that is not kept.
     pub fn advance_with(&self, x: &Vector, u: &Vector, next: &mut Vector, sc: &mut StepScratch) {
         self.advance(x, u, next, &mut sc.k, &mut sc.stages, &mut sc.starts);
@@ -220,12 +237,16 @@ pub(crate) struct TrialWindow<'a> {
 /// from a prefix ([`Traj::simulate`] with a window and the nominal trajectory) writes its
 /// entries from the window's start on; those before it are left as they were.
 pub(crate) struct Traj {
-    /// x_0..x_H.
+    /// x_0..x_H. A trial of the fused loops without a running cost ([`free_steps_lean`])
+    /// keeps only x_H of its free steps (after the window): nothing reads the others.
     pub xs: Vec<Vector>,
     /// Applied u_0..u_{H−1}.
     pub us: Vec<Vector>,
     /// μ(x_0)..μ(x_H).
     pub mus: Vec<Vector>,
+    /// Whether μ(x_k) is unsaturated on every axis, k = 0..H−1, as the fused free steps found it
+    /// (not written by the generic loop); the adjoint's closed-loop steps read it.
+    pub unsaturated: Vec<bool>,
     /// v_1..v_H (index k − 1).
     pub vs: Vec<Vector>,
     /// RK4 stage states y₂, y₃, y₄ per substep (index k·substeps + s).
@@ -260,6 +281,8 @@ pub(crate) struct Traj {
     side: StepScratch,
     x_mu: Vector,
     du: Vector,
+    /// The state the closed loop's free steps start from.
+    x_from: Vector,
 }
 
 impl Traj {
@@ -270,6 +293,7 @@ impl Traj {
             xs: vec![z(); h + 1],
             us: vec![Vector::zeros(nu); h],
             mus: vec![Vector::zeros(nu); h + 1],
+            unsaturated: vec![false; h],
             vs: vec![Vector::zeros(d); h],
             stages: vec![[z(), z(), z()]; h * p.substeps],
             kd: vec![[z(), z(), z(), z()]; h * p.substeps],
@@ -287,6 +311,7 @@ impl Traj {
             side: StepScratch::new(p),
             x_mu: z(),
             du: Vector::zeros(nu),
+            x_from: z(),
         }
     }
 
@@ -308,11 +333,7 @@ impl Traj {
         self.hit_limit = false;
         self.kl_ns = 0;
         self.steps = 0;
-        let outside = |x: &Vector| {
-            p.state_limits
-                .iter()
-                .any(|&(i, lo, hi)| !(x[i] >= lo && x[i] <= hi))
-        };
+        let outside = |x: &Vector| !p.inside_limits(x.as_slice());
         if window.is_some() && outside(x0) {
             self.hit_limit = true;
             self.kl = f64::NAN;
@@ -451,10 +472,11 @@ impl Traj {
         }
         if let Some((a, ls)) = fused {
             let limits = window.is_some();
+            let cl = p.closed_loop.as_ref();
             let refused = small::dispatch_len!(
                 p.nx,
-                free_steps,
-                (self, p, a, ls, free_from, limits, zero_cost)
+                free_steps_fused,
+                (self, p, a, ls, cl, free_from, limits, zero_cost)
             );
             if let Some(k) = refused {
                 self.hit_limit = true;
@@ -484,55 +506,4 @@ impl Traj {
         self.kl_ns = t_kl.elapsed().as_nanos() as u64;
         j + kl_weight * self.kl
     }
-}
-
-/// Steps `from..H` of [`Traj::simulate`] under μ alone (after the window, or all of them
-/// without one) for a linear model under an affine μ, nx = N fixed at compile time (0: run
-/// time): μ(x_k), v_k, the running cost, x_{k+1} = φ₀ + Φ_x x_k + Φ_u μ(x_k), with the generic
-/// loop's arithmetic in its order. With `limits`, returns the first step whose x_{k+1} leaves a
-/// state limit.
-#[allow(clippy::too_many_arguments)]
-fn free_steps<const N: usize>(
-    t: &mut Traj,
-    p: &Problem,
-    a: &AffinePolicy,
-    ls: &LinearStep,
-    from: usize,
-    limits: bool,
-    zero_cost: bool,
-) -> Option<usize> {
-    let dt = p.dt;
-    for k in from..p.h {
-        t.steps += 1;
-        let (head, tail) = t.xs.split_at_mut(k + 1);
-        let (x, next) = (&head[k], &mut tail[0]);
-        let mu = &mut t.mus[k];
-        a.control_fixed::<N>(x.as_slice(), mu.as_mut_slice());
-        // Element by element: a slice copy is a memcpy call, for a control of a few entries.
-        for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
-            *u = *m;
-        }
-        if k >= 1 {
-            p.domain.project(x, mu, &mut t.vs[k - 1]);
-        }
-        t.cum[k + 1] = if zero_cost {
-            t.cum[k]
-        } else {
-            t.cum[k] + dt * p.cost.running(x, mu)
-        };
-        small::gemv_acc2_fixed::<N>(
-            ls.phi_0.as_slice(),
-            (ls.phi_x(), x.as_slice()),
-            (ls.phi_u(), mu.as_slice()),
-            next.as_mut_slice(),
-        );
-        if limits
-            && p.state_limits
-                .iter()
-                .any(|&(i, lo, hi)| !(next[i] >= lo && next[i] <= hi))
-        {
-            return Some(k);
-        }
-    }
-    None
 }

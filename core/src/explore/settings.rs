@@ -80,6 +80,14 @@ pub struct Kle3Settings {
     /// takes its `contact.substeps` — so the planner predicts what the model's `step` does.
     /// Between 1 and 1000.
     pub substeps: Option<usize>,
+    /// For a linear planning model under an affine μ (an LQR): predict the free steps (under μ,
+    /// while it does not saturate) as x_{k+n} = Aⁿ x_k + d_n from a table of the closed loop's
+    /// powers, each state independent of the previous one, and take ρ_k = Aᵀρ_{k+1} + … in the
+    /// adjoint — instead of one step after another. The same maps in exact arithmetic, ≈ 1e-15
+    /// relative apart in floating point (so a chaotic closed loop's runs differ from those
+    /// without it); a cycle ≈ 10 % cheaper on the cart experiment (README, Speed). Ignored for
+    /// other models and policies. Default false.
+    pub closed_loop: bool,
     /// Number N of uniform samples of the search domain per cycle. Default 50.
     pub samples: usize,
     /// Keep the first set of samples for every cycle instead of redrawing. Default false.
@@ -142,6 +150,7 @@ impl Default for Kle3Settings {
             memory: 0.2,
             integrator: Integrator::Rk4,
             substeps: None,
+            closed_loop: false,
             samples: 50,
             fixed_samples: false,
             seed: 0,

@@ -1,6 +1,7 @@
 //! Unit tests of the controller that reach into its internals (trial rollouts, reuse).
 
 use super::*;
+use crate::explore::rollout::ClosedLoop;
 use crate::linalg::diag;
 use crate::{Bounds, Dims, LinearPlant, LqrPolicy, QuadraticCost};
 
@@ -161,8 +162,10 @@ fn line_search_trials_reusing_the_previous_trials_steps_give_the_same_cycles_bit
 fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_limits() {
     // The same 30 cycles with the fused rollout and backward pass (linear model, affine μ) and
     // without: every state, ρ_k and g_k, and so every diagnostic, identical bit for bit — with
-    // and without a state limit (trials refused on it inside the fused steps).
-    let run = |fused: bool, limit: bool| {
+    // and without a state limit (trials refused on it inside the fused steps), with and without
+    // a running cost (without one the fused loops carry x and ρ in registers and a trial keeps
+    // only v_k and x_H of its free steps, so those are what is compared of the trials).
+    let run = |fused: bool, limit: bool, zero_cost: bool| {
         let (mut ctl, x) = controller();
         ctl.p.fused_linear = fused;
         if limit {
@@ -173,14 +176,28 @@ fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_l
                 *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
             }
         };
+        if zero_cost {
+            // One cycle with the running cost first: the lean loops must not leave its
+            // accumulated cost in the trajectories (the generic loop rewrites every entry).
+            ctl.plan(-1e4, &(&x * 2.0), &mut imp).unwrap();
+            let z = |n| Matrix::zeros(n, n);
+            let (x0, u0) = (Vector::zeros(4), Vector::zeros(2));
+            ctl.p.cost = Box::new(QuadraticCost::new(z(4), z(2), z(4), x0, u0).unwrap());
+        }
         let (mut diags, mut traj, mut saturated) = (Vec::new(), Vec::new(), 0);
         for i in 0..30 {
             // Growing states: the larger ones saturate μ (bounds ±4) along the rollout.
             let xi = &x * (1.0 + 0.3 * i as f64);
             diags.push(ctl.plan(100.0 * i as f64, &xi, &mut imp).unwrap().clone());
+            let trial_xs = if zero_cost {
+                vec![ctl.trial.xs[ctl.p.h].clone()]
+            } else {
+                ctl.trial.xs.clone()
+            };
             traj.push((
                 ctl.nom.xs.clone(),
-                ctl.trial.xs.clone(),
+                trial_xs,
+                ctl.trial.vs.clone(),
                 ctl.adj.rho.clone(),
                 ctl.adj.g.clone(),
             ));
@@ -188,17 +205,20 @@ fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_l
         }
         (format!("{diags:?}"), traj, saturated, ctl.limit_refusals)
     };
-    for limit in [false, true] {
-        let (fused, generic) = (run(true, limit), run(false, limit));
-        assert_eq!(fused.0, generic.0, "limit {limit}");
-        assert!(fused.1 == generic.1, "limit {limit}: x, ρ or g differ");
-        assert!(
-            fused.2 > 0,
-            "no saturated step: the test would not cover it"
-        );
-        assert_eq!(fused.3, generic.3);
-        if limit {
-            assert!(fused.3 > 0, "no trial refused on the limit");
+    for zero_cost in [false, true] {
+        for limit in [false, true] {
+            let case = format!("limit {limit}, zero cost {zero_cost}");
+            let (fused, generic) = (run(true, limit, zero_cost), run(false, limit, zero_cost));
+            assert_eq!(fused.0, generic.0, "{case}");
+            assert!(fused.1 == generic.1, "{case}: x, v, ρ or g differ");
+            assert!(
+                fused.2 > 0,
+                "no saturated step: the test would not cover it"
+            );
+            assert_eq!(fused.3, generic.3, "{case}");
+            if limit {
+                assert!(fused.3 > 0, "{case}: no trial refused on the limit");
+            }
         }
     }
 }
@@ -226,4 +246,86 @@ fn a_cycle_inside_a_window_reports_zero_stage_times() {
         }
     }
     panic!("no window committed in 50 cycles");
+}
+
+#[test]
+fn closed_loop_powers_match_the_step_by_step_rollout() {
+    // The same 30 cycles with the closed loop's powers (free steps as Aⁿx + dₙ, adjoint through
+    // Aᵀ) and step by step: every predicted state, ρ_k and g_k within rounding of each other,
+    // the same τ and λ — with steps where μ saturates (bounds ±4), under a state limit.
+    let run = |powers: bool, zero_cost: bool| {
+        let (mut ctl, x) = controller();
+        assert!(ctl.p.closed_loop.is_none(), "closed_loop is off by default");
+        if zero_cost {
+            // No running cost: the free steps take the loop that carries x in registers.
+            let z = |n| Matrix::zeros(n, n);
+            let (x0, u0) = (Vector::zeros(4), Vector::zeros(2));
+            ctl.p.cost = Box::new(QuadraticCost::new(z(4), z(2), z(4), x0, u0).unwrap());
+            assert!(ctl.p.cost.running_is_zero());
+        }
+        if powers {
+            let a = ctl.p.policy.affine().unwrap();
+            let ls = ctl.p.linear_step.as_ref().unwrap();
+            ctl.p.closed_loop = ClosedLoop::new(ls, a, ctl.p.h);
+            assert!(ctl.uses_closed_loop());
+        }
+        ctl.set_state_limits(&[(0, -2.0, 2.0)]).unwrap();
+        let mut imp = |s: &[Vector], out: &mut [f64]| {
+            for (o, si) in out.iter_mut().zip(s) {
+                *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+            }
+        };
+        let (mut out, mut saturated) = (Vec::new(), 0);
+        for i in 0..30 {
+            let xi = &x * (1.0 + 0.3 * i as f64);
+            let d = ctl.plan(100.0 * i as f64, &xi, &mut imp).unwrap().clone();
+            saturated += ctl.nom.unsaturated.iter().filter(|f| !**f).count();
+            out.push((
+                d,
+                ctl.nom.xs.clone(),
+                ctl.adj.rho.clone(),
+                ctl.adj.g.clone(),
+            ));
+        }
+        (out, saturated)
+    };
+    for zero_cost in [false, true] {
+        let ((with, sat), (without, _)) = (run(true, zero_cost), run(false, zero_cost));
+        assert!(
+            sat > 0,
+            "no saturated step: the test would not cover the switch"
+        );
+        let close = |a: &[Vector], b: &[Vector], what: &str, i: usize| {
+            let scale = b.iter().map(|v| v.amax()).fold(1e-300, f64::max);
+            let err = a
+                .iter()
+                .zip(b)
+                .map(|(p, q)| (p - q).amax())
+                .fold(0.0, f64::max);
+            assert!(
+                err <= 1e-12 * scale,
+                "cycle {i}: {what} differ by {err:e} (scale {scale:e})"
+            );
+        };
+        let mut windows = 0;
+        for (i, (w, s)) in with.iter().zip(&without).enumerate() {
+            close(&w.1, &s.1, "x_k", i);
+            close(&w.2, &s.2, "ρ_k", i);
+            close(&w.3, &s.3, "g_k", i);
+            let rel = |a: f64, b: f64| (a - b).abs() <= 1e-10 * b.abs().max(1e-300);
+            assert!(
+                rel(w.0.j0, s.0.j0) && rel(w.0.kl, s.0.kl),
+                "cycle {i}: J(0) or KL"
+            );
+            assert!(rel(w.0.mig_tau, s.0.mig_tau), "cycle {i}: MIG(τ)");
+            // τ is NaN without a window: compared as bits.
+            let tl = |d: &CycleDiagnostics| (d.tau.to_bits(), d.lambda.to_bits());
+            assert_eq!(tl(&w.0), tl(&s.0), "cycle {i}: τ, λ");
+            windows += usize::from(s.0.lambda > 0.0);
+        }
+        assert!(
+            windows > 3,
+            "{windows} windows: the trials' free steps are not covered"
+        );
+    }
 }

@@ -1,0 +1,157 @@
+//! The steps after a trial window (all of them without one) for a linear model under an affine
+//! μ ([`Problem::linear_step`], [`crate::policy::EquilibriumPolicy::affine`]): loops on slices
+//! with nx fixed at compile time, the generic loop's arithmetic in its order (identical bits).
+
+use super::{ClosedLoop, LinearStep, Problem, Traj};
+use crate::policy::AffinePolicy;
+use crate::small;
+
+/// The free steps of a fused rollout: without a running cost and with nx fixed at compile time
+/// [`free_steps_lean`], else [`free_steps`].
+#[allow(clippy::too_many_arguments)]
+pub(super) fn free_steps_fused<const N: usize>(
+    t: &mut Traj,
+    p: &Problem,
+    a: &AffinePolicy,
+    ls: &LinearStep,
+    cl: Option<&ClosedLoop>,
+    from: usize,
+    limits: bool,
+    zero_cost: bool,
+) -> Option<usize> {
+    if N > 0 && zero_cost {
+        free_steps_lean::<N>(t, p, a, ls, cl, from, limits)
+    } else {
+        free_steps::<N>(t, p, a, ls, cl, from, limits, zero_cost)
+    }
+}
+
+/// [`free_steps`] (the same arithmetic in the same order, identical bits) for N > 0 without a running cost, the state carried in registers: a
+/// trial (`limits`) stores only what J and the next trial read — v_k, u_k, μ(x_k), x_H and
+/// cum_H — the nominal rollout every x_k and cum_k too.
+#[inline(always)]
+fn free_steps_lean<const N: usize>(
+    t: &mut Traj,
+    p: &Problem,
+    a: &AffinePolicy,
+    ls: &LinearStep,
+    cl: Option<&ClosedLoop>,
+    from: usize,
+    limits: bool,
+) -> Option<usize> {
+    let mut x: [f64; N] = t.xs[from].as_slice().try_into().expect("length N");
+    let mut x_base = x;
+    let mut base = from;
+    let (h, store) = (p.h, !limits);
+    // No running cost: cum stays at its value at `from`, as in [`free_steps`].
+    let cum_from = t.cum[from];
+    for k in from..h {
+        t.steps += 1;
+        let mu = t.mus[k].as_mut_slice();
+        let free = a.control_fixed::<N>(&x, mu);
+        t.unsaturated[k] = free;
+        for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
+            *u = *m;
+        }
+        if k >= 1 {
+            p.domain.project_slices(&x, mu, t.vs[k - 1].as_mut_slice());
+        }
+        let mut next = [0.0; N];
+        if let (true, Some(cl)) = (free, cl) {
+            let (an, dn) = cl.power(k + 1 - base);
+            small::gemv_affine_fixed::<N>(dn, an, &x_base, &mut next);
+        } else {
+            small::gemv_acc2_fixed::<N>(
+                ls.phi_0.as_slice(),
+                (ls.phi_x(), &x),
+                (ls.phi_u(), mu),
+                &mut next,
+            );
+            base = k + 1;
+            x_base = next;
+        }
+        x = next;
+        if store || k + 1 == h {
+            t.xs[k + 1].as_mut_slice().copy_from_slice(&x);
+            t.cum[k + 1] = cum_from;
+        }
+        if limits && !p.inside_limits(&x) {
+            return Some(k);
+        }
+    }
+    None
+}
+
+/// Steps `from..H` of [`Traj::simulate`] under μ alone (after the window, or all of them
+/// without one) for a linear model under an affine μ, nx = N fixed at compile time (0: run
+/// time): μ(x_k), v_k, the running cost, x_{k+1} = φ₀ + Φ_x x_k + Φ_u μ(x_k), with the generic
+/// loop's arithmetic in its order. With `cl`, the closed loop's powers instead while μ is
+/// unsaturated since the base step b (first `from`): x_{k+1} = A^{k+1−b} x_b + d_{k+1−b}
+/// ([`ClosedLoop`]), each step independent of the previous one; a step where μ(x_k) saturates
+/// is one affine step, and the next one is the new base. With `limits`, returns the first step
+/// whose x_{k+1} leaves a state limit.
+#[allow(clippy::too_many_arguments)]
+fn free_steps<const N: usize>(
+    t: &mut Traj,
+    p: &Problem,
+    a: &AffinePolicy,
+    ls: &LinearStep,
+    cl: Option<&ClosedLoop>,
+    from: usize,
+    limits: bool,
+    zero_cost: bool,
+) -> Option<usize> {
+    let dt = p.dt;
+    // The closed loop's base state x_b and step b (kept up to date only with `cl`).
+    let mut x_base = std::mem::take(&mut t.x_from);
+    if cl.is_some() {
+        x_base.copy_from(&t.xs[from]);
+    }
+    let mut base = from;
+    let mut refused = None;
+    for k in from..p.h {
+        t.steps += 1;
+        let (head, tail) = t.xs.split_at_mut(k + 1);
+        let (x, next) = (&head[k], &mut tail[0]);
+        let mu = &mut t.mus[k];
+        let free = a.control_fixed::<N>(x.as_slice(), mu.as_mut_slice());
+        t.unsaturated[k] = free;
+        // Element by element: a slice copy is a memcpy call, for a control of a few entries.
+        for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
+            *u = *m;
+        }
+        if k >= 1 {
+            p.domain.project(x, mu, &mut t.vs[k - 1]);
+        }
+        t.cum[k + 1] = if zero_cost {
+            t.cum[k]
+        } else {
+            t.cum[k] + dt * p.cost.running(x, mu)
+        };
+        match cl {
+            Some(cl) if free => {
+                let (an, dn) = cl.power(k + 1 - base);
+                small::gemv_affine_fixed::<N>(dn, an, x_base.as_slice(), next.as_mut_slice());
+            }
+            _ => {
+                small::gemv_acc2_fixed::<N>(
+                    ls.phi_0.as_slice(),
+                    (ls.phi_x(), x.as_slice()),
+                    (ls.phi_u(), mu.as_slice()),
+                    next.as_mut_slice(),
+                );
+                if cl.is_some() {
+                    // Saturated: not on the closed loop; x_{k+1} becomes the base.
+                    base = k + 1;
+                    x_base.copy_from(next);
+                }
+            }
+        }
+        if limits && !p.inside_limits(next.as_slice()) {
+            refused = Some(k);
+            break;
+        }
+    }
+    t.x_from = x_base;
+    refused
+}
