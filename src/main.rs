@@ -144,6 +144,13 @@ enum Command {
         /// Set a value as if written in the file (as `kle3 run --set`). Repeatable.
         #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
         set: Vec<String>,
+        /// Time the experiment (A) against the same with these values too (B), in alternating
+        /// blocks of cycles in one process, and print both and the ratios B/A. Repeatable.
+        #[arg(long = "against", value_name = "SECTION.FIELD=VALUE")]
+        against: Vec<String>,
+        /// Cycles per block with --against.
+        #[arg(long, default_value_t = 50)]
+        block: usize,
     },
     /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
     /// ABA accelerations and Jacobians at a state (zeros by default).
@@ -226,35 +233,66 @@ fn main() -> ExitCode {
             json,
             export,
             set,
-        } => {
-            let r = kle3::experiment::Experiment::load_with(&config, &set)
-                .map_err(|e| e.to_string())
-                .and_then(|exp| exp.bench_cycles(cycles.max(1)).map_err(|e| e.to_string()));
-            match r {
-                Ok(t) => {
-                    let name = config.display().to_string();
-                    if let Some(path) = &export {
-                        let written = t.linear_cycle.clone().and_then(|v| {
-                            std::fs::write(path, v.to_string())
-                                .map_err(|e| format!("{}: {e}", path.display()))
-                        });
-                        if let Err(e) = written {
-                            eprintln!("error: --export: {e}");
-                            return ExitCode::FAILURE;
-                        }
-                    }
-                    if json {
-                        out!("{}", t.json(&name));
-                    } else {
-                        out!("{}\n{}", t.line(&name), t.stage_table());
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::FAILURE
-                }
+            against,
+            block,
+        } if !against.is_empty() => {
+            if export.is_some() {
+                return finish(Err(
+                    "--export times one experiment: it cannot be combined with --against".into(),
+                ));
             }
+            let both: Vec<String> = set.iter().chain(&against).cloned().collect();
+            let load = |set: &[String]| {
+                kle3::experiment::Experiment::load_with(&config, set).map_err(|e| e.to_string())
+            };
+            let name = config.display().to_string();
+            finish(load(&set).and_then(|a| {
+                // A loaded: an error in B's values is one of --against's.
+                let b = load(&both).map_err(|m| {
+                    against.iter().fold(m, |m, v| {
+                        m.replace(&format!("--set {v}:"), &format!("--against {v}:"))
+                    })
+                })?;
+                let c = a
+                    .bench_against(&b, cycles.max(1), block)
+                    .map_err(|e| e.to_string())?;
+                Ok(if json {
+                    c.json(&name, &against).to_string()
+                } else {
+                    c.table(&name, &against)
+                })
+            }))
+        }
+        Command::Bench {
+            config,
+            cycles,
+            json,
+            export,
+            set,
+            ..
+        } => {
+            let name = config.display().to_string();
+            finish(
+                kle3::experiment::Experiment::load_with(&config, &set)
+                    .map_err(|e| e.to_string())
+                    .and_then(|exp| exp.bench_cycles(cycles.max(1)).map_err(|e| e.to_string()))
+                    .and_then(|t| {
+                        if let Some(path) = &export {
+                            t.linear_cycle
+                                .clone()
+                                .and_then(|v| {
+                                    std::fs::write(path, v.to_string())
+                                        .map_err(|e| format!("{}: {e}", path.display()))
+                                })
+                                .map_err(|e| format!("--export: {e}"))?;
+                        }
+                        Ok(if json {
+                            t.json(&name).to_string()
+                        } else {
+                            format!("{}\n{}", t.line(&name), t.stage_table())
+                        })
+                    }),
+            )
         }
         Command::Train { config, out } => {
             let result = kle3::experiment::train::TrainJob::load(&config).map_err(|e| e.to_string()).and_then(|job| {

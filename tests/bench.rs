@@ -84,6 +84,20 @@ fn the_bench_measures_the_planning_rollout_against_the_models_own_step() {
     for (name, abs, scale) in &err {
         assert!(*abs <= 1e-9 * scale, "as shipped, {name}: {abs} of {scale}");
     }
+    // With the closed loop's powers: said in the line, and the same rollout to rounding.
+    let mut e = example("cart_double_pendulum.toml");
+    e.explore.closed_loop = true;
+    let report = e.bench_cycles(2).unwrap();
+    assert_eq!(
+        report.planning,
+        "rk4, 1 substep per 0.002 s step, closed-loop powers"
+    );
+    for (name, abs, scale) in &report.plan_step_error.unwrap() {
+        assert!(
+            *abs <= 1e-9 * scale,
+            "closed loop, {name}: {abs} of {scale}"
+        );
+    }
     for (integrator, plan_dt) in [
         (kle3_core::Integrator::Euler, None),
         (kle3_core::Integrator::Rk4, Some(0.004)),
@@ -108,4 +122,93 @@ fn the_bench_measures_the_planning_rollout_against_the_models_own_step() {
         }
         eprintln!("{integrator:?} {plan_dt:?}: {err:?}");
     }
+}
+
+#[test]
+fn bench_against_times_both_sides_in_alternating_blocks_and_compares_their_plans() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/cart_double_pendulum.toml");
+    let a = Experiment::load(&path).unwrap();
+    let b = Experiment::load_with(&path, &["explore.closed_loop=true".into()]).unwrap();
+    let c = a.bench_against(&b, 45, 10).unwrap();
+    // 45 cycles each: blocks of 10, 10, 10, 10, 5.
+    assert_eq!((c.a.times_us.len(), c.b.times_us.len()), (45, 45));
+    assert_eq!((c.a.stages.len(), c.b.stages.len()), (45, 45));
+    assert_eq!(c.block_ratios.len(), 5);
+    assert!(c.block_ratios.iter().all(|r| r.is_finite() && *r > 0.0));
+    assert_eq!(c.compared, 45);
+    assert!(c.a.planning.ends_with("step") && c.b.planning.ends_with("closed-loop powers"));
+    assert_eq!((c.a.cycles_that_planned, c.b.cycles_that_planned), (45, 45));
+    // A against itself: the same plan in every cycle (the planner is deterministic).
+    let same = a.bench_against(&a, 12, 4).unwrap();
+    assert_eq!((same.same_plan, same.compared), (12, 12));
+    let table = c.table("cart", &["explore.closed_loop=true".into()]);
+    for want in [
+        "whole cycle",
+        "line_search_kl",
+        "B = with explore.closed_loop=true",
+        "of 45 cycles",
+    ] {
+        assert!(table.contains(want), "{want}: {table}");
+    }
+    let j = c.json("cart", &["explore.closed_loop=true".into()]);
+    assert_eq!(j["compared"], 45);
+    assert!(j["b"]["stage_medians"]["adjoint_us"].as_f64().unwrap() > 0.0);
+    // The quantiles of the per-block ratios: median, 10th and 90th percentiles.
+    let mut q = c.clone();
+    q.block_ratios = (1..=11).rev().map(f64::from).collect();
+    assert_eq!(q.ratio_quantiles(), (6.0, 2.0, 10.0));
+}
+
+#[test]
+fn bench_against_names_a_bad_value_and_refuses_export() {
+    let bin = env!("CARGO_BIN_EXE_kle3");
+    let cfg = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/point_coverage.toml");
+    let run = |args: &[&str]| {
+        std::process::Command::new(bin)
+            .arg("bench")
+            .arg(&cfg)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--cycles", "4", "--against", "explore.closed_loop=maybe"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("closed_loop"), "{err}");
+    let out = run(&["--cycles", "4", "--against", "explre.horizon=1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--against explre.horizon=1: unknown section"),
+        "{err}"
+    );
+    let out = run(&[
+        "--cycles",
+        "4",
+        "--against",
+        "explore.closed_loop=true",
+        "--export",
+        "x.json",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be combined with --against"));
+    let out = run(&[
+        "--cycles",
+        "6",
+        "--block",
+        "2",
+        "--against",
+        "explore.closed_loop=true",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (v["block"].as_u64(), v["compared"].as_u64()),
+        (Some(2), Some(6))
+    );
+    assert_eq!(v["a"]["cycles"], 6);
 }

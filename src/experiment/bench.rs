@@ -6,16 +6,23 @@ use kle3_core::explore::StageTimes;
 use kle3_core::{Learner, Vector};
 
 use super::build::Experiment;
+use super::build::Trial;
 use super::run::RunError;
 use super::trial::NoLearner;
 
-impl Experiment {
-    /// Times `n` full planning cycles of trial 0's controller at the initial state (each call
-    /// plans: no window is pending), with the experiment's importance measure, after 20 cycles
-    /// of warm-up.
-    pub fn bench_cycles(&self, n: usize) -> Result<BenchReport, RunError> {
+/// One experiment's controller made ready to time: trial 0 at its x(0), with the memory filled
+/// as in operation and the stop rules off.
+struct Prepared {
+    tr: Trial,
+    x: Vector,
+    /// Planning cycles run so far (each at its own time, 1 s apart: no window is pending).
+    cycles: usize,
+}
+
+impl Prepared {
+    fn new(exp: &Experiment) -> Result<Self, RunError> {
         // Stop rules would end planning at the bench's times: the cycle is timed without them.
-        let mut me = self.clone();
+        let mut me = exp.clone();
         me.explore.stop_after = None;
         me.explore.stop_importance = None;
         let mut tr = me.build_trial(0)?;
@@ -37,63 +44,247 @@ impl Experiment {
                 tr.controller.remember(xk, u);
             }
         }
-        let learner: &dyn Learner = match &tr.learner {
+        Ok(Self { tr, x, cycles: 0 })
+    }
+
+    /// Plans once from x(0); returns the wall time \[µs\], whether the whole plan ran (not cut
+    /// short by a stop rule) and (τ, λ) as bits (to compare two controllers' plans).
+    fn cycle(&mut self) -> Result<(f64, bool, (u64, u64)), RunError> {
+        self.cycles += 1;
+        let t = 1e6 * self.cycles as f64;
+        let learner: &dyn Learner = match &self.tr.learner {
             Some(g) => g.as_ref(),
             None => &NoLearner,
         };
-        let measure = &tr.measure;
+        let measure = &self.tr.measure;
         let mut imp = |s: &[Vector], out: &mut [f64]| measure.evaluate(learner, s, out);
-        let mut times = Vec::with_capacity(n);
-        let mut stages = Vec::with_capacity(n);
-        let mut planned = 0;
-        let mut linear_cycle = Err(String::new());
-        let mut plan_step_error = None;
-        for i in 0..n + 20 {
-            let t = 1e6 * (i + 1) as f64;
-            let start = Instant::now();
-            let d = tr
-                .controller
-                .plan(t, &x, &mut imp)
-                .map_err(|e| RunError::Control {
-                    trial: 0,
-                    t,
-                    message: e.to_string(),
-                })?;
-            let stopped = d.fallback == Some(kle3_core::explore::Fallback::Stopped);
-            if i >= 20 && d.planned && !stopped {
-                planned += 1;
-            }
-            if i >= 20 {
-                times.push(start.elapsed().as_secs_f64() * 1e6);
-                stages.push(*tr.controller.stage_times());
-            }
-            if i == 20 {
-                linear_cycle = super::bench_export::linear_cycle(&tr.controller, &x);
-                plan_step_error = plan_step_error_of(&tr.controller);
-            }
-        }
-        times.sort_by(f64::total_cmp);
-        Ok(BenchReport {
-            times_us: times,
+        let start = Instant::now();
+        let d = self
+            .tr
+            .controller
+            .plan(t, &self.x, &mut imp)
+            .map_err(|e| RunError::Control {
+                trial: 0,
+                t,
+                message: e.to_string(),
+            })?;
+        let us = start.elapsed().as_secs_f64() * 1e6;
+        let stopped = d.fallback == Some(kle3_core::explore::Fallback::Stopped);
+        let plan = ((d.tau - t).to_bits(), d.lambda.to_bits());
+        Ok((us, d.planned && !stopped, plan))
+    }
+
+    fn report(
+        &self,
+        mut times_us: Vec<f64>,
+        stages: Vec<StageTimes>,
+        planned: usize,
+    ) -> BenchReport {
+        times_us.sort_by(f64::total_cmp);
+        let c = &self.tr.controller;
+        BenchReport {
+            times_us,
             stages,
-            linear_cycle,
-            plan_step_error,
-            control_period_us: tr.controller.settings().dt * 1e6,
-            horizon_steps: tr.controller.horizon_steps(),
+            linear_cycle: Err(String::new()),
+            plan_step_error: None,
+            control_period_us: c.settings().dt * 1e6,
+            horizon_steps: c.horizon_steps(),
             planning: {
-                let s = tr.controller.settings();
-                let n = tr.controller.substeps();
+                let s = c.settings();
+                let n = c.substeps();
                 let int = serde_json::to_value(s.integrator)
                     .ok()
                     .and_then(|v| v.as_str().map(str::to_owned))
                     .unwrap_or_else(|| format!("{:?}", s.integrator));
                 format!(
-                    "{int}, {n} substep{} per {} s step",
+                    "{int}, {n} substep{} per {} s step{}",
                     if n == 1 { "" } else { "s" },
-                    s.planning_dt()
+                    s.planning_dt(),
+                    if c.uses_closed_loop() {
+                        ", closed-loop powers"
+                    } else {
+                        ""
+                    }
                 )
             },
             cycles_that_planned: planned,
+        }
+    }
+}
+
+/// Warm-up cycles before timing.
+const WARM_UP: usize = 20;
+
+impl Experiment {
+    /// Times `n` full planning cycles of trial 0's controller at the initial state (each call
+    /// plans: no window is pending), with the experiment's importance measure, after 20 cycles
+    /// of warm-up.
+    pub fn bench_cycles(&self, n: usize) -> Result<BenchReport, RunError> {
+        let mut b = Prepared::new(self)?;
+        let mut times = Vec::with_capacity(n);
+        let mut stages = Vec::with_capacity(n);
+        let mut planned = 0;
+        let mut linear_cycle = Err(String::new());
+        let mut plan_step_error = None;
+        for i in 0..n + WARM_UP {
+            let (us, whole, _) = b.cycle()?;
+            if i >= WARM_UP {
+                planned += usize::from(whole);
+                times.push(us);
+                stages.push(*b.tr.controller.stage_times());
+            }
+            if i == WARM_UP {
+                linear_cycle = super::bench_export::linear_cycle(&b.tr.controller, &b.x);
+                plan_step_error = plan_step_error_of(&b.tr.controller);
+            }
+        }
+        Ok(BenchReport {
+            linear_cycle,
+            plan_step_error,
+            ..b.report(times, stages, planned)
+        })
+    }
+
+    /// Times this experiment (the baseline A) against `other` (B: the same file with other
+    /// values) in one process: `n` cycles each after 20 of warm-up, in alternating blocks of
+    /// `block` cycles (A, B, A, B, …), so that both see the machine in the same state. Compares
+    /// medians and, per pair of blocks, the ratio of B's median to A's.
+    pub fn bench_against(
+        &self,
+        other: &Experiment,
+        n: usize,
+        block: usize,
+    ) -> Result<BenchComparison, RunError> {
+        let block = block.max(1);
+        let mut sides = [Prepared::new(self)?, Prepared::new(other)?];
+        for b in &mut sides {
+            for _ in 0..WARM_UP {
+                b.cycle()?;
+            }
+        }
+        let mut times = [Vec::with_capacity(n), Vec::with_capacity(n)];
+        let mut stages = [Vec::with_capacity(n), Vec::with_capacity(n)];
+        let mut planned = [0, 0];
+        let mut block_ratios = Vec::new();
+        let (mut same_plan, mut compared) = (0, 0);
+        let mut done = 0;
+        while done < n {
+            let m = block.min(n - done);
+            let mut medians = [0.0; 2];
+            let mut plans = [Vec::with_capacity(m), Vec::with_capacity(m)];
+            for (s, b) in sides.iter_mut().enumerate() {
+                let mut t = Vec::with_capacity(m);
+                for _ in 0..m {
+                    let (us, whole, plan) = b.cycle()?;
+                    planned[s] += usize::from(whole);
+                    t.push(us);
+                    plans[s].push(plan);
+                    stages[s].push(*b.tr.controller.stage_times());
+                }
+                times[s].extend_from_slice(&t);
+                t.sort_by(f64::total_cmp);
+                medians[s] = t[m / 2];
+            }
+            // Cycle i of A and cycle i of B plan at the same time from the same state.
+            compared += m;
+            same_plan += plans[0]
+                .iter()
+                .zip(&plans[1])
+                .filter(|(a, b)| a == b)
+                .count();
+            block_ratios.push(medians[1] / medians[0]);
+            done += m;
+        }
+        let [ta, tb] = times;
+        let [sa, sb] = stages;
+        Ok(BenchComparison {
+            a: sides[0].report(ta, sa, planned[0]),
+            b: sides[1].report(tb, sb, planned[1]),
+            block,
+            block_ratios,
+            same_plan,
+            compared,
+        })
+    }
+}
+
+/// What `kle3 bench --against` measured: the baseline A and the variant B, timed in alternating
+/// blocks in one process.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchComparison {
+    /// The baseline (the file with `--set`).
+    pub a: BenchReport,
+    /// The variant (the same with `--against` too).
+    pub b: BenchReport,
+    /// Cycles per block.
+    pub block: usize,
+    /// Per pair of blocks (A then B), B's median over A's (one per pair, in order).
+    pub block_ratios: Vec<f64>,
+    /// Cycles where A and B chose the same τ and λ (bit for bit), of `compared`.
+    pub same_plan: usize,
+    pub compared: usize,
+}
+
+impl BenchComparison {
+    /// The median, 10th and 90th percentiles of the per-block ratios B/A.
+    pub fn ratio_quantiles(&self) -> (f64, f64, f64) {
+        let mut r = self.block_ratios.clone();
+        r.sort_by(f64::total_cmp);
+        let q = |f: f64| r[((r.len() - 1) as f64 * f).round() as usize];
+        (q(0.5), q(0.1), q(0.9))
+    }
+
+    /// A table for a terminal: per stage A's and B's medians and B/A, the whole cycle's, and
+    /// the per-block ratios.
+    pub fn table(&self, config: &str, against: &[String]) -> String {
+        let (med, lo, hi) = self.ratio_quantiles();
+        let mut out = format!(
+            "{config}: A = as given ({}), B = with {} ({}); {} cycles each in alternating blocks of {}\n",
+            self.a.planning,
+            against.join(" "),
+            self.b.planning,
+            self.a.times_us.len(),
+            self.block
+        );
+        out += "  stage            A median µs  B median µs    B/A\n";
+        for ((name, _, ua), (_, _, ub)) in self.a.stage_medians().iter().zip(self.b.stage_medians())
+        {
+            out += &format!(
+                "  {name:<16} {ua:>11.2}  {ub:>11.2}  {:>5.3}\n",
+                ub / ua.max(1e-12)
+            );
+        }
+        let (ma, mb) = (self.a.median_us(), self.b.median_us());
+        out += &format!(
+            "  {:<16} {ma:>11.2}  {mb:>11.2}  {:>5.3}\n",
+            "whole cycle",
+            mb / ma
+        );
+        out += &format!(
+            "  per pair of blocks, B/A of the medians: median {med:.3}, 10-90 % {lo:.3}-{hi:.3} ({} pairs)\n",
+            self.block_ratios.len()
+        );
+        out += &format!(
+            "  same τ and λ (bit for bit) in {} of {} cycles\n",
+            self.same_plan, self.compared
+        );
+        out
+    }
+
+    /// The same as JSON.
+    pub fn json(&self, config: &str, against: &[String]) -> serde_json::Value {
+        let (med, lo, hi) = self.ratio_quantiles();
+        serde_json::json!({
+            "config": config,
+            "against": against,
+            "a": self.a.json(config),
+            "b": self.b.json(config),
+            "block": self.block,
+            "block_ratio_median": med,
+            "block_ratio_p10": lo,
+            "block_ratio_p90": hi,
+            "same_plan": self.same_plan,
+            "compared": self.compared,
         })
     }
 }
@@ -156,7 +347,7 @@ pub struct BenchReport {
     pub horizon_steps: usize,
     /// How the planner integrates its model: the integrator, its steps per planning step
     /// (`Kle3Controller::substeps`) and the planning step \[s\], e.g. `rk4, 4 substeps per
-    /// 0.01 s step`.
+    /// 0.01 s step`; `, closed-loop powers` with `explore.closed_loop` in effect.
     pub planning: String,
     /// Timed cycles that ran the whole plan (not cut short by a stop rule): all of them.
     pub cycles_that_planned: usize,
