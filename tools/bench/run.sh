@@ -7,8 +7,11 @@
 # (${XDG_CACHE_HOME:-~/.cache}/kle3-peers-venv); `kle3 bench --export` writes one cycle's data and
 # kle3's results; the peers reproduce them (exit 1 if they differ by more than 1e-7 relative, so
 # the timings compare the same work); then ROUNDS (3) rounds of: kle3 bench (2000 cycles), the JAX
-# cycle (200 calls), the NumPy cycle (20 calls), in turn, so that all sides see the machine in
-# the same state. Prints each side's median of the round medians and the ratios.
+# cycle (200 calls), the NumPy cycle (200 calls), in turn, so that all sides see the machine in
+# the same state, each side once as the OS schedules it and once pinned to CPU 0 (`taskset -c 0`,
+# where taskset exists): XLA's and BLAS's thread pools can be slower on two shared cores than on
+# one (JAX here: ≈ 2.0 ms unpinned, ≈ 1.4 ms pinned), so each side is timed at its best of the
+# two. Prints each side's median of the round medians per placement and the ratios of the bests.
 # Only experiments with a linear planning model and an LQR policy, no task cost, are covered
 # (what `kle3 bench --export` accepts; it says why otherwise).
 set -eu
@@ -25,24 +28,40 @@ kle3=target/release/kle3
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 "$kle3" bench "$cfg" --cycles 200 --export "$tmp/cycle.json" >/dev/null
 "$venv/bin/python" "$here/cycle_peers.py" "$tmp/cycle.json" --reps 3 | sed 's/^/check: /'
+pin=()
+if command -v taskset >/dev/null && taskset -c 0 true 2>/dev/null; then pin=(taskset -c 0); fi
+places=(free)
+[ ${#pin[@]} -gt 0 ] && places+=(pinned)
 for ((r = 1; r <= rounds; r++)); do
-  "$kle3" bench "$cfg" --cycles 2000 --json >"$tmp/kle3.$r.json"
-  "$venv/bin/python" "$here/cycle_peers.py" "$tmp/cycle.json" --only jax --reps 200 --json >"$tmp/jax.$r.json"
-  "$venv/bin/python" "$here/cycle_peers.py" "$tmp/cycle.json" --only numpy --reps 200 --json >"$tmp/numpy.$r.json"
+  for place in "${places[@]}"; do
+    run=()
+    [ "$place" = pinned ] && run=("${pin[@]}")
+    "${run[@]}" "$kle3" bench "$cfg" --cycles 2000 --json >"$tmp/kle3.$place.$r.json"
+    "${run[@]}" "$venv/bin/python" "$here/cycle_peers.py" "$tmp/cycle.json" --only jax --reps 200 --json >"$tmp/jax.$place.$r.json"
+    "${run[@]}" "$venv/bin/python" "$here/cycle_peers.py" "$tmp/cycle.json" --only numpy --reps 200 --json >"$tmp/numpy.$place.$r.json"
+  done
 done
-python3 - "$tmp" "$rounds" "$cfg" <<'PY'
+python3 - "$tmp" "$rounds" "$cfg" "${places[@]}" <<'PY'
 import json, statistics, sys
-tmp, rounds, cfg = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-k = [json.load(open(f"{tmp}/kle3.{r}.json")) for r in range(1, rounds + 1)]
-j = [json.load(open(f"{tmp}/jax.{r}.json"))["jax"]["us"] for r in range(1, rounds + 1)]
-n = [json.load(open(f"{tmp}/numpy.{r}.json"))["numpy"]["us"] for r in range(1, rounds + 1)]
-ku = statistics.median(x["median_us"] for x in k)
-ju, nu = statistics.median(j), statistics.median(n)
-h = k[0]["horizon_steps"]
-print(f"{cfg}: H = {h} steps; medians over {rounds} rounds (each a median of its calls)")
+tmp, rounds, cfg, places = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4:]
+load = lambda side, place, r: json.load(open(f"{tmp}/{side}.{place}.{r}.json"))
+us = {
+    "kle3": lambda d: d["median_us"],
+    "jax": lambda d: d["jax"]["us"],
+    "numpy": lambda d: d["numpy"]["us"],
+}
+h = load("kle3", places[0], 1)["horizon_steps"]
+print(f"{cfg}: H = {h} steps; medians over {rounds} rounds (each a median of its calls),")
+print("  unpinned ('free') and pinned to CPU 0 ('pinned'); each side's best of the two is compared")
 fmt = lambda xs: ", ".join("%.1f" % x for x in xs)
-print(f"  kle3   {ku:10.1f} µs   (rounds: {fmt(x['median_us'] for x in k)})")
-print(f"  JAX    {ju:10.1f} µs   (rounds: {fmt(j)})")
-print(f"  NumPy  {nu:10.1f} µs   (rounds: {fmt(n)})")
+best = {}
+for side, name in [("kle3", "kle3"), ("jax", "JAX"), ("numpy", "NumPy")]:
+    for place in places:
+        rs = [us[side](load(side, place, r)) for r in range(1, rounds + 1)]
+        m = statistics.median(rs)
+        best[side] = min(best.get(side, m), m)
+        print(f"  {name:6} {place:6} {m:10.1f} µs   (rounds: {fmt(rs)})")
+ku, ju, nu = best["kle3"], best["jax"], best["numpy"]
+print(f"  best: kle3 {ku:.1f} µs, JAX {ju:.1f} µs, NumPy {nu:.1f} µs")
 print(f"cycle-peers (peer/kle3, higher is better): JAX {ju / ku:.1f}x, NumPy {nu / ku:.1f}x")
 PY
