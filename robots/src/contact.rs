@@ -103,6 +103,44 @@ fn ground_force<T: RealField + Copy>(d: T, vel: &Vector3<T>, p: (T, T, T, T, T))
     Vector3::new(-mu * fn_ * vel.x / vt, -mu * fn_ * vel.y / vt, fn_)
 }
 
+/// ∂F/∂p_z (through d = r − p_z: ∂d/∂p_z = −1) and ∂F/∂ṗ (3×3) of [`ground_force`] at (d, ṗ),
+/// in one evaluation with four derivative lanes (d, ṗ_x, ṗ_y, ṗ_z): each lane's arithmetic is
+/// that of one scalar dual number seeded in its direction, and the real parts (the exp, ln and
+/// √ of the force law) are evaluated once instead of once per direction (test
+/// `force_law_jacobians_equal_one_dual_number_per_direction`).
+fn force_law_jacobians(
+    d: f64,
+    pdot: &Vector3<f64>,
+    dparams: (
+        num_dual::DualSVec64<4>,
+        num_dual::DualSVec64<4>,
+        num_dual::DualSVec64<4>,
+        num_dual::DualSVec64<4>,
+        num_dual::DualSVec64<4>,
+    ),
+) -> (Vector3<f64>, nalgebra::Matrix3<f64>) {
+    use num_dual::DualSVec64;
+    let lane = |re: f64, dir: usize, seed: f64| {
+        let mut eps = nalgebra::SVector::<f64, 4>::zeros();
+        eps[dir] = seed;
+        DualSVec64::new(re, num_dual::Derivative::some(eps))
+    };
+    let dd = lane(d, 0, -1.0);
+    let dvel = Vector3::new(
+        lane(pdot.x, 1, 1.0),
+        lane(pdot.y, 2, 1.0),
+        lane(pdot.z, 3, 1.0),
+    );
+    let df = ground_force(dd, &dvel, dparams);
+    let eps = |v: &DualSVec64<4>| v.eps.unwrap_generic(nalgebra::Const::<4>, nalgebra::U1);
+    let (ex, ey, ez) = (eps(&df.x), eps(&df.y), eps(&df.z));
+    let f_pz = Vector3::new(ex[0], ey[0], ez[0]);
+    let f_v = nalgebra::Matrix3::new(
+        ex[1], ex[2], ex[3], ey[1], ey[2], ey[3], ez[1], ez[2], ez[3],
+    );
+    (f_pz, f_v)
+}
+
 /// Adds ∂τ_c/∂q and ∂τ_c/∂q̇ (n×n each) of the contacts' joint torques τ_c = Σ_c J_cᵀ F_c into
 /// `dq`, `dv`, analytically (Carpentier–Mansard style, in world coordinates): with the contact
 /// point p (world), its velocity ṗ, the world force F(p_z, ṗ) and the wrench w = [p × F; F],
@@ -124,7 +162,7 @@ pub fn add_contact_derivatives(
     dq: &mut nalgebra::DMatrix<f64>,
     dv: &mut nalgebra::DMatrix<f64>,
 ) {
-    use num_dual::Dual64;
+    use num_dual::DualSVec64;
     let params = (
         p.stiffness,
         p.damping,
@@ -133,11 +171,11 @@ pub fn add_contact_derivatives(
         p.velocity_smoothing,
     );
     let dparams = (
-        Dual64::from(params.0),
-        Dual64::from(params.1),
-        Dual64::from(params.2),
-        Dual64::from(params.3),
-        Dual64::from(params.4),
+        DualSVec64::<4>::from_re(params.0),
+        DualSVec64::from_re(params.1),
+        DualSVec64::from_re(params.2),
+        DualSVec64::from_re(params.3),
+        DualSVec64::from_re(params.4),
     );
     let mut stack = [0usize; 64];
     let mut heap = Vec::new();
@@ -152,25 +190,7 @@ pub fn add_contact_derivatives(
         let pdot = vo + om.cross(&pos);
         let d = cp.radius - pos.z;
         let f = ground_force(d, &pdot, params);
-        // F_p (only through p_z: ∂d/∂p_z = −1) and F_ṗ, column by column.
-        let mut f_pz = Vector3::zeros();
-        let mut f_v = nalgebra::Matrix3::zeros();
-        for dir in 0..4 {
-            let mut dd = Dual64::from(d);
-            let mut dvel = pdot.map(Dual64::from);
-            if dir == 0 {
-                dd.eps = -1.0;
-            } else {
-                dvel[dir - 1].eps = 1.0;
-            }
-            let df = ground_force(dd, &dvel, dparams);
-            let col = Vector3::new(df.x.eps, df.y.eps, df.z.eps);
-            if dir == 0 {
-                f_pz = col;
-            } else {
-                f_v.set_column(dir - 1, &col);
-            }
-        }
+        let (f_pz, f_v) = force_law_jacobians(d, &pdot, dparams);
         let wrench =
             |pp: &Vector3<f64>, ff: &Vector3<f64>, dp: &Vector3<f64>, df: &Vector3<f64>| {
                 let n = dp.cross(ff) + pp.cross(df);
@@ -268,5 +288,108 @@ pub fn contact_forces<T: RealField + Copy>(
         let f_body = x.e * f_world;
         let n_body = r_b.cross(&f_body);
         f_ext[cp.body] += Vector6::new(n_body.x, n_body.y, n_body.z, f_body.x, f_body.y, f_body.z);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::{Dual64, DualSVec64};
+
+    /// The force law's Jacobians as they were computed before [`force_law_jacobians`]: one
+    /// scalar dual number per direction (d, then ṗ_x, ṗ_y, ṗ_z), four evaluations.
+    fn one_dual_per_direction(
+        d: f64,
+        pdot: &Vector3<f64>,
+        p: (f64, f64, f64, f64, f64),
+    ) -> (Vector3<f64>, nalgebra::Matrix3<f64>) {
+        let dp = (
+            Dual64::from(p.0),
+            Dual64::from(p.1),
+            Dual64::from(p.2),
+            Dual64::from(p.3),
+            Dual64::from(p.4),
+        );
+        let (mut f_pz, mut f_v) = (Vector3::zeros(), nalgebra::Matrix3::zeros());
+        for dir in 0..4 {
+            let mut dd = Dual64::from(d);
+            let mut dvel = pdot.map(Dual64::from);
+            if dir == 0 {
+                dd.eps = -1.0;
+            } else {
+                dvel[dir - 1].eps = 1.0;
+            }
+            let df = ground_force(dd, &dvel, dp);
+            let col = Vector3::new(df.x.eps, df.y.eps, df.z.eps);
+            if dir == 0 {
+                f_pz = col;
+            } else {
+                f_v.set_column(dir - 1, &col);
+            }
+        }
+        (f_pz, f_v)
+    }
+
+    #[test]
+    fn force_law_jacobians_equal_one_dual_number_per_direction() {
+        // Bit for bit (so the contact Jacobians, and every run that plans on them, keep their
+        // numbers), from far above the ground (e^{d/w} underflows) through the smoothing width
+        // to deep penetration, with sliding and still contacts, and non-default parameters.
+        let defaults = ContactParams::default();
+        let stiff = ContactParams {
+            stiffness: 1e5,
+            damping: 50.0,
+            friction: 1.1,
+            smoothing: 5e-4,
+            velocity_smoothing: 1e-3,
+            ..defaults
+        };
+        let mut compared = 0;
+        for cp in [defaults, stiff] {
+            let p = (
+                cp.stiffness,
+                cp.damping,
+                cp.friction,
+                cp.smoothing,
+                cp.velocity_smoothing,
+            );
+            let dp = (
+                DualSVec64::<4>::from_re(p.0),
+                DualSVec64::from_re(p.1),
+                DualSVec64::from_re(p.2),
+                DualSVec64::from_re(p.3),
+                DualSVec64::from_re(p.4),
+            );
+            for i in 0..400 {
+                let t = i as f64;
+                // d from −0.5 m to +0.05 m, denser near 0.
+                let d = -0.5 * (1.0 - t / 400.0).powi(3) + 0.05 * (t / 400.0).powi(2);
+                let pdot = Vector3::new(
+                    0.8 * (0.37 * t).sin(),
+                    if i % 3 == 0 {
+                        0.0
+                    } else {
+                        0.3 * (0.11 * t).cos()
+                    },
+                    -0.6 * (0.23 * t).sin(),
+                );
+                let (a, b) = (
+                    force_law_jacobians(d, &pdot, dp),
+                    one_dual_per_direction(d, &pdot, p),
+                );
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(a.0.as_slice()),
+                    bits(b.0.as_slice()),
+                    "F_pz at d = {d}"
+                );
+                assert_eq!(bits(a.1.as_slice()), bits(b.1.as_slice()), "F_ṗ at d = {d}");
+                compared += usize::from(b.1.amax() > 0.0);
+            }
+        }
+        assert!(
+            compared > 300,
+            "only {compared} states with a nonzero force"
+        );
     }
 }
