@@ -6,9 +6,7 @@ use crate::cost::TaskCost;
 use crate::explore::adjoint::Adjoint;
 use crate::explore::coverage::{Coverage, ImportanceError};
 use crate::explore::domain::SearchDomain;
-use crate::explore::mu_star::{
-    clamp_solution, clamp_with_cap, saturated_unconstrained, solve_qp, MuStarProblem, QpStatus,
-};
+use crate::explore::mu_star::{clamp_with_cap, solve_qp, MuStarProblem, QpStatus};
 use crate::explore::rollout::{ClosedLoop, LinearStep, Problem, StepScratch, Traj, TrialWindow};
 use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
 use crate::integrate::IntegratorWorkspace;

@@ -112,26 +112,19 @@ impl Kle3Controller {
             TauRule::Argmin => h,
             TauRule::Now => 1,
         };
+        let (lower, upper) = (
+            self.p.bounds.lower.as_slice(),
+            self.p.bounds.upper.as_slice(),
+        );
+        let r_inv = self.r_inv.as_slice();
         for k in 0..h {
-            self.lo.copy_from(&self.p.bounds.lower);
-            self.lo -= &self.nom.mus[k];
-            self.hi.copy_from(&self.p.bounds.upper);
-            self.hi -= &self.nom.mus[k];
-            let g = &self.adj.g[k];
+            let (mu, g) = (self.nom.mus[k].as_slice(), &self.adj.g[k]);
+            let delta = self.delta_k[k].as_mut_slice();
             match &self.r_diag {
                 Some(rd) if use_clamp => {
-                    clamp_solution(rd, g, &self.lo, &self.hi, &mut self.delta_k[k])
+                    clamp_solution_slices(rd.as_slice(), g.as_slice(), lower, upper, mu, delta)
                 }
-                _ => {
-                    let prob = MuStarProblem {
-                        r: &self.r,
-                        g,
-                        lower: &self.lo,
-                        upper: &self.hi,
-                        cap: None,
-                    };
-                    saturated_unconstrained(&self.r_inv, &prob, &mut self.delta_k[k]);
-                }
+                _ => unconstrained_clamped_slices(r_inv, g.as_slice(), lower, upper, mu, delta),
             }
             // MIG = ρᵀ(f(x, μ⋆) − f(x, μ)) = ρᵀ h δ for a control-affine model.
             self.mig[k] = g.dot(&self.delta_k[k]);
@@ -274,5 +267,44 @@ impl Kle3Controller {
         d.lambda = lambda;
         d.beta = beta;
         d.bound = beta * lambda;
+    }
+}
+
+/// [`clamp_solution`] on slices, the box [lower − μ, upper − μ] formed per axis: δᵢ =
+/// clamp(−gᵢ/Rᵢᵢ, lowerᵢ − μᵢ, upperᵢ − μᵢ), the same arithmetic (identical bits; test
+/// `the_slice_forms_of_mu_star_give_the_vector_forms_bits`).
+#[inline]
+pub(super) fn clamp_solution_slices(
+    r_diag: &[f64],
+    g: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    mu: &[f64],
+    delta: &mut [f64],
+) {
+    for i in 0..delta.len() {
+        delta[i] = (-g[i] / r_diag[i]).clamp(lower[i] - mu[i], upper[i] - mu[i]);
+    }
+}
+
+/// [`saturated_unconstrained`] without a cap on slices: δ = −R⁻¹g (R⁻¹ column-major nu × nu),
+/// summed as nalgebra's `gemv(−1, R⁻¹, g, 0)` sums it — δᵢ = −(R⁻¹ᵢ₀g₀), then
+/// δᵢ + (−(R⁻¹ᵢⱼgⱼ)) for j = 1.. — and clamped to [lowerᵢ − μᵢ, upperᵢ − μᵢ] (identical bits).
+#[inline]
+pub(super) fn unconstrained_clamped_slices(
+    r_inv: &[f64],
+    g: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    mu: &[f64],
+    delta: &mut [f64],
+) {
+    let nu = delta.len();
+    for i in 0..nu {
+        let mut d = -r_inv[i] * g[0];
+        for j in 1..nu {
+            d += -r_inv[j * nu + i] * g[j];
+        }
+        delta[i] = d.clamp(lower[i] - mu[i], upper[i] - mu[i]);
     }
 }

@@ -329,3 +329,73 @@ fn closed_loop_powers_match_the_step_by_step_rollout() {
         );
     }
 }
+
+#[test]
+fn the_slice_forms_of_mu_star_give_the_vector_forms_bits() {
+    // μ⋆ at every step runs on slices (plan::clamp_solution_slices,
+    // plan::unconstrained_clamped_slices); they must give clamp_solution's and
+    // saturated_unconstrained's δ bit for bit, with the box formed as lower − μ, upper − μ —
+    // for nu = 1..6, inside the box and saturated at either side, and R⁻¹ dense.
+    use crate::explore::mu_star::{clamp_solution, saturated_unconstrained, MuStarProblem};
+    let mut rng = crate::splitmix::SplitMix64::new(7);
+    let mut u = |a: f64, b: f64| {
+        let mut x = [0.0];
+        rng.fill_unit(&mut x);
+        a + (b - a) * x[0]
+    };
+    let (mut saturated, mut inside) = (0, 0);
+    for case in 0..3000 {
+        let nu = 1 + case % 6;
+        let lower = Vector::from_fn(nu, |_, _| u(-3.0, -0.5));
+        let upper = Vector::from_fn(nu, |_, _| u(0.5, 3.0));
+        let mu = Vector::from_fn(nu, |i, _| u(lower[i], upper[i]));
+        let g = Vector::from_fn(nu, |_, _| u(-5.0, 5.0) * 10f64.powf(u(-3.0, 1.0)));
+        let r_diag = Vector::from_fn(nu, |_, _| u(0.01, 2.0));
+        let a = Matrix::from_fn(nu, nu, |_, _| u(-1.0, 1.0));
+        let r = &a * a.transpose() + Matrix::from_diagonal(&r_diag);
+        let r_inv = r.clone().try_inverse().unwrap();
+        let lo = &lower - &mu;
+        let hi = &upper - &mu;
+        let mut want = Vector::zeros(nu);
+        let mut got = vec![0.0; nu];
+        clamp_solution(&r_diag, &g, &lo, &hi, &mut want);
+        super::plan::clamp_solution_slices(
+            r_diag.as_slice(),
+            g.as_slice(),
+            lower.as_slice(),
+            upper.as_slice(),
+            mu.as_slice(),
+            &mut got,
+        );
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&got), bits(want.as_slice()), "clamp, case {case}");
+        let prob = MuStarProblem {
+            r: &r,
+            g: &g,
+            lower: &lo,
+            upper: &hi,
+            cap: None,
+        };
+        saturated_unconstrained(&r_inv, &prob, &mut want);
+        super::plan::unconstrained_clamped_slices(
+            r_inv.as_slice(),
+            g.as_slice(),
+            lower.as_slice(),
+            upper.as_slice(),
+            mu.as_slice(),
+            &mut got,
+        );
+        assert_eq!(bits(&got), bits(want.as_slice()), "proxy, case {case}");
+        for i in 0..nu {
+            if want[i] == lo[i] || want[i] == hi[i] {
+                saturated += 1;
+            } else {
+                inside += 1;
+            }
+        }
+    }
+    assert!(
+        saturated > 1000 && inside > 1000,
+        "{saturated} saturated, {inside} inside"
+    );
+}
