@@ -119,6 +119,53 @@ impl AffinePolicy {
         inside
     }
 
+    /// One step x⁺ = φ₀ + Φ_x x + Φ_u μ(x) of a linear model under this policy, nx = N > 0 fixed
+    /// (Φ_x nx × nx and Φ_u nx × nu column-major): μ(x) into `mu` as [`Self::control_fixed`]
+    /// computes it, and x⁺ into `next` as `small::gemv_acc2_fixed` sums it (φ₀, then Φ_x's
+    /// columns, then Φ_u's, in order) — identical bits, but each μᵢ enters x⁺'s sum from a
+    /// register as it is formed instead of being stored and read back (three store-to-load
+    /// round trips off the step's dependency chain). Returns whether every axis of μ is inside
+    /// its bounds unclamped.
+    #[inline(always)]
+    pub(crate) fn step_fixed<const N: usize>(
+        &self,
+        phi_0: &[f64],
+        phi_x: &[f64],
+        phi_u: &[f64],
+        x: &[f64; N],
+        mu: &mut [f64],
+        next: &mut [f64; N],
+    ) -> bool {
+        let mut acc: [f64; N] = phi_0.try_into().expect("length N");
+        for (col, xj) in phi_x.chunks_exact(N).zip(x) {
+            let col: &[f64; N] = col.try_into().expect("length N");
+            for r in 0..N {
+                acc[r] += col[r] * xj;
+            }
+        }
+        let mut inside = true;
+        let (lower, upper) = (self.bounds.lower.as_slice(), self.bounds.upper.as_slice());
+        for (i, (k_row, col)) in self
+            .k_rows
+            .chunks_exact(N)
+            .zip(phi_u.chunks_exact(N))
+            .enumerate()
+        {
+            let k_row: &[f64; N] = k_row.try_into().expect("length N");
+            let col: &[f64; N] = col.try_into().expect("length N");
+            // μᵢ = clamp(cᵢ − K_i·x) (the gemv_tr_fixed dot, then the offset, then the clamp).
+            let v = self.offset[i] - small::dot_n(k_row, x);
+            inside &= v >= lower[i] && v <= upper[i];
+            let v = v.clamp(lower[i], upper[i]);
+            mu[i] = v;
+            for r in 0..N {
+                acc[r] += col[r] * v;
+            }
+        }
+        *next = acc;
+        inside
+    }
+
     /// K (nu × nx) row-major: row i contiguous.
     pub(crate) fn gain_rows(&self) -> &[f64] {
         &self.k_rows

@@ -238,7 +238,7 @@ fn bilinear_dyn(cols: &[f64], n: usize, a: impl Fn(usize) -> f64, b: impl Fn(usi
 
 /// x · y with four partial sums (the same order for fixed and run-time lengths).
 #[inline(always)]
-fn dot_n<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
+pub(crate) fn dot_n<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
     let mut acc = [0.0f64; 4];
     for i in 0..N {
         acc[i % 4] += x[i] * y[i];

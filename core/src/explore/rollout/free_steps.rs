@@ -45,30 +45,33 @@ fn free_steps_lean<const N: usize>(
     let (h, store) = (p.h, !limits);
     // No running cost: cum stays at its value at `from`, as in [`free_steps`].
     let cum_from = t.cum[from];
+    let (phi_0, phi_x, phi_u) = (ls.phi_0.as_slice(), ls.phi_x(), ls.phi_u());
     for k in from..h {
         t.steps += 1;
         let mu = t.mus[k].as_mut_slice();
-        let free = a.control_fixed::<N>(&x, mu);
+        let mut next = [0.0; N];
+        let free = match cl {
+            // μ(x_k) and x_{k+1} in one pass, μ kept in registers on the step's chain.
+            None => a.step_fixed::<N>(phi_0, phi_x, phi_u, &x, mu, &mut next),
+            Some(cl) => {
+                let free = a.control_fixed::<N>(&x, mu);
+                if free {
+                    let (an, dn) = cl.power(k + 1 - base);
+                    small::gemv_affine_fixed::<N>(dn, an, &x_base, &mut next);
+                } else {
+                    small::gemv_acc2_fixed::<N>(phi_0, (phi_x, &x), (phi_u, mu), &mut next);
+                    base = k + 1;
+                    x_base = next;
+                }
+                free
+            }
+        };
         t.unsaturated[k] = free;
         for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
             *u = *m;
         }
         if k >= 1 {
             p.domain.project_slices(&x, mu, t.vs[k - 1].as_mut_slice());
-        }
-        let mut next = [0.0; N];
-        if let (true, Some(cl)) = (free, cl) {
-            let (an, dn) = cl.power(k + 1 - base);
-            small::gemv_affine_fixed::<N>(dn, an, &x_base, &mut next);
-        } else {
-            small::gemv_acc2_fixed::<N>(
-                ls.phi_0.as_slice(),
-                (ls.phi_x(), &x),
-                (ls.phi_u(), mu),
-                &mut next,
-            );
-            base = k + 1;
-            x_base = next;
         }
         x = next;
         if store || k + 1 == h {
