@@ -87,7 +87,7 @@ impl AffinePolicy {
 
     /// Whether axis i (gain row `row`) saturates at x.
     #[inline(always)]
-    fn saturated<const N: usize>(&self, i: usize, row: &[f64], x: &[f64]) -> bool {
+    pub(crate) fn saturated<const N: usize>(&self, i: usize, row: &[f64], x: &[f64]) -> bool {
         let ui = self.raw::<N>(i, row, x);
         ui < self.bounds.lower[i] || ui > self.bounds.upper[i]
     }

@@ -9,6 +9,7 @@
 //! μ⋆ and the mode insertion gradient follow.
 
 use crate::explore::coverage::Coverage;
+use crate::explore::domain::Component;
 use crate::explore::rollout::{LinearStep, Problem, Traj};
 use crate::integrate::Integrator;
 use crate::linalg::{Matrix, Vector};
@@ -276,6 +277,9 @@ fn run_linear_lean<const N: usize>(
     t: &Traj,
     closed: Option<&[f64]>,
 ) -> bool {
+    if closed.is_none() && p.nu <= small::MAX_FIXED {
+        return run_linear_registers::<N>(adj, p, ls, a, t);
+    }
     let fu = adj.fu.as_slice();
     let mut w: [f64; N] = adj.rho[p.h].as_slice().try_into().expect("length N");
     let mut ok = true;
@@ -299,6 +303,74 @@ fn run_linear_lean<const N: usize>(
                 .add_project_transpose(adj.gv[k - 1].as_slice(), &mut rho, ubar);
         }
         a.add_jacobian_transpose_product_fixed::<N>(t.xs[k].as_slice(), ubar, &mut rho);
+        ok &= rho.iter().chain(g.iter()).all(|v| v.is_finite());
+        adj.rho[k].as_mut_slice().copy_from_slice(&rho);
+        w = rho;
+    }
+    ok
+}
+
+/// [`run_linear_lean`] without the closed loop, the whole step in registers: ρ_k =
+/// Φ_xᵀρ_{k+1} + Π_xᵀg_k, then per axis i of μ ūᵢ = Φ_u[:, i]ᵀρ_{k+1} + (Π_uᵀg_k)ᵢ and, unless μᵢ saturates
+/// at x_k, ρ_k += (−ūᵢ)K_i — the additions of [`run_linear_lean`] in its order (a domain holds
+/// each state and control at most once, so each entry of ρ_k and ū gets at most one projected
+/// term, and the order among entries does not matter), identical bits, without storing ū and
+/// the projected ρ_k and reading them back on the chain from ρ_{k+1} to ρ_k.
+#[inline(always)]
+fn run_linear_registers<const N: usize>(
+    adj: &mut Adjoint,
+    p: &Problem,
+    ls: &LinearStep,
+    a: &AffinePolicy,
+    t: &Traj,
+) -> bool {
+    // The component that projects state j and control i (usize::MAX: none).
+    let mut state_of = [usize::MAX; N];
+    let mut control_of = [usize::MAX; small::MAX_FIXED];
+    for (c, comp) in p.domain.components().iter().enumerate() {
+        match *comp {
+            Component::State(j) => state_of[j] = c,
+            Component::Control(i) => control_of[i] = c,
+        }
+    }
+    let (phi_x, phi_u, k_rows) = (ls.phi_x(), ls.phi_u(), a.gain_rows());
+    let fu = adj.fu.as_slice();
+    let mut w: [f64; N] = adj.rho[p.h].as_slice().try_into().expect("length N");
+    let mut ok = true;
+    for k in (0..p.h).rev() {
+        let mut rho = [0.0; N];
+        for (r, col) in rho.iter_mut().zip(phi_x.chunks_exact(N)) {
+            *r = small::dot_n(col.try_into().expect("length N"), &w);
+        }
+        let g = adj.g[k].as_mut_slice();
+        small::gemv_tr_fixed::<N>(fu, &w, g);
+        let gv = (k >= 1).then(|| adj.gv[k - 1].as_slice());
+        if let Some(gv) = gv {
+            for (r, &c) in rho.iter_mut().zip(&state_of) {
+                if c != usize::MAX {
+                    *r += gv[c];
+                }
+            }
+        }
+        let x = t.xs[k].as_slice();
+        for (i, (col, k_row)) in phi_u
+            .chunks_exact(N)
+            .zip(k_rows.chunks_exact(N))
+            .enumerate()
+        {
+            let mut ub = small::dot_n(col.try_into().expect("length N"), &w);
+            if let Some(gv) = gv {
+                if control_of[i] != usize::MAX {
+                    ub += gv[control_of[i]];
+                }
+            }
+            if ub != 0.0 && !a.saturated::<N>(i, k_row, x) {
+                let k_row: &[f64; N] = k_row.try_into().expect("length N");
+                for r in 0..N {
+                    rho[r] += -ub * k_row[r];
+                }
+            }
+        }
         ok &= rho.iter().chain(g.iter()).all(|v| v.is_finite());
         adj.rho[k].as_mut_slice().copy_from_slice(&rho);
         w = rho;

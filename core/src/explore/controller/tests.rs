@@ -7,6 +7,12 @@ use crate::{Bounds, Dims, LinearPlant, LqrPolicy, QuadraticCost};
 
 /// A planar double integrator under LQR with a β_max, its memory filled, one cycle begun.
 fn controller() -> (Kle3Controller, Vector) {
+    controller_on(&[("px", -1.0, 1.0), ("py", -1.0, 1.0)])
+}
+
+/// [`controller`] over the search domain `spec` (state and control names of px, py, vx, vy,
+/// ax, ay).
+fn controller_on(spec: &[(&str, f64, f64)]) -> (Kle3Controller, Vector) {
     let mut a = Matrix::zeros(4, 4);
     a[(0, 2)] = 1.0;
     a[(1, 3)] = 1.0;
@@ -34,7 +40,8 @@ fn controller() -> (Kle3Controller, Vector) {
         u0.clone(),
     )
     .unwrap();
-    let domain = SearchDomain::new(plant.dims(), &[("px", -1.0, 1.0), ("py", -1.0, 1.0)]).unwrap();
+    let domain = SearchDomain::new(plant.dims(), spec).unwrap();
+    let sigma = diag(&vec![0.02; spec.len()]);
     let settings = Kle3Settings {
         dt: 0.02,
         horizon: 0.5,
@@ -47,7 +54,7 @@ fn controller() -> (Kle3Controller, Vector) {
         Box::new(policy),
         Box::new(cost),
         domain,
-        &diag(&[0.02, 0.02]),
+        &sigma,
         &diag(&[0.05, 0.05]),
         settings,
     )
@@ -165,8 +172,13 @@ fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_l
     // and without a state limit (trials refused on it inside the fused steps), with and without
     // a running cost (without one the fused loops carry x and ρ in registers and a trial keeps
     // only v_k and x_H of its free steps, so those are what is compared of the trials).
-    let run = |fused: bool, limit: bool, zero_cost: bool| {
-        let (mut ctl, x) = controller();
+    let run = |fused: bool, limit: bool, zero_cost: bool, with_control: bool| {
+        // With a control in the domain, v_k and the adjoint's projection take u = μ(x_k) too.
+        let (mut ctl, x) = if with_control {
+            controller_on(&[("px", -1.0, 1.0), ("ax", -4.0, 4.0), ("py", -1.0, 1.0)])
+        } else {
+            controller()
+        };
         ctl.p.fused_linear = fused;
         if limit {
             ctl.set_state_limits(&[(0, -0.35, 0.35)]).unwrap();
@@ -205,20 +217,21 @@ fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_l
         }
         (format!("{diags:?}"), traj, saturated, ctl.limit_refusals)
     };
-    for zero_cost in [false, true] {
-        for limit in [false, true] {
-            let case = format!("limit {limit}, zero cost {zero_cost}");
-            let (fused, generic) = (run(true, limit, zero_cost), run(false, limit, zero_cost));
-            assert_eq!(fused.0, generic.0, "{case}");
-            assert!(fused.1 == generic.1, "{case}: x, v, ρ or g differ");
-            assert!(
-                fused.2 > 0,
-                "no saturated step: the test would not cover it"
-            );
-            assert_eq!(fused.3, generic.3, "{case}");
-            if limit {
-                assert!(fused.3 > 0, "{case}: no trial refused on the limit");
-            }
+    for (zero_cost, limit, control) in (0..8).map(|c| (c & 1 == 1, c & 2 == 2, c & 4 == 4)) {
+        let case = format!("limit {limit}, zero cost {zero_cost}, control in domain {control}");
+        let (fused, generic) = (
+            run(true, limit, zero_cost, control),
+            run(false, limit, zero_cost, control),
+        );
+        assert_eq!(fused.0, generic.0, "{case}");
+        assert!(fused.1 == generic.1, "{case}: x, v, ρ or g differ");
+        assert!(
+            fused.2 > 0,
+            "no saturated step: the test would not cover it"
+        );
+        assert_eq!(fused.3, generic.3, "{case}");
+        if limit {
+            assert!(fused.3 > 0, "{case}: no trial refused on the limit");
         }
     }
 }
