@@ -11,7 +11,9 @@
 # the same state, each side once as the OS schedules it and once pinned to CPU 0 (`taskset -c 0`,
 # where taskset exists): XLA's and BLAS's thread pools can be slower on two shared cores than on
 # one (JAX here: ≈ 2.0 ms unpinned, ≈ 1.4 ms pinned), so each side is timed at its best of the
-# two. Prints each side's median of the round medians per placement and the ratios of the bests.
+# two. Prints each side's median of the round medians per placement and the ratios of the bests;
+# per placement also the median of the per-round ratios and the ratios of each side's fastest round
+# (ROUNDS=7 or more makes these meaningful on a machine that changes speed).
 # Only experiments with a linear planning model and an LQR policy, no task cost, are covered
 # (what `kle3 bench --export` accepts; it says why otherwise).
 set -eu
@@ -63,5 +65,20 @@ for side, name in [("kle3", "kle3"), ("jax", "JAX"), ("numpy", "NumPy")]:
         print(f"  {name:6} {place:6} {m:10.1f} µs   (rounds: {fmt(rs)})")
 ku, ju, nu = best["kle3"], best["jax"], best["numpy"]
 print(f"  best: kle3 {ku:.1f} µs, JAX {ju:.1f} µs, NumPy {nu:.1f} µs")
+# On a machine whose speed changes every few seconds the medians of rounds compare modes as
+# much as code: two more views of the same rounds, each placement on its own.
+for place in places:
+    per = {side: [us[side](load(side, place, r)) for r in range(1, rounds + 1)] for side in us}
+    by_round = [
+        (j / k, n / k) for k, j, n in zip(per["kle3"], per["jax"], per["numpy"])
+    ]
+    mj = statistics.median(r[0] for r in by_round)
+    mn = statistics.median(r[1] for r in by_round)
+    fk, fj, fn = min(per["kle3"]), min(per["jax"]), min(per["numpy"])
+    print(
+        f"  {place}: median of the per-round ratios JAX {mj:.1f}x, NumPy {mn:.1f}x; "
+        f"fastest round of each side: kle3 {fk:.1f}, JAX {fj:.1f}, NumPy {fn:.1f} µs "
+        f"(JAX {fj / fk:.1f}x, NumPy {fn / fk:.1f}x)"
+    )
 print(f"cycle-peers (peer/kle3, higher is better): JAX {ju / ku:.1f}x, NumPy {nu / ku:.1f}x")
 PY
