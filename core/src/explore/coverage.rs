@@ -337,16 +337,17 @@ impl Coverage {
         if fresh == 0 {
             return;
         }
+        // v_w_part is column-major (max points × d): entry (k, i) at i·ld + k.
+        let ld = self.v_w_part.nrows();
+        let vw = self.v_w_part.as_mut_slice();
         for k in from + keep..kp {
-            let mut vw = std::mem::take(&mut self.v_w_part);
             self.v_sq_part[k] = whiten(
                 self.d,
                 &self.l_inv,
                 self.l_inv_diag.as_ref(),
                 &v[k],
-                |i, s| vw[(k, i)] = s,
+                |i, s| vw[i * ld + k] = s,
             );
-            self.v_w_part = vw;
         }
         // The fresh rows packed (`fresh` values per sample). With every row fresh that is the
         // columns' own layout; otherwise form them in the free tail of t_part (beyond rows·N)
@@ -384,16 +385,17 @@ impl Coverage {
         } else {
             (&mut self.v_w, &mut self.v_sq, &mut self.big_e)
         };
+        // w is column-major (max points × d): entry (k, i) at i·ld + k.
+        let ld = w.nrows();
+        let vw = w.as_mut_slice();
         for k in from..kp {
-            let mut vw = std::mem::take(w);
             w_sq[k] = whiten(
                 self.d,
                 &self.l_inv,
                 self.l_inv_diag.as_ref(),
                 &v[k],
-                |i, s| vw[(k, i)] = s,
+                |i, s| vw[i * ld + k] = s,
             );
-            *w = vw;
         }
         exponents(w, from, kp - from, w_sq, &self.s_w, &self.s_sq, out);
     }
