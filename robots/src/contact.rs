@@ -34,6 +34,20 @@ pub struct ContactParams {
     pub substeps: usize,
 }
 
+impl ContactParams {
+    /// The force law's parameters (k, b, μ, w, ε) as numbers of type T (dual numbers: real,
+    /// with no derivative part).
+    pub(crate) fn law<T: RealField + Copy>(&self) -> (T, T, T, T, T) {
+        (
+            c(self.stiffness),
+            c(self.damping),
+            c(self.friction),
+            c(self.smoothing),
+            c(self.velocity_smoothing),
+        )
+    }
+}
+
 impl Default for ContactParams {
     fn default() -> Self {
         Self {
@@ -111,13 +125,7 @@ fn ground_force<T: RealField + Copy>(d: T, vel: &Vector3<T>, p: (T, T, T, T, T))
 fn force_law_jacobians(
     d: f64,
     pdot: &Vector3<f64>,
-    dparams: (
-        num_dual::DualSVec64<4>,
-        num_dual::DualSVec64<4>,
-        num_dual::DualSVec64<4>,
-        num_dual::DualSVec64<4>,
-        num_dual::DualSVec64<4>,
-    ),
+    p: &ContactParams,
 ) -> (Vector3<f64>, nalgebra::Matrix3<f64>) {
     use num_dual::DualSVec64;
     let lane = |re: f64, dir: usize, seed: f64| {
@@ -131,7 +139,7 @@ fn force_law_jacobians(
         lane(pdot.y, 2, 1.0),
         lane(pdot.z, 3, 1.0),
     );
-    let df = ground_force(dd, &dvel, dparams);
+    let df = ground_force(dd, &dvel, p.law());
     let eps = |v: &DualSVec64<4>| v.eps.unwrap_generic(nalgebra::Const::<4>, nalgebra::U1);
     let (ex, ey, ez) = (eps(&df.x), eps(&df.y), eps(&df.z));
     let f_pz = Vector3::new(ex[0], ey[0], ez[0]);
@@ -162,21 +170,7 @@ pub fn add_contact_derivatives(
     dq: &mut nalgebra::DMatrix<f64>,
     dv: &mut nalgebra::DMatrix<f64>,
 ) {
-    use num_dual::DualSVec64;
-    let params = (
-        p.stiffness,
-        p.damping,
-        p.friction,
-        p.smoothing,
-        p.velocity_smoothing,
-    );
-    let dparams = (
-        DualSVec64::<4>::from_re(params.0),
-        DualSVec64::from_re(params.1),
-        DualSVec64::from_re(params.2),
-        DualSVec64::from_re(params.3),
-        DualSVec64::from_re(params.4),
-    );
+    let params = p.law();
     let mut stack = [0usize; 64];
     let mut heap = Vec::new();
     for cp in points {
@@ -190,7 +184,7 @@ pub fn add_contact_derivatives(
         let pdot = vo + om.cross(&pos);
         let d = cp.radius - pos.z;
         let f = ground_force(d, &pdot, params);
-        let (f_pz, f_v) = force_law_jacobians(d, &pdot, dparams);
+        let (f_pz, f_v) = force_law_jacobians(d, &pdot, p);
         let wrench =
             |pp: &Vector3<f64>, ff: &Vector3<f64>, dp: &Vector3<f64>, df: &Vector3<f64>| {
                 let n = dp.cross(ff) + pp.cross(df);
@@ -266,13 +260,7 @@ pub fn contact_forces<T: RealField + Copy>(
         return;
     }
     world_kinematics(model, data, qd);
-    let (k, b, mu, w, eps): (T, T, T, T, T) = (
-        c(p.stiffness),
-        c(p.damping),
-        c(p.friction),
-        c(p.smoothing),
-        c(p.velocity_smoothing),
-    );
+    let (k, b, mu, w, eps): (T, T, T, T, T) = p.law();
     for cp in points {
         let x = &data.x_world[cp.body];
         let r_b: Vector3<T> = cp.position.map(c);
@@ -294,22 +282,16 @@ pub fn contact_forces<T: RealField + Copy>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::{Dual64, DualSVec64};
+    use num_dual::Dual64;
 
     /// The force law's Jacobians as they were computed before [`force_law_jacobians`]: one
     /// scalar dual number per direction (d, then ṗ_x, ṗ_y, ṗ_z), four evaluations.
     fn one_dual_per_direction(
         d: f64,
         pdot: &Vector3<f64>,
-        p: (f64, f64, f64, f64, f64),
+        p: &ContactParams,
     ) -> (Vector3<f64>, nalgebra::Matrix3<f64>) {
-        let dp = (
-            Dual64::from(p.0),
-            Dual64::from(p.1),
-            Dual64::from(p.2),
-            Dual64::from(p.3),
-            Dual64::from(p.4),
-        );
+        let dp = p.law::<Dual64>();
         let (mut f_pz, mut f_v) = (Vector3::zeros(), nalgebra::Matrix3::zeros());
         for dir in 0..4 {
             let mut dd = Dual64::from(d);
@@ -346,20 +328,6 @@ mod tests {
         };
         let mut compared = 0;
         for cp in [defaults, stiff] {
-            let p = (
-                cp.stiffness,
-                cp.damping,
-                cp.friction,
-                cp.smoothing,
-                cp.velocity_smoothing,
-            );
-            let dp = (
-                DualSVec64::<4>::from_re(p.0),
-                DualSVec64::from_re(p.1),
-                DualSVec64::from_re(p.2),
-                DualSVec64::from_re(p.3),
-                DualSVec64::from_re(p.4),
-            );
             for i in 0..400 {
                 let t = i as f64;
                 // d from −0.5 m to +0.05 m, denser near 0.
@@ -374,8 +342,8 @@ mod tests {
                     -0.6 * (0.23 * t).sin(),
                 );
                 let (a, b) = (
-                    force_law_jacobians(d, &pdot, dp),
-                    one_dual_per_direction(d, &pdot, p),
+                    force_law_jacobians(d, &pdot, &cp),
+                    one_dual_per_direction(d, &pdot, &cp),
                 );
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(
