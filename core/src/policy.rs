@@ -108,15 +108,19 @@ impl AffinePolicy {
             *ui = c - *ui;
         }
         let mut inside = true;
-        for ((ui, lo), hi) in u
-            .iter_mut()
-            .zip(self.bounds.lower.as_slice())
-            .zip(self.bounds.upper.as_slice())
-        {
-            inside &= *ui >= *lo && *ui <= *hi;
-            *ui = ui.clamp(*lo, *hi);
+        for (i, ui) in u.iter_mut().enumerate() {
+            let (v, free) = self.clamp_axis(i, *ui);
+            inside &= free;
+            *ui = v;
         }
         inside
+    }
+
+    /// Axis i's value v clamped to its bounds, and whether v was inside them (false on NaN).
+    #[inline(always)]
+    fn clamp_axis(&self, i: usize, v: f64) -> (f64, bool) {
+        let (lo, hi) = (self.bounds.lower[i], self.bounds.upper[i]);
+        (v.clamp(lo, hi), v >= lo && v <= hi)
     }
 
     /// One step x⁺ = φ₀ + Φ_x x + Φ_u μ(x) of a linear model under this policy, nx = N > 0 fixed
@@ -137,30 +141,19 @@ impl AffinePolicy {
         next: &mut [f64; N],
     ) -> bool {
         let mut acc: [f64; N] = phi_0.try_into().expect("length N");
-        for (col, xj) in phi_x.chunks_exact(N).zip(x) {
-            let col: &[f64; N] = col.try_into().expect("length N");
-            for r in 0..N {
-                acc[r] += col[r] * xj;
-            }
-        }
+        small::acc_columns_n::<N>(phi_x, x, &mut acc);
         let mut inside = true;
-        let (lower, upper) = (self.bounds.lower.as_slice(), self.bounds.upper.as_slice());
         for (i, (k_row, col)) in self
             .k_rows
             .chunks_exact(N)
             .zip(phi_u.chunks_exact(N))
             .enumerate()
         {
-            let k_row: &[f64; N] = k_row.try_into().expect("length N");
-            let col: &[f64; N] = col.try_into().expect("length N");
-            // μᵢ = clamp(cᵢ − K_i·x) (the gemv_tr_fixed dot, then the offset, then the clamp).
-            let v = self.offset[i] - small::dot_n(k_row, x);
-            inside &= v >= lower[i] && v <= upper[i];
-            let v = v.clamp(lower[i], upper[i]);
+            // μᵢ = clamp(cᵢ − K_i·x), then its column of Φ_u into x⁺.
+            let (v, free) = self.clamp_axis(i, self.raw::<N>(i, k_row, x));
+            inside &= free;
             mu[i] = v;
-            for r in 0..N {
-                acc[r] += col[r] * v;
-            }
+            small::acc_columns_n::<N>(col, &[v], &mut acc);
         }
         *next = acc;
         inside

@@ -84,14 +84,20 @@ pub(crate) fn gemv_affine_fixed<const N: usize>(c: &[f64], cols: &[f64], z: &[f6
         gemv_acc_dyn(cols, z, y);
     } else {
         let y: &mut [f64; N] = y.try_into().expect("length N");
-        let mut acc: [f64; N] = c.try_into().expect("length N");
-        for (col, zj) in cols.chunks_exact(N).zip(z) {
-            let col: &[f64; N] = col.try_into().expect("length N");
-            for i in 0..N {
-                acc[i] += col[i] * zj;
-            }
+        *y = c.try_into().expect("length N");
+        acc_columns_n::<N>(cols, z, y);
+    }
+}
+
+/// acc += A z for A = `cols` (N × z.len(), column-major), column by column in order: the sum
+/// order of every fixed-length affine product here.
+#[inline(always)]
+pub(crate) fn acc_columns_n<const N: usize>(cols: &[f64], z: &[f64], acc: &mut [f64; N]) {
+    for (col, zj) in cols.chunks_exact(N).zip(z) {
+        let col: &[f64; N] = col.try_into().expect("length N");
+        for i in 0..N {
+            acc[i] += col[i] * zj;
         }
-        *y = acc;
     }
 }
 
@@ -147,12 +153,7 @@ fn gemv_acc2_n<const N: usize>(c: &[f64], a: (&[f64], &[f64]), b: (&[f64], &[f64
     let y: &mut [f64; N] = y.try_into().expect("length N");
     let mut acc: [f64; N] = c.try_into().expect("length N");
     for (cols, z) in [a, b] {
-        for (col, zj) in cols.chunks_exact(N).zip(z) {
-            let col: &[f64; N] = col.try_into().expect("length N");
-            for i in 0..N {
-                acc[i] += col[i] * zj;
-            }
-        }
+        acc_columns_n::<N>(cols, z, &mut acc);
     }
     *y = acc;
 }

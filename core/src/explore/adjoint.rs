@@ -339,9 +339,7 @@ fn run_linear_registers<const N: usize>(
     let mut ok = true;
     for k in (0..p.h).rev() {
         let mut rho = [0.0; N];
-        for (r, col) in rho.iter_mut().zip(phi_x.chunks_exact(N)) {
-            *r = small::dot_n(col.try_into().expect("length N"), &w);
-        }
+        small::gemv_tr_fixed::<N>(phi_x, &w, &mut rho);
         let g = adj.g[k].as_mut_slice();
         small::gemv_tr_fixed::<N>(fu, &w, g);
         let gv = (k >= 1).then(|| adj.gv[k - 1].as_slice());
