@@ -30,7 +30,7 @@ fn the_bench_records_every_stage_of_every_planned_cycle() {
         }
         assert!(s.total_ns() >= s.rollout_ns + s.adjoint_ns);
     }
-    let (trials, steps) = b.trial_medians();
+    let (trials, steps, _) = b.trial_medians();
     assert!(
         trials >= 1 && steps >= trials,
         "{trials} trials, {steps} steps"

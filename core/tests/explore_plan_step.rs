@@ -110,6 +110,26 @@ fn a_substep_count_outside_1_to_1000_is_refused() {
 }
 
 #[test]
+fn a_thread_count_outside_1_to_64_is_refused() {
+    for bad in [0, 65] {
+        let s = Kle3Settings {
+            threads: bad,
+            ..Default::default()
+        };
+        let e: SettingsError = s.validate().expect_err("refused");
+        assert_eq!(e.field, "threads", "{bad}: {e:?}");
+        assert_eq!(e.expected, "an integer from 1 to 64");
+    }
+    for good in [1, 2, 64] {
+        let s = Kle3Settings {
+            threads: good,
+            ..Default::default()
+        };
+        s.validate().unwrap();
+    }
+}
+
+#[test]
 fn a_model_asking_for_more_than_1000_substeps_is_refused_unless_the_settings_override() {
     let mut plant = common::TwoPendulums::new(10.0);
     plant.substeps = 5000;

@@ -428,10 +428,15 @@ impl BenchReport {
         v.get(v.len() / 2).copied().unwrap_or(0)
     }
 
-    /// Median line-search trials per cycle and median model steps they simulated.
-    pub fn trial_medians(&self) -> (usize, usize) {
+    /// Median line-search trials per cycle, median model steps they simulated, and the median
+    /// of those trials the worker threads ran (`explore.threads`).
+    pub fn trial_medians(&self) -> (usize, usize, usize) {
         let med = |f: &dyn Fn(&StageTimes) -> usize| self.stage_median(&|s| f(s) as u64) as usize;
-        (med(&|s| s.trials), med(&|s| s.trial_steps))
+        (
+            med(&|s| s.trials),
+            med(&|s| s.trial_steps),
+            med(&|s| s.worker_trials),
+        )
     }
 
     /// The stage breakdown as a table for a terminal.
@@ -445,9 +450,14 @@ impl BenchReport {
                 100.0 * us / total.max(1e-12)
             );
         }
-        let (trials, steps) = self.trial_medians();
+        let (trials, steps, on_workers) = self.trial_medians();
+        let workers = if self.stages.iter().any(|s| s.worker_trials > 0) {
+            format!(", {on_workers} of the trials on worker threads")
+        } else {
+            String::new()
+        };
         out += &format!(
-            "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps)\n"
+            "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps{workers})\n"
         );
         if let Some(e) = &self.plan_step_error {
             out += "  planning rollout vs the model's own step at the control period, nominal rollout under μ over the horizon: max |error| (max |x|)\n   ";
@@ -467,7 +477,7 @@ impl BenchReport {
             .into_iter()
             .map(|(name, _, us)| (format!("{name}_us"), us.into()))
             .collect();
-        let (trials, trial_steps) = self.trial_medians();
+        let (trials, trial_steps, worker_trials) = self.trial_medians();
         serde_json::json!({
             "config": config,
             "cycles": self.times_us.len(),
@@ -480,6 +490,7 @@ impl BenchReport {
             "stage_medians": stages,
             "line_search_trials": trials,
             "line_search_steps": trial_steps,
+            "line_search_worker_trials": worker_trials,
             "plan_step_error": self.plan_step_error.as_ref().map(|e| e.iter().map(|(n, err, sc)| serde_json::json!({"state": n, "max_abs_error": err, "max_abs": sc})).collect::<Vec<_>>()),
         })
     }

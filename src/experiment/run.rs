@@ -90,9 +90,10 @@ impl Experiment {
         }
         let started = Instant::now();
         let n = me.run.trials;
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |v| v.get())
-            .min(n);
+        let cores = std::thread::available_parallelism().map_or(1, |v| v.get());
+        let threads = cores.min(n);
+        // Concurrent trials take the cores first; the planner's line-search threads share the rest.
+        me.explore.threads = me.explore.threads.min((cores / threads).max(1));
         let mut out: Vec<Option<Result<TrialResult, RunError>>> = (0..n).map(|_| None).collect();
         std::thread::scope(|scope| {
             let chunks: Vec<Vec<usize>> = (0..threads)

@@ -7,12 +7,16 @@ use crate::explore::adjoint::Adjoint;
 use crate::explore::coverage::{Coverage, ImportanceError};
 use crate::explore::domain::SearchDomain;
 use crate::explore::mu_star::{clamp_with_cap, solve_qp, MuStarProblem, QpStatus};
-use crate::explore::rollout::{ClosedLoop, LinearStep, Problem, StepScratch, Traj, TrialWindow};
+use crate::explore::rollout::{
+    ClosedLoop, LinearStep, Problem, StepScratch, Traj, TrialOutcome, TrialWindow,
+};
 use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
+use crate::explore::trial_worker::{TrialSetup, TrialWorker};
 use crate::integrate::IntegratorWorkspace;
 use crate::linalg::{check_pd, check_shape, Matrix, Vector};
 use crate::plant::{check_len, Plant};
 use crate::policy::EquilibriumPolicy;
+use std::sync::Arc;
 
 mod plan;
 
@@ -58,7 +62,8 @@ use super::cycle::*;
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct Kle3Controller {
-    p: Problem,
+    /// Shared with the line-search workers while a line search runs (see [`Self::problem_mut`]).
+    p: Arc<Problem>,
     settings: Kle3Settings,
     coverage: Coverage,
     nom: Traj,
@@ -94,6 +99,13 @@ pub struct Kle3Controller {
     /// A line-search trial keeps the previous trial's shared steps (off only in the test that
     /// checks it changes nothing).
     pub(crate) reuse_trials: bool,
+    /// Threads that run line-search trials next to the calling one (threads − 1 of them).
+    workers: Vec<TrialWorker>,
+    /// A trial posted to a worker is waited for, never taken back (only in tests, so that the
+    /// workers' path is exercised whatever their wake-up time).
+    pub(crate) patient_workers: bool,
+    /// The line search's distinct window lengths (iteration, steps), preallocated.
+    ls_candidates: Vec<(usize, usize)>,
 }
 
 /// The window guard's state (preallocated).
@@ -223,6 +235,9 @@ impl Kle3Controller {
         let nom = Traj::new(&p, d);
         let trial = Traj::new(&p, d);
         let adj = Adjoint::new(&p, d);
+        // No more threads than this process may run on at once.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let workers = TrialWorker::spawn_n(settings.threads.min(cores) - 1, &p, &coverage, d);
         Ok(Self {
             nom,
             trial,
@@ -266,9 +281,12 @@ impl Kle3Controller {
             stage_times: StageTimes::default(),
             qp_scratch: Vec::with_capacity(2 * nu),
             reuse_trials: true,
+            workers,
+            patient_workers: false,
+            ls_candidates: Vec::with_capacity(settings.k_max),
             coverage,
             settings,
-            p,
+            p: Arc::new(p),
         })
     }
 
@@ -576,8 +594,29 @@ impl Kle3Controller {
                 ));
             }
         }
-        self.p.state_limits = limits.to_vec();
+        self.problem_mut().state_limits = limits.to_vec();
         Ok(())
+    }
+
+    /// The problem, to change between plans: only a line search shares it with the workers, and
+    /// each releases it before returning.
+    pub(crate) fn problem_mut(&mut self) -> &mut Problem {
+        Arc::get_mut(&mut self.p).expect("no line-search worker holds the problem between plans")
+    }
+
+    /// Line-search threads in use: [`Kle3Settings::threads`], at most the cores this process may
+    /// run on (`std::thread::available_parallelism`, which follows a CPU affinity mask), less
+    /// any worker whose thread could not be started.
+    pub fn threads(&self) -> usize {
+        1 + self.workers.len()
+    }
+
+    /// Replaces the line-search workers by `threads − 1` new ones, whatever the cores (tests of
+    /// batches wider than the machine).
+    #[cfg(test)]
+    pub(crate) fn set_threads_unclamped(&mut self, threads: usize) {
+        let d = self.p.domain.dim();
+        self.workers = TrialWorker::spawn_n(threads - 1, &self.p, &self.coverage, d);
     }
 
     /// Trial windows refused so far because their predicted path left a state limit.

@@ -469,12 +469,7 @@ impl Coverage {
             column_sums(&self.t_part[..rows * n], rows, &mut self.scratch);
         }
         self.part_from = Some(from);
-        if self.prefix_sums_from != Some(from) {
-            for j in 0..n {
-                self.prefix_sums[j] = sum(&self.big_e[j * kp..j * kp + from]);
-            }
-            self.prefix_sums_from = Some(from);
-        }
+        self.prepare_prefix(from);
         for j in 0..n {
             // The unchanged prefix from the cache, the rest fresh.
             let total = if self.r[j] == 0.0 {
@@ -497,6 +492,39 @@ impl Coverage {
         }
         let (kl, _) = self.divergence(&self.scratch);
         kl
+    }
+
+    /// Σ_{k<from} E_kj of the last [`Self::kl`] call, per sample: the unchanged prefix of every
+    /// [`Self::kl_from`] with this `from` (formed once, then kept).
+    pub(crate) fn prepare_prefix(&mut self, from: usize) {
+        if self.prefix_sums_from != Some(from) {
+            let kp = self.cached_points;
+            for j in 0..self.samples.len() {
+                self.prefix_sums[j] = sum(&self.big_e[j * kp..j * kp + from]);
+            }
+            self.prefix_sums_from = Some(from);
+        }
+    }
+
+    /// Makes this copy evaluate [`Self::kl_from`] with `from` exactly as `src` does (bit for
+    /// bit): copies the samples' whitened coordinates and p, the memory's sums, the last full
+    /// evaluation's shifts and whitened points and its prefix sums for `from` (formed in `src`
+    /// first). The big kernel block stays behind; this copy's partial state starts afresh.
+    /// `src` must have the same sizes (a clone of it).
+    pub(crate) fn copy_trial_inputs_from(&mut self, src: &mut Coverage, from: usize) {
+        src.prepare_prefix(from);
+        self.s_w.copy_from(&src.s_w);
+        self.s_sq.copy_from_slice(&src.s_sq);
+        self.p.copy_from_slice(&src.p);
+        self.ln_p.copy_from_slice(&src.ln_p);
+        self.mem_sum.copy_from_slice(&src.mem_sum);
+        self.ln_mem.copy_from_slice(&src.ln_mem);
+        self.r.copy_from_slice(&src.r);
+        self.v_w.copy_from(&src.v_w);
+        self.prefix_sums.copy_from_slice(&src.prefix_sums);
+        self.prefix_sums_from = src.prefix_sums_from;
+        self.cached_points = src.cached_points;
+        self.part_from = None;
     }
 
     /// ∂D/∂v_k for the points of the last [`Self::kl`] call, into `grad[k]` (length d each).

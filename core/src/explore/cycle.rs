@@ -171,6 +171,10 @@ pub struct StageTimes {
     pub trials: usize,
     /// Model steps the trials simulated (the steps copied from a previous rollout not counted).
     pub trial_steps: usize,
+    /// Of the trials, those the line-search worker threads ran ([`crate::explore::Kle3Settings::threads`];
+    /// their KL time is not in `line_search_kl_ns`, which with the other stages adds up to the
+    /// cycle's wall time).
+    pub worker_trials: usize,
 }
 
 impl StageTimes {

@@ -8,6 +8,7 @@ mod domain;
 mod mu_star;
 mod rollout;
 mod settings;
+mod trial_worker;
 
 pub use controller::Kle3Controller;
 pub use coverage::{Coverage, ImportanceError};

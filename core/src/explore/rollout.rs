@@ -233,6 +233,18 @@ pub(crate) struct TrialWindow<'a> {
     pub reuse: bool,
 }
 
+/// One line-search trial's result ([`Traj::outcome`]): J(λ), the model steps and KL time it
+/// took, whether a state limit refused it, its β, and whether the calling thread ran it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TrialOutcome {
+    pub j: f64,
+    pub steps: usize,
+    pub kl_ns: u64,
+    pub hit_limit: bool,
+    pub beta: f64,
+    pub on_caller: bool,
+}
+
 /// One simulated trajectory and what the adjoint needs of it. Preallocated. A trial simulated
 /// from a prefix ([`Traj::simulate`] with a window and the nominal trajectory) writes its
 /// entries from the window's start on; those before it are left as they were.
@@ -312,6 +324,31 @@ impl Traj {
             x_mu: z(),
             du: Vector::zeros(nu),
             x_from: z(),
+        }
+    }
+
+    /// Copies what a trial simulated from the prefix `nom` reads of it (see [`Self::simulate`]):
+    /// the state and running cost at `start` and, with a barrier, the points before it. A
+    /// trajectory holding only these serves as the prefix of trials on another thread.
+    pub fn copy_prefix_from(&mut self, nom: &Traj, start: usize, barrier: bool) {
+        self.xs[start].copy_from(&nom.xs[start]);
+        self.cum[start] = nom.cum[start];
+        if barrier {
+            for k in 0..start.saturating_sub(1) {
+                self.vs[k].copy_from(&nom.vs[k]);
+            }
+        }
+    }
+
+    /// What the line search reads of the last trial: J, and the trajectory's counters.
+    pub fn outcome(&self, j: f64) -> TrialOutcome {
+        TrialOutcome {
+            j,
+            steps: self.steps,
+            kl_ns: self.kl_ns,
+            hit_limit: self.hit_limit,
+            beta: self.beta,
+            on_caller: true,
         }
     }
 

@@ -85,9 +85,18 @@ pub struct Kle3Settings {
     /// powers, each state independent of the previous one, and take ρ_k = Aᵀρ_{k+1} + … in the
     /// adjoint — instead of one step after another. The same maps in exact arithmetic, ≈ 1e-15
     /// relative apart in floating point (so a chaotic closed loop's runs differ from those
-    /// without it); a cycle ≈ 10 % cheaper on the cart experiment (README, Speed). Ignored for
+    /// without it). Since the free steps carry x in registers it no longer pays: on the cart
+    /// experiment a cycle is ≈ 5 % dearer with it (README, Speed). Ignored for
     /// other models and policies. Default false.
     pub closed_loop: bool,
+    /// Threads of the λ line search (between 1 and 64): with n > 1, n − 1 worker threads run
+    /// the next trials while the calling thread runs one, and the results are read in the order
+    /// of λ — the same windows, J and diagnostics bit for bit as with 1 (tested), in less wall
+    /// time. The workers spin while a cycle plans and for 20 ms after it (yielding to anything
+    /// else runnable), then park: a loop that plans every control period holds n − 1 cores.
+    /// At most the cores the process may run on; `kle3 run` gives its concurrent trials the
+    /// cores first. Worth it only with a free core per worker (README, Speed). Default 1.
+    pub threads: usize,
     /// Number N of uniform samples of the search domain per cycle. Default 50.
     pub samples: usize,
     /// Keep the first set of samples for every cycle instead of redrawing. Default false.
@@ -151,6 +160,7 @@ impl Default for Kle3Settings {
             integrator: Integrator::Rk4,
             substeps: None,
             closed_loop: false,
+            threads: 1,
             samples: 50,
             fixed_samples: false,
             seed: 0,
@@ -244,6 +254,9 @@ impl Kle3Settings {
             if !(1..=1000).contains(&n) {
                 return err("substeps", n, "an integer from 1 to 1000");
             }
+        }
+        if !(1..=64).contains(&self.threads) {
+            return err("threads", self.threads, "an integer from 1 to 64");
         }
         if self.samples == 0 {
             return err("samples", self.samples, "at least 1");

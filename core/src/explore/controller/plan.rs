@@ -5,7 +5,24 @@ use super::*;
 
 impl Kle3Controller {
     /// One planning cycle: Algorithm 1, lines 3–6 of the paper (steps 1–9 of `docs/design.md`).
+    /// The line-search workers spin for its length (woken first, so that they are running by
+    /// the time the line search posts trials).
     pub(super) fn plan_now(
+        &mut self,
+        t: f64,
+        x: &Vector,
+        importance: &mut dyn FnMut(&[Vector], &mut [f64]),
+    ) {
+        for w in &self.workers {
+            w.wake();
+        }
+        self.plan_cycle(t, x, importance);
+        for w in &self.workers {
+            w.rest();
+        }
+    }
+
+    fn plan_cycle(
         &mut self,
         t: f64,
         x: &Vector,
@@ -189,7 +206,9 @@ impl Kle3Controller {
 
     /// Backtracking on λ = λ₀ωᵏ ≤ λ_max: each trial re-simulates with u = μ(x) + δμ⋆(τ) on
     /// [τ, τ + λ] until J(λ) − J(0) < armijo·λ·MIG(τ) and β ≤ β_max. Returns (J(λ), λ, β) of the
-    /// accepted trial, or `None` (μ is applied).
+    /// accepted trial, or `None` (μ is applied). With workers ([`Kle3Settings::threads`]) the
+    /// trials run in batches of `threads`, the calling thread taking the longest window of each;
+    /// the results are read in the order of λ, as one thread would have produced them.
     fn line_search_lambda(
         &mut self,
         x: &Vector,
@@ -198,54 +217,142 @@ impl Kle3Controller {
         k_tau: usize,
         mig_tau: f64,
     ) -> Option<(f64, f64, f64)> {
-        let (dt, h) = (self.p.dt, self.p.h);
+        let h = self.p.h;
         let hold = self.settings.window_control == WindowControl::Hold;
+        // The distinct window lengths of λ₀ωⁱ in steps (with their iteration), down to one step.
+        let mut cands = std::mem::take(&mut self.ls_candidates);
+        cands.clear();
         let mut lambda = self.settings.lambda0.min(self.settings.lambda_max);
         let mut last_steps = 0;
-        let mut trials = 0;
         for it in 1..=self.settings.k_max {
-            let steps = ((lambda / dt).round() as usize).clamp(1, h - k_tau);
+            let steps = ((lambda / self.p.dt).round() as usize).clamp(1, h - k_tau);
             lambda *= self.settings.omega;
             if steps == last_steps {
                 continue;
             }
             last_steps = steps;
-            self.diag.line_search_iterations = it;
-            let window = TrialWindow {
-                start: k_tau,
-                steps,
-                delta: &self.delta,
-                hold,
-                beta_cap: self.settings.beta_max,
-                reuse: self.reuse_trials && trials > 0,
-            };
-            let j = self.trial.simulate(
-                &self.p,
-                &mut self.coverage,
-                w_kl,
-                x,
-                Some(window),
-                Some(&self.nom),
-            );
-            trials += 1;
-            let st = &mut self.stage_times;
-            st.trials += 1;
-            st.trial_steps += self.trial.steps;
-            st.line_search_kl_ns += self.trial.kl_ns;
-            if self.trial.hit_limit {
-                self.limit_refusals += 1;
-            }
-            let lam = steps as f64 * dt;
-            let beta = self.trial.beta.max(0.0);
-            let beta_ok = self.settings.beta_max.is_none_or(|b| beta <= b);
-            if j.is_finite() && j - j0 < self.settings.armijo * lam * mig_tau && beta_ok {
-                return Some((j, lam, beta));
-            }
+            cands.push((it, steps));
             if steps == 1 {
                 break;
             }
         }
-        None
+        let n_workers = if cands.len() > 1 {
+            self.workers.len().min(cands.len() - 1)
+        } else {
+            0
+        };
+        let setup = TrialSetup {
+            p: &self.p,
+            nom: &self.nom,
+            x0: x,
+            delta: &self.delta,
+            start: k_tau,
+            hold,
+            beta_cap: self.settings.beta_max,
+            kl_weight: w_kl,
+            reuse: self.reuse_trials,
+        };
+        for w in &self.workers[..n_workers] {
+            w.begin(&setup, &mut self.coverage);
+        }
+        let mut accepted = None;
+        let mut caller_ran = false;
+        let mut i = 0;
+        while i < cands.len() && accepted.is_none() {
+            let batch = (n_workers + 1).min(cands.len() - i);
+            // Bit b: the worker b − 1 holds trial i + b.
+            let mut posted = 0u64;
+            for b in 1..batch {
+                if self.workers[b - 1].post(cands[i + b].1) {
+                    posted |= 1 << b;
+                }
+            }
+            for (b, &(it, steps)) in cands[i..i + batch].iter().enumerate() {
+                let on_worker = posted & (1 << b) != 0;
+                if accepted.is_some() {
+                    // A longer window was accepted: settle what is in flight, run nothing more.
+                    if on_worker {
+                        self.workers[b - 1].collect(self.patient_workers);
+                    }
+                    continue;
+                }
+                let outcome = match on_worker {
+                    true => self.workers[b - 1].collect(self.patient_workers),
+                    false => None,
+                };
+                let outcome = outcome.unwrap_or_else(|| {
+                    let o = self.trial_on_caller(x, w_kl, k_tau, steps, hold, caller_ran);
+                    caller_ran = true;
+                    o
+                });
+                accepted = self.consider_trial(it, steps, &outcome, j0, mig_tau);
+            }
+            i += batch;
+        }
+        for w in &self.workers[..n_workers] {
+            w.end();
+        }
+        self.ls_candidates = cands;
+        accepted
+    }
+
+    /// One trial on the calling thread: a window of `steps` steps from step `k_tau`; `reuse`:
+    /// this thread ran a trial of the same line search before (whose shared steps it keeps).
+    fn trial_on_caller(
+        &mut self,
+        x: &Vector,
+        w_kl: f64,
+        k_tau: usize,
+        steps: usize,
+        hold: bool,
+        reuse: bool,
+    ) -> TrialOutcome {
+        let window = TrialWindow {
+            start: k_tau,
+            steps,
+            delta: &self.delta,
+            hold,
+            beta_cap: self.settings.beta_max,
+            reuse: self.reuse_trials && reuse,
+        };
+        let j = self.trial.simulate(
+            &self.p,
+            &mut self.coverage,
+            w_kl,
+            x,
+            Some(window),
+            Some(&self.nom),
+        );
+        self.trial.outcome(j)
+    }
+
+    /// Books trial `it` (a window of `steps` steps) and tests it: Some((J(λ), λ, β)) if accepted.
+    fn consider_trial(
+        &mut self,
+        it: usize,
+        steps: usize,
+        o: &TrialOutcome,
+        j0: f64,
+        mig_tau: f64,
+    ) -> Option<(f64, f64, f64)> {
+        self.diag.line_search_iterations = it;
+        let st = &mut self.stage_times;
+        st.trials += 1;
+        st.trial_steps += o.steps;
+        // The stage times add up to the cycle's wall time: a worker's KL runs beside it.
+        if o.on_caller {
+            st.line_search_kl_ns += o.kl_ns;
+        } else {
+            st.worker_trials += 1;
+        }
+        if o.hit_limit {
+            self.limit_refusals += 1;
+        }
+        let lam = steps as f64 * self.p.dt;
+        let beta = o.beta.max(0.0);
+        let beta_ok = self.settings.beta_max.is_none_or(|b| beta <= b);
+        (o.j.is_finite() && o.j - j0 < self.settings.armijo * lam * mig_tau && beta_ok)
+            .then_some((o.j, lam, beta))
     }
 
     /// Step 9: the window (τ, λ, δμ⋆(τ)) is scheduled and runs to its end before the next plan;

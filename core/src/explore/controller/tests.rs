@@ -13,6 +13,11 @@ fn controller() -> (Kle3Controller, Vector) {
 /// [`controller`] over the search domain `spec` (state and control names of px, py, vx, vy,
 /// ax, ay).
 fn controller_on(spec: &[(&str, f64, f64)]) -> (Kle3Controller, Vector) {
+    controller_with(spec, 1)
+}
+
+/// [`controller_on`] with `threads` line-search threads.
+fn controller_with(spec: &[(&str, f64, f64)], threads: usize) -> (Kle3Controller, Vector) {
     let mut a = Matrix::zeros(4, 4);
     a[(0, 2)] = 1.0;
     a[(1, 3)] = 1.0;
@@ -47,6 +52,7 @@ fn controller_on(spec: &[(&str, f64, f64)]) -> (Kle3Controller, Vector) {
         horizon: 0.5,
         kl_weight: 20.0,
         beta_max: Some(1.0),
+        threads,
         ..Default::default()
     };
     let mut ctl = Kle3Controller::new(
@@ -120,7 +126,26 @@ fn a_trial_cut_short_by_beta_max_is_rejected_exactly_when_the_full_one_would_be(
 
 /// Runs `cycles` plans from states along a drifting path; returns every cycle's diagnostics.
 fn plans(reuse: bool, state_limit: bool, cycles: usize) -> (Vec<CycleDiagnostics>, usize) {
-    let (mut ctl, x) = controller();
+    let (diags, steps, _) = plans_on(1, false, reuse, state_limit, cycles);
+    (diags, steps)
+}
+
+/// [`plans`] with `threads` line-search threads (`patient`: a trial posted to a worker is
+/// waited for, never taken back); also returns the trials the workers ran and the windows
+/// refused by the state limit.
+fn plans_on(
+    threads: usize,
+    patient: bool,
+    reuse: bool,
+    state_limit: bool,
+    cycles: usize,
+) -> (Vec<CycleDiagnostics>, usize, (usize, usize)) {
+    let (mut ctl, x) = controller_with(&[("px", -1.0, 1.0), ("py", -1.0, 1.0)], threads);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    assert_eq!(ctl.threads(), threads.min(cores), "clamped to the cores");
+    ctl.set_threads_unclamped(threads);
+    assert_eq!(ctl.threads(), threads);
+    ctl.patient_workers = patient;
     ctl.reuse_trials = reuse;
     if state_limit {
         ctl.set_state_limits(&[(0, -0.35, 0.35)]).unwrap();
@@ -130,17 +155,53 @@ fn plans(reuse: bool, state_limit: bool, cycles: usize) -> (Vec<CycleDiagnostics
             *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
         }
     };
-    let mut steps = 0;
+    let (mut steps, mut on_workers) = (0, 0);
     let diags = (0..cycles)
         .map(|i| {
             let xi = &x * (1.0 + 0.05 * i as f64);
             let t = 10.0 * i as f64;
             let d = ctl.plan(t, &xi, &mut imp).unwrap().clone();
             steps += ctl.stage_times().trial_steps;
+            on_workers += ctl.stage_times().worker_trials;
             d
         })
         .collect();
-    (diags, steps)
+    (diags, steps, (on_workers, ctl.windows_refused_by_limits()))
+}
+
+#[test]
+fn line_search_trials_on_worker_threads_give_the_one_thread_cycles_bit_for_bit() {
+    // The same 30 cycles with 1, 2, 3 and 8 line-search threads: every diagnostic identical
+    // bit for bit (the windows, J, β, τ, λ, the iterations), and so the refusals by the
+    // state limit. `patient` makes the workers run every trial posted to them (else the caller
+    // takes back what a worker has not started, which a slow wake-up decides).
+    for state_limit in [false, true] {
+        for reuse in [true, false] {
+            let (one, _, (none, refused)) = plans_on(1, false, reuse, state_limit, 30);
+            assert_eq!(none, 0);
+            let committed = one.iter().filter(|d| d.lambda > 0.0).count();
+            let searched: usize = one.iter().map(|d| d.line_search_iterations).sum();
+            assert!(
+                searched > 40 && committed > 3,
+                "{searched} trials, {committed} windows"
+            );
+            for (threads, patient) in [(2, true), (3, true), (8, true), (2, false)] {
+                let (many, _, (on_workers, refused_many)) =
+                    plans_on(threads, patient, reuse, state_limit, 30);
+                let what = format!(
+                    "{threads} threads, patient {patient}, reuse {reuse}, limit {state_limit}"
+                );
+                assert_eq!(format!("{many:?}"), format!("{one:?}"), "{what}");
+                assert_eq!(refused_many, refused, "{what}");
+                if patient {
+                    assert!(
+                        on_workers > 20,
+                        "{what}: the workers ran {on_workers} trials"
+                    );
+                }
+            }
+        }
+    }
 }
 
 #[test]
@@ -179,7 +240,7 @@ fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_l
         } else {
             controller()
         };
-        ctl.p.fused_linear = fused;
+        ctl.problem_mut().fused_linear = fused;
         if limit {
             ctl.set_state_limits(&[(0, -0.35, 0.35)]).unwrap();
         }
@@ -194,7 +255,8 @@ fn the_fused_linear_loops_give_the_generic_loops_bits_with_cost_saturation_and_l
             ctl.plan(-1e4, &(&x * 2.0), &mut imp).unwrap();
             let z = |n| Matrix::zeros(n, n);
             let (x0, u0) = (Vector::zeros(4), Vector::zeros(2));
-            ctl.p.cost = Box::new(QuadraticCost::new(z(4), z(2), z(4), x0, u0).unwrap());
+            ctl.problem_mut().cost =
+                Box::new(QuadraticCost::new(z(4), z(2), z(4), x0, u0).unwrap());
         }
         let (mut diags, mut traj, mut saturated) = (Vec::new(), Vec::new(), 0);
         for i in 0..30 {
@@ -273,13 +335,15 @@ fn closed_loop_powers_match_the_step_by_step_rollout() {
             // No running cost: the free steps take the loop that carries x in registers.
             let z = |n| Matrix::zeros(n, n);
             let (x0, u0) = (Vector::zeros(4), Vector::zeros(2));
-            ctl.p.cost = Box::new(QuadraticCost::new(z(4), z(2), z(4), x0, u0).unwrap());
+            ctl.problem_mut().cost =
+                Box::new(QuadraticCost::new(z(4), z(2), z(4), x0, u0).unwrap());
             assert!(ctl.p.cost.running_is_zero());
         }
         if powers {
             let a = ctl.p.policy.affine().unwrap();
             let ls = ctl.p.linear_step.as_ref().unwrap();
-            ctl.p.closed_loop = ClosedLoop::new(ls, a, ctl.p.h);
+            let cl = ClosedLoop::new(ls, a, ctl.p.h);
+            ctl.problem_mut().closed_loop = cl;
             assert!(ctl.uses_closed_loop());
         }
         ctl.set_state_limits(&[(0, -2.0, 2.0)]).unwrap();
