@@ -108,6 +108,12 @@ pub struct Kle3Controller {
     ls_candidates: Vec<(usize, usize)>,
 }
 
+// The controller may be moved to another thread (its workers and the shared problem included).
+const _: fn() = || {
+    fn send<T: Send>() {}
+    send::<Kle3Controller>();
+};
+
 /// The window guard's state (preallocated).
 struct Guard {
     /// Whether `excess` belongs to the window starting at `tau`.
@@ -601,6 +607,10 @@ impl Kle3Controller {
     /// The problem, to change between plans: only a line search shares it with the workers, and
     /// each releases it before returning.
     pub(crate) fn problem_mut(&mut self) -> &mut Problem {
+        // A line search cut short by a panic may have left a worker holding it.
+        for w in &self.workers {
+            w.end();
+        }
         Arc::get_mut(&mut self.p).expect("no line-search worker holds the problem between plans")
     }
 
