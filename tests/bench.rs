@@ -80,6 +80,13 @@ fn the_bench_measures_the_planning_rollout_against_the_models_own_step() {
     let e = example("cart_double_pendulum.toml");
     let report = e.bench_cycles(2).unwrap();
     assert_eq!(report.planning, "rk4, 1 substep per 0.002 s step");
+    // explore.threads = 2 as shipped, at most the cores; said in the line when above 1.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    assert_eq!(report.threads, 2.min(cores));
+    assert_eq!(
+        report.line("cart").contains("; 2 line-search threads)"),
+        cores >= 2
+    );
     let err = report.plan_step_error.unwrap();
     for (name, abs, scale) in &err {
         assert!(*abs <= 1e-9 * scale, "as shipped, {name}: {abs} of {scale}");

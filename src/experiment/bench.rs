@@ -89,6 +89,7 @@ impl Prepared {
             plan_step_error: None,
             control_period_us: c.settings().dt * 1e6,
             horizon_steps: c.horizon_steps(),
+            threads: c.threads(),
             planning: {
                 let s = c.settings();
                 let n = c.substeps();
@@ -349,6 +350,9 @@ pub struct BenchReport {
     /// (`Kle3Controller::substeps`) and the planning step \[s\], e.g. `rk4, 4 substeps per
     /// 0.01 s step`; `, closed-loop powers` with `explore.closed_loop` in effect.
     pub planning: String,
+    /// Line-search threads the controller used (`Kle3Controller::threads`: `explore.threads`,
+    /// at most the cores the process may run on).
+    pub threads: usize,
     /// Timed cycles that ran the whole plan (not cut short by a stop rule): all of them.
     pub cycles_that_planned: usize,
 }
@@ -369,8 +373,12 @@ impl BenchReport {
     }
     /// One line for a terminal.
     pub fn line(&self, config: &str) -> String {
+        let threads = match self.threads {
+            1 => String::new(),
+            n => format!("; {n} line-search threads"),
+        };
         format!(
-            "{config}: {} planning cycles (H = {} steps; {}), median {:.1} µs, p90 {:.1} µs; \
+            "{config}: {} planning cycles (H = {} steps; {}{threads}), median {:.1} µs, p90 {:.1} µs; \
              control period {:.0} µs: {:.1}× real time when every period plans",
             self.times_us.len(),
             self.horizon_steps,
@@ -483,6 +491,7 @@ impl BenchReport {
             "cycles": self.times_us.len(),
             "horizon_steps": self.horizon_steps,
             "planning": self.planning,
+            "threads": self.threads,
             "median_us": self.median_us(),
             "p90_us": self.p90_us(),
             "control_period_us": self.control_period_us,
