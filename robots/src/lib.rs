@@ -23,6 +23,7 @@ pub mod spatial;
 pub mod spd;
 pub mod urdf;
 pub mod urdf_xml;
+mod workspace_pool;
 
 pub use aba::aba;
 pub use cart_double_pendulum::{CartDoublePendulum, CartDoublePendulumParams};

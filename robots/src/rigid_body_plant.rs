@@ -23,6 +23,7 @@ use crate::rnea::rnea;
 use crate::rnea_derivatives::{aba_derivatives, rnea_derivatives, RneaDerivativesData};
 use crate::spd::{ltl_factor, ltl_solve_rows};
 use crate::urdf::UrdfError;
+use crate::workspace_pool::WorkspacePool;
 
 /// Why a robot could not be loaded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -43,7 +44,8 @@ pub struct RigidBodyPlant {
     bounds: Bounds,
     /// B (n×nu): τ = B u.
     b: Matrix,
-    data: Mutex<Data<f64>>,
+    /// Two copies: the planner's line-search threads evaluate the dynamics at once.
+    data: WorkspacePool<Data<f64>>,
     /// Dual-number workspace and the seeded (q, q̇, q̈) and contact forces of the contact path.
     dual: Mutex<(Data<Dual64>, DualScratch)>,
     /// Workspace of the analytical RNEA derivatives (contact-free models).
@@ -58,7 +60,7 @@ pub struct RigidBodyPlant {
     /// Scratch of [`Plant::jacobians`] and of the contact forces in [`Plant::dynamics`], so that
     /// neither allocates after construction.
     scratch: Mutex<JacobianScratch>,
-    contact_forces: Mutex<Vec<nalgebra::Vector6<f64>>>,
+    contact_forces: WorkspacePool<Vec<nalgebra::Vector6<f64>>>,
 }
 
 /// Seeded dual-number arguments of the contact path's RNEA derivatives (n each).
@@ -131,7 +133,7 @@ impl RigidBodyPlant {
         )
         .expect("bounds checked by the config");
         Self {
-            data: Mutex::new(Data::new(&model)),
+            data: WorkspacePool::new(Data::new(&model)),
             dual: Mutex::new((
                 Data::new(&model),
                 DualScratch {
@@ -157,7 +159,7 @@ impl RigidBodyPlant {
                 inv_diag: vec![0.0; n],
                 w: vec![0.0; n * (2 * n + nu)],
             }),
-            contact_forces: Mutex::new(vec![nalgebra::Vector6::zeros(); n]),
+            contact_forces: WorkspacePool::new(vec![nalgebra::Vector6::zeros(); n]),
             model,
             dims,
             bounds,
@@ -284,7 +286,7 @@ impl RigidBodyPlant {
 
     /// M(q) (n×n) by CRBA.
     pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
-        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+        let mut d = self.data.lock();
         crba(&self.model, &mut d, q);
         d.m.clone()
     }
@@ -323,14 +325,11 @@ impl Plant for RigidBodyPlant {
             &mut heap
         };
         self.tau(q, v, u, tau);
-        let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+        let mut d = self.data.lock();
         if self.contacts.is_empty() {
             aba(&self.model, &mut d, q, v, tau, None);
         } else {
-            let mut fe = self
-                .contact_forces
-                .lock()
-                .unwrap_or_else(|e| e.into_inner());
+            let mut fe = self.contact_forces.lock();
             self.external(&mut d, q, v, &mut fe);
             aba(&self.model, &mut d, q, v, tau, Some(&fe));
         }
@@ -445,7 +444,7 @@ impl RigidBodyPlant {
                 }
             };
         if self.contacts.is_empty() {
-            let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+            let mut d = self.data.lock();
             let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
             let ok = match qdd_from {
                 Derivative::Control(u) => {
@@ -465,7 +464,7 @@ impl RigidBodyPlant {
             ltl_solve_rows(fl, fd, parents, w, cols);
         } else if !self.dual_contact_derivatives {
             // Contacts, analytically: τ = RNEA(q, q̇, q̈) − τ_c(q, q̇), with τ_c = Σ J_cᵀ F_c.
-            let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+            let mut d = self.data.lock();
             let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
             rnea_derivatives(&self.model, &mut d, &mut ws, q, v, &xdot.as_slice()[n..]);
             cq.fill(0.0);
@@ -489,7 +488,7 @@ impl RigidBodyPlant {
             let (fl, fd, parents) = ws.factor();
             ltl_solve_rows(fl, fd, parents, w, cols);
         } else {
-            let mut d = self.data.lock().unwrap_or_else(|e| e.into_inner());
+            let mut d = self.data.lock();
             crba(&self.model, &mut d, q);
             let ok = ltl_factor(&d.m, &self.parents, l, inv_diag);
             drop(d);
