@@ -609,7 +609,7 @@ impl Kle3Controller {
     pub(crate) fn problem_mut(&mut self) -> &mut Problem {
         // A line search cut short by a panic may have left a worker holding it.
         for w in &self.workers {
-            w.end();
+            w.end_wait();
         }
         Arc::get_mut(&mut self.p).expect("no line-search worker holds the problem between plans")
     }

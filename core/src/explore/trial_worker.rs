@@ -93,6 +93,9 @@ struct Shared {
     /// A planning cycle is running: spin instead of parking.
     awake: AtomicBool,
     quit: AtomicBool,
+    /// The line search has ended while the worker ran an abandoned trial: drop the problem
+    /// after it.
+    release: AtomicBool,
     slot: Mutex<Box<Slot>>,
 }
 
@@ -148,6 +151,7 @@ impl TrialWorker {
             state: AtomicU8::new(IDLE),
             awake: AtomicBool::new(false),
             quit: AtomicBool::new(false),
+            release: AtomicBool::new(false),
             slot: Mutex::new(Box::new(slot)),
         });
         let s = Arc::clone(&shared);
@@ -185,7 +189,13 @@ impl TrialWorker {
         if self.dead() {
             return;
         }
+        // Waits for an abandoned trial of the last line search, if one still runs.
         let mut s = self.shared.slot();
+        self.shared.release.store(false, Ordering::Release);
+        if self.shared.state.load(Ordering::Acquire) == DEAD {
+            return;
+        }
+        self.shared.state.store(IDLE, Ordering::Release);
         s.p = Some(Arc::clone(setup.p));
         s.cov.copy_trial_inputs_from(cov, setup.start);
         s.nom
@@ -201,9 +211,30 @@ impl TrialWorker {
         s.outcome = None;
     }
 
-    /// Releases the problem at the end of a line search (call with no trial posted).
+    /// Releases the problem at the end of a line search, at once or (a trial abandoned by
+    /// [`Self::abandon`] still running) when that trial ends.
     pub fn end(&self) {
+        match self.shared.slot.try_lock() {
+            Ok(mut s) => s.p = None,
+            Err(std::sync::TryLockError::Poisoned(e)) => e.into_inner().p = None,
+            Err(std::sync::TryLockError::WouldBlock) => {
+                self.shared.release.store(true, Ordering::Release)
+            }
+        }
+    }
+
+    /// Releases the problem now, waiting for a trial still running.
+    pub fn end_wait(&self) {
         self.shared.slot().p = None;
+    }
+
+    /// The posted trial is not needed (a longer window was accepted): withdrawn if the worker
+    /// has not started it, else left to finish on its own (its result is never read).
+    pub fn abandon(&self) {
+        let _ =
+            self.shared
+                .state
+                .compare_exchange(POSTED, IDLE, Ordering::AcqRel, Ordering::Acquire);
     }
 
     fn dead(&self) -> bool {
@@ -301,12 +332,19 @@ fn work(s: &Shared) {
             .compare_exchange(POSTED, CLAIMED, Ordering::AcqRel, Ordering::Acquire)
             .is_ok()
         {
-            let ran = catch_unwind(AssertUnwindSafe(|| s.slot().run()));
+            let ran = catch_unwind(AssertUnwindSafe(|| {
+                let mut slot = s.slot();
+                slot.run();
+                if s.release.swap(false, Ordering::AcqRel) {
+                    slot.p = None;
+                }
+                // Under the lock: whoever takes the slot next sees the trial finished.
+                s.state.store(DONE, Ordering::Release);
+            }));
             if ran.is_err() {
                 s.state.store(DEAD, Ordering::Release);
                 return;
             }
-            s.state.store(DONE, Ordering::Release);
             idle_spins = 0;
         } else {
             idle_spins = idle_spins.saturating_add(1);

@@ -270,9 +270,9 @@ impl Kle3Controller {
             for (b, &(it, steps)) in cands[i..i + batch].iter().enumerate() {
                 let on_worker = posted & (1 << b) != 0;
                 if accepted.is_some() {
-                    // A longer window was accepted: settle what is in flight, run nothing more.
+                    // A longer window was accepted: what is in flight is not waited for.
                     if on_worker {
-                        self.workers[b - 1].collect(self.patient_workers);
+                        self.workers[b - 1].abandon();
                     }
                     continue;
                 }
