@@ -387,6 +387,9 @@ fn main() -> ExitCode {
                 Ok(exp) => {
                     let rho = match exp.closed_loop_radius {
                         (r, true) => format!("diverges; spectral radius at x(0) {r:.6}"),
+                        (r, false) if r.is_nan() => {
+                            "spectral radius not known: its eigenvalues did not converge".into()
+                        }
                         (r, false) => format!("spectral radius {r:.6}"),
                     };
                     out!(

@@ -149,6 +149,25 @@ fn config() -> ProptestConfig {
     }
 }
 
+#[test]
+fn a_closed_loop_whose_eigenvalues_do_not_converge_is_built_at_once_not_hung() {
+    // Found by the mutation test below: the quadrotor without `initial_uniform` starts at its
+    // exact hover, where nalgebra's unbounded Schur iteration on the sampled closed loop's
+    // Jacobian never returned (the build hung for minutes). Now bounded: built, ρ not known.
+    let (path, text) = &experiments()[2];
+    assert!(path.ends_with("quadrotor_dynamics.toml"));
+    let mutated: String = text
+        .lines()
+        .filter(|l| !l.starts_with("initial_uniform"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(&mutated, text);
+    let f = kle3::experiment::ExperimentFile::parse(&mutated, path).unwrap();
+    let e = kle3::experiment::Experiment::from_file(f).unwrap();
+    let (rho, diverged) = e.closed_loop_radius;
+    assert!(!diverged && (rho.is_nan() || rho <= 1.0), "{rho}");
+}
+
 proptest! {
     #![proptest_config(config())]
 
