@@ -104,11 +104,8 @@ pub struct Kle3Controller {
     /// A trial posted to a worker is waited for, never taken back (only in tests, so that the
     /// workers' path is exercised whatever their wake-up time).
     pub(crate) patient_workers: bool,
-    /// The line search's distinct window lengths (iteration, steps), their results as they
-    /// come in, and the trial each worker holds; preallocated.
+    /// The line search's distinct window lengths (iteration, steps), preallocated.
     ls_candidates: Vec<(usize, usize)>,
-    ls_results: Vec<Option<TrialOutcome>>,
-    ls_held: Vec<Option<usize>>,
 }
 
 // The controller may be moved to another thread (its workers and the shared problem included).
@@ -293,8 +290,6 @@ impl Kle3Controller {
             workers,
             patient_workers: false,
             ls_candidates: Vec::with_capacity(settings.k_max),
-            ls_results: Vec::with_capacity(settings.k_max),
-            ls_held: Vec::with_capacity(settings.threads),
             coverage,
             settings,
             p: Arc::new(p),

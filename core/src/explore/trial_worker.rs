@@ -228,12 +228,6 @@ impl TrialWorker {
         self.shared.slot().p = None;
     }
 
-    /// Whether the posted trial's result is in (or the worker has ended): [`Self::collect`]
-    /// would not wait.
-    pub fn finished(&self) -> bool {
-        matches!(self.shared.state.load(Ordering::Acquire), DONE | DEAD)
-    }
-
     /// The posted trial is not needed (a longer window was accepted): withdrawn if the worker
     /// has not started it, else left to finish on its own (its result is never read).
     pub fn abandon(&self) {

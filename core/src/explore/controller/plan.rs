@@ -206,9 +206,9 @@ impl Kle3Controller {
 
     /// Backtracking on λ = λ₀ωᵏ ≤ λ_max: each trial re-simulates with u = μ(x) + δμ⋆(τ) on
     /// [τ, τ + λ] until J(λ) − J(0) < armijo·λ·MIG(τ) and β ≤ β_max. Returns (J(λ), λ, β) of the
-    /// accepted trial, or `None` (μ is applied). With workers ([`Kle3Settings::threads`]) each
-    /// thread takes the next trial (the next shorter window) when it is free; the results are
-    /// read in the order of λ, as one thread would have produced them.
+    /// accepted trial, or `None` (μ is applied). With workers ([`Kle3Settings::threads`]) the
+    /// trials run in batches of `threads`, the calling thread taking the longest window of each;
+    /// the results are read in the order of λ, as one thread would have produced them.
     fn line_search_lambda(
         &mut self,
         x: &Vector,
@@ -255,84 +255,40 @@ impl Kle3Controller {
         for w in &self.workers[..n_workers] {
             w.begin(&setup, &mut self.coverage);
         }
-        // A work queue: the caller takes trial 0 and each worker the next; whoever is free takes
-        // the next trial not yet given out, and the results are read in the order of λ.
-        let len = cands.len();
-        let mut results = std::mem::take(&mut self.ls_results);
-        results.clear();
-        results.resize(len, None);
-        // held[w]: the trial worker w runs (posted, perhaps not started).
-        let mut held = std::mem::take(&mut self.ls_held);
-        held.clear();
-        held.resize(n_workers, None);
-        let mut next = 1;
-        for (w, h) in held.iter_mut().enumerate() {
-            if next < len && self.workers[w].post(cands[next].1) {
-                *h = Some(next);
-                next += 1;
-            }
-        }
-        let patient = self.patient_workers;
-        let (mut run_here, mut caller_ran) = (Some(0), false);
-        let (mut consumed, mut accepted) = (0, None);
-        while consumed < len && accepted.is_none() {
-            if let Some(i) = run_here.take() {
-                let o = self.trial_on_caller(x, w_kl, k_tau, cands[i].1, hold, caller_ran);
-                results[i] = Some(o);
-                caller_ran = true;
-            }
-            // The workers that have finished: their results, and the next trials for them.
-            for (w, h) in held.iter_mut().enumerate() {
-                if let Some(i) = h.filter(|_| self.workers[w].finished()) {
-                    *h = None;
-                    results[i] = self.workers[w].collect(patient);
-                    if results[i].is_none() {
-                        // Its worker has ended (a panic): it runs on the caller when its turn comes.
-                        continue;
-                    }
-                    if next < len && self.workers[w].post(cands[next].1) {
-                        *h = Some(next);
-                        next += 1;
-                    }
+        let mut accepted = None;
+        let mut caller_ran = false;
+        let mut i = 0;
+        while i < cands.len() && accepted.is_none() {
+            let batch = (n_workers + 1).min(cands.len() - i);
+            // Bit b: the worker b − 1 holds trial i + b.
+            let mut posted = 0u64;
+            for b in 1..batch {
+                if self.workers[b - 1].post(cands[i + b].1) {
+                    posted |= 1 << b;
                 }
             }
-            while let Some(o) = results.get_mut(consumed).and_then(Option::take) {
-                let (it, steps) = cands[consumed];
-                consumed += 1;
-                accepted = self.consider_trial(it, steps, &o, j0, mig_tau);
+            for (b, &(it, steps)) in cands[i..i + batch].iter().enumerate() {
+                let on_worker = posted & (1 << b) != 0;
                 if accepted.is_some() {
-                    break;
-                }
-            }
-            if accepted.is_some() || consumed == len {
-                break;
-            }
-            // The next result in order is a worker's: run a new trial meanwhile, or wait for it
-            // (taken back if the worker has not started it, or run here if its worker ended).
-            if next < len {
-                run_here = Some(next);
-                next += 1;
-                continue;
-            }
-            match held.iter().position(|h| *h == Some(consumed)) {
-                Some(w) => {
-                    held[w] = None;
-                    results[consumed] = self.workers[w].collect(patient);
-                    if results[consumed].is_none() {
-                        run_here = Some(consumed);
+                    // A longer window was accepted: what is in flight is not waited for.
+                    if on_worker {
+                        self.workers[b - 1].abandon();
                     }
+                    continue;
                 }
-                None => run_here = Some(consumed),
+                let outcome = match on_worker {
+                    true => self.workers[b - 1].collect(self.patient_workers),
+                    false => None,
+                };
+                let outcome = outcome.unwrap_or_else(|| {
+                    let o = self.trial_on_caller(x, w_kl, k_tau, steps, hold, caller_ran);
+                    caller_ran = true;
+                    o
+                });
+                accepted = self.consider_trial(it, steps, &outcome, j0, mig_tau);
             }
+            i += batch;
         }
-        // Trials still in flight are not needed.
-        for (w, h) in held.iter().enumerate() {
-            if h.is_some() {
-                self.workers[w].abandon();
-            }
-        }
-        self.ls_results = results;
-        self.ls_held = held;
         for w in &self.workers[..n_workers] {
             w.end();
         }
