@@ -46,10 +46,11 @@ pub struct RigidBodyPlant {
     b: Matrix,
     /// Two copies: the planner's line-search threads evaluate the dynamics at once.
     data: WorkspacePool<Data<f64>>,
-    /// Dual-number workspace and the seeded (q, q̇, q̈) and contact forces of the contact path.
-    dual: Mutex<(Data<Dual64>, DualScratch)>,
-    /// Workspace of the analytical RNEA derivatives (contact-free models).
-    deriv: Mutex<RneaDerivativesData>,
+    /// Dual-number workspace and the seeded (q, q̇, q̈) and contact forces of the contact path
+    /// (two copies, as `data`: the planner's adjoint evaluates Jacobians on two threads).
+    dual: WorkspacePool<(Data<Dual64>, DualScratch)>,
+    /// Workspace of the analytical RNEA derivatives (two copies).
+    deriv: WorkspacePool<RneaDerivativesData>,
     /// Each body's parent (the tree for M's sparse factorisation).
     parents: Vec<Option<usize>>,
     /// Contact Jacobians by dual numbers instead of analytically (the tests' oracle).
@@ -58,13 +59,13 @@ pub struct RigidBodyPlant {
     contact: ContactParams,
     ws: Mutex<IntegratorWorkspace>,
     /// Scratch of [`Plant::jacobians`] and of the contact forces in [`Plant::dynamics`], so that
-    /// neither allocates after construction.
-    scratch: Mutex<JacobianScratch>,
+    /// neither allocates after construction (two copies).
+    scratch: WorkspacePool<JacobianScratch>,
     contact_forces: WorkspacePool<Vec<nalgebra::Vector6<f64>>>,
 }
 
 /// Seeded dual-number arguments of the contact path's RNEA derivatives (n each).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct DualScratch {
     q: Vec<Dual64>,
     v: Vec<Dual64>,
@@ -73,7 +74,7 @@ struct DualScratch {
 }
 
 /// Preallocated matrices of one Jacobian evaluation.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct JacobianScratch {
     /// ẋ at the linearisation point (2n).
     xdot: Vector,
@@ -134,7 +135,7 @@ impl RigidBodyPlant {
         .expect("bounds checked by the config");
         Self {
             data: WorkspacePool::new(Data::new(&model)),
-            dual: Mutex::new((
+            dual: WorkspacePool::new((
                 Data::new(&model),
                 DualScratch {
                     q: vec![Dual64::from(0.0); n],
@@ -143,13 +144,13 @@ impl RigidBodyPlant {
                     fe: vec![nalgebra::Vector6::zeros(); n],
                 },
             )),
-            deriv: Mutex::new(RneaDerivativesData::new(&model)),
+            deriv: WorkspacePool::new(RneaDerivativesData::new(&model)),
             parents: model.bodies.iter().map(|b| b.parent).collect(),
             dual_contact_derivatives: false,
             contacts: Vec::new(),
             contact: ContactParams::default(),
             ws: Mutex::new(IntegratorWorkspace::new(2 * n)),
-            scratch: Mutex::new(JacobianScratch {
+            scratch: WorkspacePool::new(JacobianScratch {
                 xdot: Vector::zeros(2 * n),
                 tau: vec![0.0; n],
                 cq: DMatrix::zeros(n, n),
@@ -232,7 +233,7 @@ impl RigidBodyPlant {
     /// direction), into `rhs` (n × 2n).
     fn dual_rnea_derivatives(&self, q: &[f64], v: &[f64], qdd: &[f64], rhs: &mut DMatrix<f64>) {
         let n = self.model.nq();
-        let mut guard = self.dual.lock().unwrap_or_else(|e| e.into_inner());
+        let mut guard = self.dual.lock();
         let (dd, ds) = &mut *guard;
         for (d, &x) in ds.q.iter_mut().zip(q) {
             *d = Dual64::from(x);
@@ -359,7 +360,7 @@ impl Plant for RigidBodyPlant {
     /// contacts q̈ comes from ABA, M from CRBA and the RNEA derivatives from dual numbers (one
     /// RNEA pass per direction), the contact forces being differentiated along.
     fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
-        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let mut guard = self.scratch.lock();
         let s = &mut *guard;
         if self.contacts.is_empty() {
             self.jacobians_at(x, Derivative::Control(u), s, fx, fu);
@@ -378,7 +379,7 @@ impl Plant for RigidBodyPlant {
         fx: &mut Matrix,
         fu: &mut Matrix,
     ) {
-        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let mut guard = self.scratch.lock();
         self.jacobians_at(x, Derivative::Given(xdot), &mut guard, fx, fu);
     }
 }
@@ -445,7 +446,7 @@ impl RigidBodyPlant {
             };
         if self.contacts.is_empty() {
             let mut d = self.data.lock();
-            let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
+            let mut ws = self.deriv.lock();
             let ok = match qdd_from {
                 Derivative::Control(u) => {
                     self.tau(q, v, u, &mut tau[..]);
@@ -465,7 +466,7 @@ impl RigidBodyPlant {
         } else if !self.dual_contact_derivatives {
             // Contacts, analytically: τ = RNEA(q, q̇, q̈) − τ_c(q, q̇), with τ_c = Σ J_cᵀ F_c.
             let mut d = self.data.lock();
-            let mut ws = self.deriv.lock().unwrap_or_else(|e| e.into_inner());
+            let mut ws = self.deriv.lock();
             rnea_derivatives(&self.model, &mut d, &mut ws, q, v, &xdot.as_slice()[n..]);
             cq.fill(0.0);
             cv.fill(0.0);
@@ -557,5 +558,69 @@ mod tests {
             );
         }
         assert!(in_contact > 10, "only {in_contact} states in stiff contact");
+    }
+
+    #[test]
+    fn jacobians_and_dynamics_from_two_threads_at_once_give_the_one_thread_bits() {
+        // The planner's workers evaluate one plant from two threads (the workspace copies of
+        // `WorkspacePool`): each result must not depend on which copy served it or on what the
+        // other thread does meanwhile. Contact-free (cart), analytical contacts and dual-number
+        // contacts (half-cheetah), 300 states per thread, both threads at once.
+        let d = crate::urdf_dir();
+        let load = |name: &str| {
+            RigidBodyPlant::from_files(
+                &d.join(format!("{name}.urdf")),
+                Some(&d.join(format!("{name}.toml"))),
+            )
+            .unwrap()
+        };
+        let mut dual = load("half_cheetah");
+        dual.dual_contact_derivatives = true;
+        for plant in [load("cart_double_pendulum"), load("half_cheetah"), dual] {
+            let (nx, nu) = (plant.dims().nx, plant.dims().nu);
+            let state = |s: usize| {
+                let t = s as f64;
+                let mut x = Vector::from_fn(nx, |i, _| 0.4 * ((i as f64) * 1.7 + t).sin());
+                if nx == 18 {
+                    x[1] = -0.3 + 0.002 * t;
+                }
+                (x, Vector::from_fn(nu, |i, _| 0.3 * ((i as f64) - t).cos()))
+            };
+            let eval = |s: usize| {
+                let (x, u) = state(s);
+                let (mut fx, mut fu, mut xdot) = (
+                    Matrix::zeros(nx, nx),
+                    Matrix::zeros(nx, nu),
+                    Vector::zeros(nx),
+                );
+                plant.dynamics(&x, &u, &mut xdot);
+                plant.jacobians_with_derivative(&x, &u, &xdot, &mut fx, &mut fu);
+                let (mut fx2, mut fu2) = (fx.clone(), fu.clone());
+                plant.jacobians(&x, &u, &mut fx2, &mut fu2);
+                (xdot, fx, fu, fx2, fu2)
+            };
+            let serial: Vec<_> = (0..600).map(eval).collect();
+            let (even, odd) = std::thread::scope(|sc| {
+                let h = sc.spawn(|| (0..300).map(|i| eval(2 * i + 1)).collect::<Vec<_>>());
+                let even: Vec<_> = (0..300).map(|i| eval(2 * i)).collect();
+                (even, h.join().unwrap())
+            });
+            for (i, (e, o)) in even.iter().zip(&odd).enumerate() {
+                // Bit for bit (NaN-free here; `==` on f64 would let 0.0 = -0.0 pass, the Debug
+                // strings do not).
+                assert_eq!(
+                    format!("{e:?}"),
+                    format!("{:?}", serial[2 * i]),
+                    "state {}",
+                    2 * i
+                );
+                assert_eq!(
+                    format!("{o:?}"),
+                    format!("{:?}", serial[2 * i + 1]),
+                    "state {}",
+                    2 * i + 1
+                );
+            }
+        }
     }
 }
