@@ -439,12 +439,21 @@ impl BenchReport {
     /// Median line-search trials per cycle, median model steps they simulated, and the median
     /// of those trials the worker threads ran (`explore.threads`).
     pub fn trial_medians(&self) -> (usize, usize, usize) {
-        let med = |f: &dyn Fn(&StageTimes) -> usize| self.stage_median(&|s| f(s) as u64) as usize;
         (
-            med(&|s| s.trials),
-            med(&|s| s.trial_steps),
-            med(&|s| s.worker_trials),
+            self.count_median(&|s| s.trials),
+            self.count_median(&|s| s.trial_steps),
+            self.count_median(&|s| s.worker_trials),
         )
+    }
+
+    /// The median of one per-cycle count over the timed cycles.
+    fn count_median(&self, f: &dyn Fn(&StageTimes) -> usize) -> usize {
+        self.stage_median(&|s| f(s) as u64) as usize
+    }
+
+    /// Median planning steps per cycle whose adjoint Jacobians the worker threads computed.
+    pub fn worker_jacobian_steps(&self) -> usize {
+        self.count_median(&|s| s.worker_jacobian_steps)
     }
 
     /// The stage breakdown as a table for a terminal.
@@ -464,8 +473,17 @@ impl BenchReport {
         } else {
             String::new()
         };
+        let jac_steps = if self.stages.iter().any(|s| s.worker_jacobian_steps > 0) {
+            format!(
+                "; adjoint: the Jacobians of median {} of the {} steps on worker threads",
+                self.worker_jacobian_steps(),
+                self.horizon_steps
+            )
+        } else {
+            String::new()
+        };
         out += &format!(
-            "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps{workers})\n"
+            "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps{workers}{jac_steps})\n"
         );
         if let Some(e) = &self.plan_step_error {
             out += "  planning rollout vs the model's own step at the control period, nominal rollout under μ over the horizon: max |error| (max |x|)\n   ";
@@ -500,6 +518,7 @@ impl BenchReport {
             "line_search_trials": trials,
             "line_search_steps": trial_steps,
             "line_search_worker_trials": worker_trials,
+            "adjoint_worker_jacobian_steps": self.worker_jacobian_steps(),
             "plan_step_error": self.plan_step_error.as_ref().map(|e| e.iter().map(|(n, err, sc)| serde_json::json!({"state": n, "max_abs_error": err, "max_abs": sc})).collect::<Vec<_>>()),
         })
     }

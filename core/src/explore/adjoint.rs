@@ -10,11 +10,97 @@
 
 use crate::explore::coverage::Coverage;
 use crate::explore::domain::Component;
+use std::sync::Arc;
+
 use crate::explore::rollout::{LinearStep, Problem, Traj};
+use crate::explore::trial_worker::TrialWorker;
 use crate::integrate::Integrator;
 use crate::linalg::{Matrix, Vector};
 use crate::policy::AffinePolicy;
 use crate::small;
+
+/// The model Jacobians the backward pass evaluates per planning step: four per substep for
+/// RK4 (one per stage), one for the Euler forms; none for a linear step or constant Jacobians.
+pub(crate) fn jacobians_per_step(p: &Problem) -> usize {
+    if p.linear_step.is_some() || p.constant_jacobians.is_some() {
+        return 0;
+    }
+    p.substeps * jacobians_per_substep(p)
+}
+
+fn jacobians_per_substep(p: &Problem) -> usize {
+    match p.integrator {
+        Integrator::Rk4 => 4,
+        _ => 1,
+    }
+}
+
+/// The point (y, ẋ = f(y, u_k)) of the backward pass's Jacobian `e` of step `k`, e = s·m + i
+/// for substep s and stage i (m = 4 stages for RK4, i indexing k₁..k₄; m = 1 otherwise).
+fn jacobian_point<'a>(p: &Problem, t: &'a Traj, k: usize, e: usize) -> (&'a Vector, &'a Vector) {
+    let (n, m) = (p.substeps, jacobians_per_substep(p));
+    let (s, i) = (e / m, e % m);
+    let j = k * n + s;
+    let y = match i {
+        0 if s == 0 => &t.xs[k],
+        0 => &t.starts[k * (n - 1) + s - 1],
+        _ => &t.stages[j][i - 1],
+    };
+    (y, &t.kd[j][i])
+}
+
+/// f_x, f_u of the backward pass at steps `from..to` ([`jacobians_per_step`] per step, in the
+/// order of [`jacobian_point`]), computed on a worker thread while the calling thread runs the
+/// backward pass over the later steps. Each is a pure function of its point, so the table
+/// holds the bits the backward pass would have computed itself.
+pub(crate) struct JacobianTable {
+    pub from: usize,
+    pub to: usize,
+    per_step: usize,
+    fx: Vec<Matrix>,
+    fu: Vec<Matrix>,
+}
+
+impl JacobianTable {
+    /// An empty table for `p`'s sizes.
+    pub fn new(p: &Problem) -> Self {
+        Self {
+            from: 0,
+            to: 0,
+            per_step: jacobians_per_step(p),
+            fx: Vec::new(),
+            fu: Vec::new(),
+        }
+    }
+
+    /// Fills the table for steps `from..to` of `t` (growing it on the first use).
+    pub fn fill(&mut self, p: &Problem, t: &Traj, from: usize, to: usize) {
+        let count = (to - from) * self.per_step;
+        while self.fx.len() < count {
+            self.fx.push(Matrix::zeros(p.nx, p.nx));
+            self.fu.push(Matrix::zeros(p.nx, p.nu));
+        }
+        (self.from, self.to) = (from, to);
+        for k in from..to {
+            for e in 0..self.per_step {
+                let (y, xdot) = jacobian_point(p, t, k, e);
+                let i = (k - from) * self.per_step + e;
+                p.model.jacobians_with_derivative(
+                    y,
+                    &t.us[k],
+                    xdot,
+                    &mut self.fx[i],
+                    &mut self.fu[i],
+                );
+            }
+        }
+    }
+
+    fn get(&self, k: usize, e: usize) -> (&Matrix, &Matrix) {
+        let i = (k - self.from) * self.per_step + e;
+        (&self.fx[i], &self.fu[i])
+    }
+}
 
 /// Scratch of the backward pass; preallocated.
 pub(crate) struct Adjoint {
@@ -35,6 +121,8 @@ pub(crate) struct Adjoint {
     lu: Vector,
     /// Wall time of the last run's KL gradient \[ns\].
     pub kl_ns: u64,
+    /// Planning steps of the last run whose Jacobians a worker thread computed.
+    pub worker_steps: usize,
 }
 
 impl Adjoint {
@@ -63,15 +151,28 @@ impl Adjoint {
             lx: Vector::zeros(nx),
             lu: Vector::zeros(nu),
             kl_ns: 0,
+            worker_steps: 0,
         }
     }
 
-    /// f_x, f_u at (x, u), where f(x, u) = `xdot` (from the rollout), into `fx`, `fu` (already
-    /// there for a constant-Jacobian model).
-    fn jac(&mut self, p: &Problem, x: &Vector, u: &Vector, xdot: &Vector) {
-        if p.constant_jacobians.is_none() {
-            p.model
-                .jacobians_with_derivative(x, u, xdot, &mut self.fx, &mut self.fu);
+    /// f_x, f_u of the backward pass's Jacobian `e` of step `k` ([`jacobian_point`]) into `fx`,
+    /// `fu`: from a worker's table when it holds step k, else computed here (already there for
+    /// a constant-Jacobian model).
+    fn jac(&mut self, p: &Problem, tab: Option<&JacobianTable>, t: &Traj, k: usize, e: usize) {
+        if p.constant_jacobians.is_some() {
+            return;
+        }
+        match tab {
+            Some(tab) => {
+                let (fx, fu) = tab.get(k, e);
+                self.fx.copy_from(fx);
+                self.fu.copy_from(fu);
+            }
+            None => {
+                let (y, xdot) = jacobian_point(p, t, k, e);
+                p.model
+                    .jacobians_with_derivative(y, &t.us[k], xdot, &mut self.fx, &mut self.fu);
+            }
         }
     }
 
@@ -88,8 +189,36 @@ impl Adjoint {
     /// Backward pass over the nominal trajectory `t` (simulated without a window, so u_k = μ(x_k)).
     /// Also fills the KL gradient (evaluates the KL once more with gradient). Returns ρ_0's
     /// finiteness (false if any ρ or g became NaN/∞).
-    pub fn run(&mut self, p: &Problem, cov: &mut Coverage, kl_weight: f64, t: &Traj) -> bool {
+    ///
+    /// With `workers` and a model whose Jacobians vary, the steps are cut into
+    /// `workers.len() + 1` consecutive parts: worker j computes the Jacobians of part j while
+    /// this thread runs the backward pass from the last part down, reading each worker's table
+    /// when it gets there (the same bits: a Jacobian depends only on its point). A part a worker
+    /// has not started is taken back and computed here (`patient`: waited for; tests).
+    pub fn run(
+        &mut self,
+        p: &Arc<Problem>,
+        cov: &mut Coverage,
+        kl_weight: f64,
+        t: &Traj,
+        workers: &[TrialWorker],
+        patient: bool,
+    ) -> bool {
         let (h, dt) = (p.h, p.dt);
+        // Part j of n_parts: steps bound(j)..bound(j + 1); the last is this thread's.
+        let n_parts = if jacobians_per_step(p) > 0 {
+            workers.len().min(h / 2) + 1
+        } else {
+            1
+        };
+        let bound = |j: usize| j * h / n_parts;
+        let mut posted = 0u64;
+        for (j, w) in workers[..n_parts - 1].iter().enumerate() {
+            if w.post_jacobians(p, t, bound(j), bound(j + 1)) {
+                posted |= 1 << j;
+            }
+        }
+        self.worker_steps = 0;
         for g in &mut self.gv {
             g.fill(0.0);
         }
@@ -120,9 +249,22 @@ impl Adjoint {
             return small::dispatch_len!(p.nx, run_linear, (self, p, ls, a, t, zero_cost)) && ok;
         }
 
+        // The worker part step k is in, and its table once collected.
+        let mut part = n_parts - 1;
+        let mut done = None;
         for k in (0..h).rev() {
+            while k < bound(part) {
+                part -= 1;
+                done = None;
+                if posted & (1 << part) != 0 {
+                    done = workers[part].collect_jacobians(patient);
+                    if done.is_some() {
+                        self.worker_steps += bound(part + 1) - bound(part);
+                    }
+                }
+            }
+            let tab = done.as_deref();
             let x = &t.xs[k];
-            let u = &t.us[k];
             // Reverse mode through one integrator step with w = ρ_{k+1}.
             let w = std::mem::take(&mut self.rho[k + 1]);
             if let Some(ls) = &p.linear_step {
@@ -139,15 +281,9 @@ impl Adjoint {
             let hs = dt / n as f64;
             let substeps = if p.linear_step.is_some() { 0 } else { n };
             for s in (0..substeps).rev() {
-                let i = k * n + s;
-                let y1 = if s == 0 {
-                    x
-                } else {
-                    &t.starts[k * (n - 1) + s - 1]
-                };
+                // The stage points y₁..y₄ of substep s are read by `jac` (`jacobian_point`).
                 match p.integrator {
                     Integrator::Rk4 => {
-                        let [y2, y3, y4] = &t.stages[i];
                         for (kb, c) in
                             self.kb
                                 .iter_mut()
@@ -157,24 +293,21 @@ impl Adjoint {
                             *kb *= c;
                         }
                         // Stage i at y_i: ȳ = f_xᵀ k̄_i, ū += f_uᵀ k̄_i, x̄ += ȳ, k̄_{i−1} += c ȳ.
-                        let kd = &t.kd[i];
-                        for (stage, y, c) in
-                            [(3usize, y4, hs), (2, y3, 0.5 * hs), (1, y2, 0.5 * hs)]
-                        {
+                        for (stage, c) in [(3usize, hs), (2, 0.5 * hs), (1, 0.5 * hs)] {
                             // f(y_{stage+1}, u) = k_{stage+1}.
-                            self.jac(p, y, u, &kd[stage]);
+                            self.jac(p, tab, t, k, 4 * s + stage);
                             self.ybar.gemv_tr(1.0, &self.fx, &self.kb[stage], 0.0);
                             self.ubar.gemv_tr(1.0, &self.fu, &self.kb[stage], 1.0);
                             self.xbar += &self.ybar;
                             self.kb[stage - 1].axpy(c, &self.ybar, 1.0);
                         }
                         // Stage 1 at (y₁, u); at s = 0 (y₁ = x) its f_u is h(x) for g_k below.
-                        self.jac(p, y1, u, &kd[0]);
+                        self.jac(p, tab, t, k, 4 * s);
                         self.xbar.gemv_tr(1.0, &self.fx, &self.kb[0], 1.0);
                         self.ubar.gemv_tr(1.0, &self.fu, &self.kb[0], 1.0);
                     }
                     _ => {
-                        self.jac(p, y1, u, &t.kd[i][0]);
+                        self.jac(p, tab, t, k, s);
                         // x̄ = w_s + hs·f_xᵀw_s, ū += hs·f_uᵀw_s (w_s = ρ_{k+1} at s = n−1).
                         self.ybar.copy_from(&self.xbar);
                         self.xbar.gemv_tr(hs, &self.fx, &self.ybar, 1.0);

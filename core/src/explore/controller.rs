@@ -459,7 +459,9 @@ impl Kle3Controller {
     pub fn objective_gradient(&mut self, x0: &Vector, grad: &mut Vector) -> f64 {
         let j = self.objective(x0);
         let w = self.kl_weight();
-        self.adj.run(&self.p, &mut self.coverage, w, &self.nom);
+        // The workers spin only while a cycle plans: this runs on the calling thread alone.
+        self.adj
+            .run(&self.p, &mut self.coverage, w, &self.nom, &[], false);
         grad.copy_from(&self.adj.rho[0]);
         j
     }

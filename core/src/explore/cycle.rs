@@ -175,6 +175,9 @@ pub struct StageTimes {
     /// their KL time is not in `line_search_kl_ns`, which with the other stages adds up to the
     /// cycle's wall time).
     pub worker_trials: usize,
+    /// Planning steps whose adjoint Jacobians a worker thread computed (models whose Jacobians
+    /// vary with the state; 0 with one thread).
+    pub worker_jacobian_steps: usize,
 }
 
 impl StageTimes {

@@ -340,6 +340,33 @@ impl Traj {
         }
     }
 
+    /// Copies what the adjoint's Jacobians read of steps `from..to` of `nom` (x_k, u_k, and per
+    /// substep its start state, RK4 stage states and stage derivatives; for the Euler forms
+    /// only k₁): a trajectory holding only these serves Jacobians of those steps on another
+    /// thread ([`crate::explore::adjoint::jacobians_of_steps`]).
+    pub fn copy_steps_from(&mut self, nom: &Traj, p: &Problem, from: usize, to: usize) {
+        let n = p.substeps;
+        for k in from..to {
+            self.xs[k].copy_from(&nom.xs[k]);
+            self.us[k].copy_from(&nom.us[k]);
+        }
+        for i in from * n..to * n {
+            if p.integrator == Integrator::Rk4 {
+                for (a, b) in self.stages[i].iter_mut().zip(&nom.stages[i]) {
+                    a.copy_from(b);
+                }
+                for (a, b) in self.kd[i].iter_mut().zip(&nom.kd[i]) {
+                    a.copy_from(b);
+                }
+            } else {
+                self.kd[i][0].copy_from(&nom.kd[i][0]);
+            }
+        }
+        for i in from * (n - 1)..to * (n - 1) {
+            self.starts[i].copy_from(&nom.starts[i]);
+        }
+    }
+
     /// What the line search reads of the last trial: J, and the trajectory's counters.
     pub fn outcome(&self, j: f64) -> TrialOutcome {
         TrialOutcome {

@@ -1,5 +1,6 @@
 //! A thread that runs λ line-search trials next to the calling one
-//! ([`crate::explore::Kle3Settings::threads`]).
+//! ([`crate::explore::Kle3Settings::threads`]), and the model Jacobians of a part of the
+//! adjoint's steps ([`crate::explore::adjoint::Adjoint::run`]).
 //!
 //! Each worker owns what a trial writes (its trajectory, a copy of the coverage's trial inputs,
 //! the prefix of the nominal trajectory it starts from) and receives the problem as an `Arc`
@@ -18,6 +19,7 @@ use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 
+use crate::explore::adjoint::JacobianTable;
 use crate::explore::coverage::Coverage;
 use crate::explore::rollout::{Problem, Traj, TrialOutcome, TrialWindow};
 use crate::linalg::Vector;
@@ -34,12 +36,25 @@ const DONE: u8 = 3;
 /// later trial runs on the caller (where the same panic reaches the caller, as without workers).
 const DEAD: u8 = 4;
 
+/// What the posted job is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Job {
+    /// A line-search trial (the window's `steps`).
+    Trial,
+    /// The adjoint's Jacobians of `jac.from..jac.to`, at the points copied into `nom`.
+    Jacobians,
+}
+
 /// The cycle data of one line search and the worker's own trial state.
 struct Slot {
+    job: Job,
+    /// The Jacobians of a [`Job::Jacobians`].
+    jac: JacobianTable,
     /// The problem, held only for the length of a line search.
     p: Option<Arc<Problem>>,
     cov: Coverage,
-    /// Holds only what a trial reads of the nominal trajectory ([`Traj::copy_prefix_from`]).
+    /// Holds only what a trial reads of the nominal trajectory ([`Traj::copy_prefix_from`]),
+    /// or a Jacobian job of its steps ([`Traj::copy_steps_from`]).
     nom: Traj,
     traj: Traj,
     x0: Vector,
@@ -62,6 +77,10 @@ impl Slot {
         let Some(p) = self.p.as_deref() else {
             return;
         };
+        if self.job == Job::Jacobians {
+            let (from, to) = (self.jac.from, self.jac.to);
+            return self.jac.fill(p, &self.nom, from, to);
+        }
         let window = TrialWindow {
             start: self.start,
             steps: self.steps,
@@ -132,6 +151,8 @@ impl TrialWorker {
     /// every trial itself).
     pub fn spawn(p: &Problem, cov: &Coverage, d: usize) -> Option<Self> {
         let slot = Slot {
+            job: Job::Trial,
+            jac: JacobianTable::new(p),
             p: None,
             cov: cov.clone(),
             nom: Traj::new(p, d),
@@ -196,6 +217,7 @@ impl TrialWorker {
             return;
         }
         self.shared.state.store(IDLE, Ordering::Release);
+        s.job = Job::Trial;
         s.p = Some(Arc::clone(setup.p));
         s.cov.copy_trial_inputs_from(cov, setup.start);
         s.nom
@@ -268,11 +290,65 @@ impl TrialWorker {
         {
             return None;
         }
+        if !self.wait_done() {
+            return None;
+        }
+        let outcome = self.shared.slot().outcome.take();
+        st.store(IDLE, Ordering::Release);
+        outcome
+    }
+}
+
+impl TrialWorker {
+    /// Posts the adjoint's Jacobians of steps `from..to` of the nominal trajectory `t` (their
+    /// points copied here); false if the worker has ended (compute them on the caller). Call
+    /// with no trial posted, outside a line search.
+    pub fn post_jacobians(&self, p: &Arc<Problem>, t: &Traj, from: usize, to: usize) -> bool {
+        if self.dead() {
+            return false;
+        }
+        {
+            let mut s = self.shared.slot();
+            if self.shared.state.load(Ordering::Acquire) == DEAD {
+                return false;
+            }
+            s.job = Job::Jacobians;
+            s.p = Some(Arc::clone(p));
+            s.nom.copy_steps_from(t, p, from, to);
+            (s.jac.from, s.jac.to) = (from, to);
+        }
+        self.shared.state.store(POSTED, Ordering::Release);
+        true
+    }
+
+    /// The posted Jacobians, held until the returned guard is dropped (which releases the
+    /// problem); `None` if the worker had not started them (withdrawn: compute them on the
+    /// caller) or it panicked. `patient`: wait also for a job not started yet (tests).
+    pub fn collect_jacobians(&self, patient: bool) -> Option<JacobiansDone<'_>> {
+        let st = &self.shared.state;
+        let withdrawn = !patient
+            && st
+                .compare_exchange(POSTED, IDLE, Ordering::AcqRel, Ordering::Acquire)
+                .is_ok();
+        if withdrawn || !self.wait_done() {
+            if withdrawn {
+                self.shared.slot().p = None;
+            }
+            return None;
+        }
+        Some(JacobiansDone {
+            slot: self.shared.slot(),
+            state: st,
+        })
+    }
+
+    /// Waits for the posted job: true when it is done, false if it panicked.
+    fn wait_done(&self) -> bool {
         let mut spins = 0u32;
         loop {
-            match st.load(Ordering::Acquire) {
-                DONE => break,
-                DEAD => return None,
+            match self.shared.state.load(Ordering::Acquire) {
+                DONE => return true,
+                DEAD => return false,
                 _ => {
                     spins = spins.saturating_add(1);
                     // Spin briefly; on a machine with fewer free cores than threads, give the
@@ -285,9 +361,28 @@ impl TrialWorker {
                 }
             }
         }
-        let outcome = self.shared.slot().outcome.take();
-        st.store(IDLE, Ordering::Release);
-        outcome
+    }
+}
+
+/// A worker's finished Jacobian table ([`TrialWorker::collect_jacobians`]); dropping it frees
+/// the worker for the next job.
+pub(crate) struct JacobiansDone<'a> {
+    slot: MutexGuard<'a, Box<Slot>>,
+    state: &'a AtomicU8,
+}
+
+impl std::ops::Deref for JacobiansDone<'_> {
+    type Target = JacobianTable;
+    fn deref(&self) -> &JacobianTable {
+        &self.slot.jac
+    }
+}
+
+impl Drop for JacobiansDone<'_> {
+    fn drop(&mut self) {
+        self.slot.p = None;
+        // Under the lock, as the worker's own stores.
+        self.state.store(IDLE, Ordering::Release);
     }
 }
 

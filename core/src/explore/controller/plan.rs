@@ -61,7 +61,16 @@ impl Kle3Controller {
             return;
         };
         // Line 4: the adjoint ρ(t) (eq. 7) and with it ∂J/∂λ.
-        let adjoint_ok = self.adj.run(&self.p, &mut self.coverage, w_kl, &self.nom);
+        // With workers, they compute the Jacobians of the earlier steps meanwhile.
+        let adjoint_ok = self.adj.run(
+            &self.p,
+            &mut self.coverage,
+            w_kl,
+            &self.nom,
+            &self.workers,
+            self.patient_workers,
+        );
+        self.stage_times.worker_jacobian_steps = self.adj.worker_steps;
         let st = &mut self.stage_times;
         st.adjoint_kl_ns = self.adj.kl_ns;
         st.adjoint_ns = lap().saturating_sub(self.adj.kl_ns);

@@ -18,16 +18,86 @@ fn controller_on(spec: &[(&str, f64, f64)]) -> (Kle3Controller, Vector) {
 
 /// [`controller_on`] with `threads` line-search threads.
 fn controller_with(spec: &[(&str, f64, f64)], threads: usize) -> (Kle3Controller, Vector) {
+    let settings = Kle3Settings {
+        dt: 0.02,
+        horizon: 0.5,
+        kl_weight: 20.0,
+        beta_max: Some(1.0),
+        threads,
+        ..Default::default()
+    };
+    controller_of(double_integrator(), spec, settings)
+}
+
+/// The planar double integrator x = (px, py, vx, vy), u = (ax, ay), |u| ≤ 4.
+fn double_integrator() -> LinearPlant {
     let mut a = Matrix::zeros(4, 4);
     a[(0, 2)] = 1.0;
     a[(1, 3)] = 1.0;
     let b = Matrix::from_row_slice(4, 2, &[0., 0., 0., 0., 1., 0., 0., 1.]);
-    let plant = LinearPlant::new(a, b)
+    LinearPlant::new(a, b)
         .unwrap()
         .with_dims(Dims::named(["px", "py", "vx", "vy"], ["ax", "ay"]))
         .unwrap()
         .with_bounds(Bounds::symmetric(2, 4.0).unwrap())
-        .unwrap();
+        .unwrap()
+}
+
+/// [`double_integrator`] bent by a position-dependent force and gain, so that its Jacobians vary
+/// with the state (the adjoint evaluates them at every stage): v̇x = ax(1 + 0.3 cos py) −
+/// 0.5 sin px, v̇y = ay − 0.5 sin py cos px.
+struct Bent(LinearPlant);
+
+impl Plant for Bent {
+    fn dims(&self) -> &Dims {
+        self.0.dims()
+    }
+    fn control_bounds(&self) -> &Bounds {
+        self.0.control_bounds()
+    }
+    fn dynamics(&self, x: &Vector, u: &Vector, xdot: &mut Vector) {
+        let (px, py) = (x[0], x[1]);
+        xdot[0] = x[2];
+        xdot[1] = x[3];
+        xdot[2] = u[0] * (1.0 + 0.3 * py.cos()) - 0.5 * px.sin();
+        xdot[3] = u[1] - 0.5 * py.sin() * px.cos();
+    }
+    fn jacobians(&self, x: &Vector, u: &Vector, fx: &mut Matrix, fu: &mut Matrix) {
+        let (px, py) = (x[0], x[1]);
+        fx.fill(0.0);
+        fx[(0, 2)] = 1.0;
+        fx[(1, 3)] = 1.0;
+        fx[(2, 0)] = -0.5 * px.cos();
+        fx[(2, 1)] = -0.3 * u[0] * py.sin();
+        fx[(3, 0)] = 0.5 * py.sin() * px.sin();
+        fx[(3, 1)] = -0.5 * py.cos() * px.cos();
+        fu.fill(0.0);
+        fu[(2, 0)] = 1.0 + 0.3 * py.cos();
+        fu[(3, 1)] = 1.0;
+    }
+}
+
+#[test]
+fn the_bent_test_plants_jacobians_match_central_differences() {
+    let plant = Bent(double_integrator());
+    let (x, u) = (
+        Vector::from_vec(vec![0.3, -0.7, 0.2, 0.1]),
+        Vector::from_vec(vec![1.5, -0.4]),
+    );
+    let (mut fx, mut fu) = (Matrix::zeros(4, 4), Matrix::zeros(4, 2));
+    let (mut fx_fd, mut fu_fd) = (Matrix::zeros(4, 4), Matrix::zeros(4, 2));
+    plant.jacobians(&x, &u, &mut fx, &mut fu);
+    crate::central_difference_jacobians(&plant, &x, &u, &mut fx_fd, &mut fu_fd);
+    assert!((&fx - &fx_fd).amax() < 1e-8 && (&fu - &fu_fd).amax() < 1e-8);
+}
+
+/// A controller planning on `plant` (under LQR about the origin) over the search domain `spec`,
+/// its memory filled, one cycle begun.
+fn controller_of(
+    plant: impl Plant + 'static,
+    spec: &[(&str, f64, f64)],
+    settings: Kle3Settings,
+) -> (Kle3Controller, Vector) {
     let (x0, u0) = (Vector::zeros(4), Vector::zeros(2));
     let policy = LqrPolicy::about(
         &plant,
@@ -47,14 +117,6 @@ fn controller_with(spec: &[(&str, f64, f64)], threads: usize) -> (Kle3Controller
     .unwrap();
     let domain = SearchDomain::new(plant.dims(), spec).unwrap();
     let sigma = diag(&vec![0.02; spec.len()]);
-    let settings = Kle3Settings {
-        dt: 0.02,
-        horizon: 0.5,
-        kl_weight: 20.0,
-        beta_max: Some(1.0),
-        threads,
-        ..Default::default()
-    };
     let mut ctl = Kle3Controller::new(
         Box::new(plant),
         Box::new(policy),
@@ -76,6 +138,74 @@ fn controller_with(spec: &[(&str, f64, f64)], threads: usize) -> (Kle3Controller
     };
     ctl.begin_cycle(&mut imp).unwrap();
     (ctl, x)
+}
+
+#[test]
+fn adjoint_jacobians_on_worker_threads_give_the_one_thread_cycles_and_costates_bit_for_bit() {
+    // A model whose Jacobians vary (the adjoint evaluates them at every stage point): 30 cycles
+    // with 1, 2, 3 and 8 threads, RK4 with one and three substeps and explicit Euler with two;
+    // every diagnostic and every ρ_k identical bit for bit. `patient`: a worker's part is
+    // waited for, so the worker path runs whatever the wake-up time (else the caller takes back
+    // a part not started yet).
+    use crate::integrate::Integrator;
+    for (integrator, substeps) in [
+        (Integrator::Rk4, 1),
+        (Integrator::Rk4, 3),
+        (Integrator::Euler, 2),
+    ] {
+        let run = |threads: usize, patient: bool| {
+            let settings = Kle3Settings {
+                dt: 0.02,
+                horizon: 0.5,
+                kl_weight: 20.0,
+                beta_max: Some(1.0),
+                integrator,
+                substeps: Some(substeps),
+                threads,
+                ..Default::default()
+            };
+            let spec = [("px", -1.0, 1.0), ("py", -1.0, 1.0)];
+            let (mut ctl, x) = controller_of(Bent(double_integrator()), &spec, settings);
+            ctl.set_threads_unclamped(threads);
+            ctl.patient_workers = patient;
+            let mut imp = |s: &[Vector], out: &mut [f64]| {
+                for (o, si) in out.iter_mut().zip(s) {
+                    *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+                }
+            };
+            let (mut out, mut on_workers, mut windows) = (Vec::new(), 0, 0);
+            for i in 0..30 {
+                let xi = &x * (1.0 + 0.05 * i as f64);
+                let d = ctl.plan(10.0 * i as f64, &xi, &mut imp).unwrap().clone();
+                on_workers += ctl.stage_times().worker_jacobian_steps;
+                windows += usize::from(d.lambda > 0.0);
+                out.push(format!("{d:?} {:?} {:?}", ctl.costate(), ctl.adj.g));
+            }
+            (out, on_workers, windows)
+        };
+        let (one, none, windows) = run(1, false);
+        assert_eq!(none, 0);
+        assert!(windows > 3, "{windows} cycles with a window");
+        let h = 25;
+        for (threads, patient) in [(2, true), (3, true), (8, true), (2, false)] {
+            let (many, on_workers, _) = run(threads, patient);
+            let what = format!(
+                "{integrator:?}, {substeps} substeps, {threads} threads, patient {patient}"
+            );
+            for (a, b) in one.iter().zip(&many) {
+                assert_eq!(a, b, "{what}");
+            }
+            eprintln!("{what}: {on_workers} steps' Jacobians on workers");
+            if patient {
+                // Parts 0..threads − 1 of the 25 steps, every cycle (an adjoint runs in each).
+                let per_cycle = (threads - 1) * h / threads;
+                assert!(
+                    on_workers >= 30 * per_cycle,
+                    "{what}: {on_workers} steps on workers, {per_cycle} per cycle expected"
+                );
+            }
+        }
+    }
 }
 
 #[test]
