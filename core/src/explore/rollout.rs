@@ -367,8 +367,20 @@ impl Traj {
         }
     }
 
-    /// What the line search reads of the last trial: J, and the trajectory's counters.
-    pub fn outcome(&self, j: f64) -> TrialOutcome {
+    /// One λ line-search trial: simulates `window` from `x0` on the prefix `nom` (the nominal
+    /// trajectory, or what [`Self::copy_prefix_from`] copied of it) and returns J(λ) and the
+    /// trajectory's counters — on the calling thread and on a worker alike (`on_caller` true;
+    /// a worker marks its own).
+    pub fn run_trial(
+        &mut self,
+        p: &Problem,
+        cov: &mut Coverage,
+        kl_weight: f64,
+        x0: &Vector,
+        window: TrialWindow<'_>,
+        nom: &Traj,
+    ) -> TrialOutcome {
+        let j = self.simulate(p, cov, kl_weight, x0, Some(window), Some(nom));
         TrialOutcome {
             j,
             steps: self.steps,

@@ -89,16 +89,15 @@ impl Slot {
             beta_cap: self.beta_cap,
             reuse: self.reuse && self.ran,
         };
-        let j = self.traj.simulate(
+        let mut outcome = self.traj.run_trial(
             p,
             &mut self.cov,
             self.kl_weight,
             &self.x0,
-            Some(window),
-            Some(&self.nom),
+            window,
+            &self.nom,
         );
         self.ran = true;
-        let mut outcome = self.traj.outcome(j);
         outcome.on_caller = false;
         self.outcome = Some(outcome);
     }

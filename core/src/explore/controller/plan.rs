@@ -324,15 +324,8 @@ impl Kle3Controller {
             beta_cap: self.settings.beta_max,
             reuse: self.reuse_trials && reuse,
         };
-        let j = self.trial.simulate(
-            &self.p,
-            &mut self.coverage,
-            w_kl,
-            x,
-            Some(window),
-            Some(&self.nom),
-        );
-        self.trial.outcome(j)
+        self.trial
+            .run_trial(&self.p, &mut self.coverage, w_kl, x, window, &self.nom)
     }
 
     /// Books trial `it` (a window of `steps` steps) and tests it: Some((J(λ), λ, β)) if accepted.
