@@ -1,6 +1,6 @@
 //! Vector and matrix aliases and the input checks every numerical entry point shares.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{Complex, DMatrix, DVector, SymmetricEigen};
 
 /// A column vector of `f64` (length given by the context: nx, nu, …).
 pub type Vector = DVector<f64>;
@@ -173,4 +173,55 @@ pub fn symmetrize(m: &mut Matrix) {
 /// Builds a diagonal matrix from its diagonal.
 pub fn diag(d: &[f64]) -> Matrix {
     Matrix::from_diagonal(&DVector::from_row_slice(d))
+}
+
+/// The eigenvalues of a square A, or `None` when its Schur decomposition does not converge
+/// within 1000·n QR iterations. nalgebra's own `complex_eigenvalues` iterates without a bound
+/// and never returned on one real Jacobian (the quadrotor at its exact hover, found by the
+/// mutation property test), so every eigenvalue the crate computes of a user's model goes
+/// through this.
+pub fn bounded_eigenvalues(a: &Matrix) -> Option<DVector<Complex<f64>>> {
+    let n = a.nrows();
+    nalgebra::linalg::Schur::try_new(a.clone(), f64::EPSILON, 1000 * n.max(1))
+        .map(|schur| schur.complex_eigenvalues())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounded_eigenvalues_are_those_of_the_closed_form() {
+        // Block diagonal: a rotation-and-growth block with eigenvalues 0.5 ± 2i, and 3, −1.
+        let mut a = Matrix::zeros(4, 4);
+        a[(0, 0)] = 0.5;
+        a[(0, 1)] = -2.0;
+        a[(1, 0)] = 2.0;
+        a[(1, 1)] = 0.5;
+        a[(2, 2)] = 3.0;
+        a[(3, 3)] = -1.0;
+        // A similarity transform mixes the blocks (the same eigenvalues).
+        let t = Matrix::from_fn(4, 4, |i, j| {
+            if i == j {
+                2.0
+            } else {
+                0.1 * (i + 2 * j) as f64
+            }
+        });
+        let m = &t * a * t.clone().try_inverse().unwrap();
+        let mut got: Vec<(f64, f64)> = bounded_eigenvalues(&m)
+            .unwrap()
+            .iter()
+            .map(|l| (l.re, l.im))
+            .collect();
+        got.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        let want = [(-1.0, 0.0), (0.5, -2.0), (0.5, 2.0), (3.0, 0.0)];
+        for ((re, im), (wr, wi)) in got.iter().zip(want) {
+            assert!(
+                (re - wr).abs() < 1e-10 && (im - wi).abs() < 1e-10,
+                "{got:?}"
+            );
+        }
+        assert!((crate::lqr::max_real_part(&m) - 3.0).abs() < 1e-10);
+    }
 }

@@ -664,17 +664,10 @@ pub fn sampled_closed_loop_radius(
         if j.iter().any(|v| !v.is_finite()) {
             return f64::NAN;
         }
-        // nalgebra's `complex_eigenvalues` iterates without a bound and never returned on the
-        // Jacobian of the quadrotor at its exact hover (the file without `initial_uniform`):
-        // a bounded Schur decomposition, NaN (not known) when it does not converge.
-        match nalgebra::linalg::Schur::try_new(j, f64::EPSILON, 1000 * nx.max(1)) {
-            Some(schur) => schur
-                .complex_eigenvalues()
-                .iter()
-                .map(|l| l.norm())
-                .fold(0.0, f64::max),
-            None => f64::NAN,
-        }
+        // NaN (not known) when the eigenvalues do not converge (the quadrotor at its exact
+        // hover once hung nalgebra's unbounded iteration here).
+        kle3_core::linalg::bounded_eigenvalues(&j)
+            .map_or(f64::NAN, |l| l.iter().map(|l| l.norm()).fold(0.0, f64::max))
     };
     let mut x = x0.clone();
     let steps = ((5.0 / dt).round() as usize).min(50_000);

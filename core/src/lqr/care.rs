@@ -104,11 +104,12 @@ fn finish(
     let res = a.transpose() * &p + &p * a - &p * g * &p + q;
     let denom = q.norm() + 2.0 * a.norm() * p.norm() + g.norm() * p.norm() * p.norm();
     let residual = res.norm() / denom.max(f64::MIN_POSITIVE);
-    let closed_loop = (a - b * &k)
-        .complex_eigenvalues()
-        .iter()
-        .map(|l: &Complex<f64>| l.re)
-        .fold(f64::NEG_INFINITY, f64::max);
+    // NaN (not known) when the closed loop's eigenvalues do not converge: refused below.
+    let closed_loop = crate::linalg::bounded_eigenvalues(&(a - b * &k)).map_or(f64::NAN, |l| {
+        l.iter()
+            .map(|l: &Complex<f64>| l.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    });
     if closed_loop >= 0.0 || !closed_loop.is_finite() {
         return Err(LqrError::NotStabilizing { value: closed_loop });
     }

@@ -45,11 +45,12 @@ fn solve_validated(
     let res = a.transpose() * &p * a - &p - bt_p_a.transpose() * &k + q;
     let denom = q.norm() + p.norm() * (1.0 + a.norm() * a.norm());
     let residual = res.norm() / denom.max(f64::MIN_POSITIVE);
-    let closed_loop = (a - b * &k)
-        .complex_eigenvalues()
-        .iter()
-        .map(|l: &Complex<f64>| l.norm())
-        .fold(0.0, f64::max);
+    // NaN (not known) when the closed loop's eigenvalues do not converge: refused below.
+    let closed_loop = crate::linalg::bounded_eigenvalues(&(a - b * &k)).map_or(f64::NAN, |l| {
+        l.iter()
+            .map(|l: &Complex<f64>| l.norm())
+            .fold(0.0, f64::max)
+    });
     if closed_loop >= 1.0 || !closed_loop.is_finite() {
         return Err(LqrError::NotStabilizing { value: closed_loop });
     }

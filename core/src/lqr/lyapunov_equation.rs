@@ -22,13 +22,12 @@ pub enum LyapunovEquationError {
     },
 }
 
-/// Largest real part of an eigenvalue of a square A \[1/s for a continuous-time A\].
+/// Largest real part of an eigenvalue of a square A \[1/s for a continuous-time A\]; NaN (not
+/// known) when the eigenvalues do not converge ([`crate::linalg::bounded_eigenvalues`]).
 pub fn max_real_part(a: &Matrix) -> f64 {
-    a.clone()
-        .complex_eigenvalues()
-        .iter()
-        .map(|l| l.re)
-        .fold(f64::NEG_INFINITY, f64::max)
+    crate::linalg::bounded_eigenvalues(a).map_or(f64::NAN, |l| {
+        l.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max)
+    })
 }
 
 /// P (n×n, symmetric positive definite) with AᵀP + PA = −Q, for A (n×n) Hurwitz and Q (n×n)

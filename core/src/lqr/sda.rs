@@ -79,7 +79,9 @@ pub(crate) fn validate(
     // return a marginal one. Checked up front (one eigen-decomposition of A; an SVD only for
     // boundary eigenvalues). Stabilisability is diagnosed by [`explain_failure`] instead: a
     // stabilising solution is its own certificate, so the PBH SVDs run only when solving fails.
-    let eigenvalues = a.clone().complex_eigenvalues();
+    // Eigenvalues that do not converge skip the check: the solver and its closed-loop test
+    // still decide.
+    let eigenvalues = crate::linalg::bounded_eigenvalues(a).unwrap_or_default();
     if let Some((l, sigma)) = unobservable_among(a, q, region, eigenvalues.as_slice()) {
         return Err(LqrError::NotDetectableOnBoundary {
             re: l.re,
@@ -93,7 +95,9 @@ pub(crate) fn validate(
 
 /// Turns a solver failure into the PBH reason when (A, B) is not stabilisable; otherwise keeps it.
 pub(crate) fn explain_failure(a: &Matrix, b: &Matrix, region: Region, err: LqrError) -> LqrError {
-    let eigenvalues = a.clone().complex_eigenvalues();
+    let Some(eigenvalues) = crate::linalg::bounded_eigenvalues(a) else {
+        return err;
+    };
     match uncontrollable_among(a, b, region, eigenvalues.as_slice()) {
         Some((l, sigma)) => LqrError::NotStabilizable {
             re: l.re,

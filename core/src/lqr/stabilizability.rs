@@ -59,9 +59,11 @@ fn pbh_sigma(a: &Matrix, m: &Matrix, l: Complex<f64>, side_by_side: bool) -> f64
 }
 
 /// An eigenvalue of A outside the stable region (or on its boundary) that B cannot move, with
-/// the PBH singular value that shows it: `Some((λ, σ))`, or `None` when (A, B) is stabilisable.
+/// the PBH singular value that shows it: `Some((λ, σ))`, or `None` when (A, B) is stabilisable
+/// (or A's eigenvalues do not converge: nothing can be said).
 pub fn uncontrollable_mode(a: &Matrix, b: &Matrix, region: Region) -> Option<(Complex<f64>, f64)> {
-    uncontrollable_among(a, b, region, a.clone().complex_eigenvalues().as_slice())
+    let eigenvalues = crate::linalg::bounded_eigenvalues(a)?;
+    uncontrollable_among(a, b, region, eigenvalues.as_slice())
 }
 
 /// [`uncontrollable_mode`] over given eigenvalues of A.
@@ -86,8 +88,10 @@ pub(crate) fn uncontrollable_among(
 /// An eigenvalue of A on the stability boundary that Q does not observe (rank [A − λI; Q] < n):
 /// `Some((λ, σ))`, or `None`. Such a mode puts an eigenvalue of the Hamiltonian (or symplectic
 /// pencil) on the boundary, and the Riccati equation has no stabilising solution.
+/// (`None` also when A's eigenvalues do not converge.)
 pub fn unobservable_mode(a: &Matrix, q: &Matrix, region: Region) -> Option<(Complex<f64>, f64)> {
-    unobservable_among(a, q, region, a.clone().complex_eigenvalues().as_slice())
+    let eigenvalues = crate::linalg::bounded_eigenvalues(a)?;
+    unobservable_among(a, q, region, eigenvalues.as_slice())
 }
 
 /// [`unobservable_mode`] over given eigenvalues of A.
