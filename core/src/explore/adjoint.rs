@@ -49,11 +49,13 @@ fn jacobian_point<'a>(p: &Problem, t: &'a Traj, k: usize, e: usize) -> (&'a Vect
     (y, &t.kd[j][i])
 }
 
-/// f_x, f_u of the backward pass at steps `from..to` ([`jacobians_per_step`] per step, in the
-/// order of [`jacobian_point`]), computed on a worker thread while the calling thread runs the
-/// backward pass over the later steps. Each is a pure function of its point, so the table
-/// holds the bits the backward pass would have computed itself.
+/// f_x, f_u of the backward pass for a worker thread to compute ([`jacobians_per_step`] per
+/// step, in the order of [`jacobian_point`], indexed by step): a worker fills chunks of it
+/// ([`Self::fill`]) while the calling thread runs the rollout and the backward pass. Each is a
+/// pure function of its point, so the table holds the bits the backward pass would have
+/// computed itself.
 pub(crate) struct JacobianTable {
+    /// The steps of the posted chunk.
     pub from: usize,
     pub to: usize,
     per_step: usize,
@@ -62,7 +64,7 @@ pub(crate) struct JacobianTable {
 }
 
 impl JacobianTable {
-    /// An empty table for `p`'s sizes.
+    /// An empty table for `p`'s sizes (allocated on its first use).
     pub fn new(p: &Problem) -> Self {
         Self {
             from: 0,
@@ -73,18 +75,16 @@ impl JacobianTable {
         }
     }
 
-    /// Fills the table for steps `from..to` of `t` (growing it on the first use).
+    /// Fills the table's steps `from..to` from `t` (allocating all H steps on the first use).
     pub fn fill(&mut self, p: &Problem, t: &Traj, from: usize, to: usize) {
-        let count = (to - from) * self.per_step;
-        while self.fx.len() < count {
+        while self.fx.len() < p.h * self.per_step {
             self.fx.push(Matrix::zeros(p.nx, p.nx));
             self.fu.push(Matrix::zeros(p.nx, p.nu));
         }
-        (self.from, self.to) = (from, to);
         for k in from..to {
             for e in 0..self.per_step {
                 let (y, xdot) = jacobian_point(p, t, k, e);
-                let i = (k - from) * self.per_step + e;
+                let i = k * self.per_step + e;
                 p.model.jacobians_with_derivative(
                     y,
                     &t.us[k],
@@ -97,8 +97,82 @@ impl JacobianTable {
     }
 
     fn get(&self, k: usize, e: usize) -> (&Matrix, &Matrix) {
-        let i = (k - self.from) * self.per_step + e;
+        let i = k * self.per_step + e;
         (&self.fx[i], &self.fu[i])
+    }
+}
+
+/// Hands the adjoint's Jacobians to the worker threads in chunks of consecutive steps, from
+/// step 0 up: while the nominal rollout runs (each chunk once its steps are simulated) and then
+/// while the backward pass comes down from step H − 1 computing its own, until the two fronts
+/// meet. A chunk goes to a worker that is free, so a slow or absent worker only leaves more to
+/// the calling thread.
+pub(crate) struct JacobianFeed {
+    /// Steps per chunk: about H/32 (one step when a step's Jacobians are dear, as with contact
+    /// substeps at a short horizon).
+    chunk: usize,
+    /// The steps below it are posted.
+    front: usize,
+    /// The posted chunks (from, to, worker), in the order of their steps.
+    chunks: Vec<(usize, usize, usize)>,
+    /// Per worker, its last posted chunk (an index into `chunks`).
+    last: Vec<Option<usize>>,
+    /// This cycle feeds the workers (the model's Jacobians vary and there are workers).
+    on: bool,
+    patient: bool,
+}
+
+impl JacobianFeed {
+    pub fn new(p: &Problem) -> Self {
+        Self {
+            chunk: p.h.div_ceil(32).max(1),
+            front: 0,
+            chunks: Vec::with_capacity(p.h + 1),
+            last: Vec::new(),
+            on: false,
+            patient: false,
+        }
+    }
+
+    /// A new cycle over a nominal trajectory with `n_workers` workers; `patient` (tests): each
+    /// offer waits for the workers in turn and posts every chunk it may, so that all steps
+    /// reached before the backward pass go to the workers whatever their timing.
+    pub fn begin(&mut self, p: &Problem, n_workers: usize, patient: bool) {
+        self.front = 0;
+        self.chunks.clear();
+        self.last.clear();
+        self.last.resize(n_workers, None);
+        self.on = n_workers > 0 && jacobians_per_step(p) > 0;
+        self.patient = patient;
+    }
+
+    /// Posts the next chunks of `t` that end at or below step `limit` (steps < limit are final
+    /// in `t`): one to each free worker, or (`patient`) all of them, the workers in turn.
+    pub fn offer(&mut self, p: &Arc<Problem>, t: &Traj, limit: usize, workers: &[TrialWorker]) {
+        if !self.on {
+            return;
+        }
+        let mut w = self.chunks.len() % workers.len();
+        let mut tried = 0;
+        while tried < workers.len() || self.patient {
+            let to = (self.front + self.chunk).min(p.h);
+            if to > limit || to == self.front {
+                return;
+            }
+            let worker = &workers[w];
+            if self.patient && !worker.wait_free() {
+                // This worker has ended: the others, or the caller, take the rest.
+                self.patient = false;
+                continue;
+            }
+            if worker.free() && worker.post_jacobians(p, t, self.front, to) {
+                self.last[w] = Some(self.chunks.len());
+                self.chunks.push((self.front, to, w));
+                self.front = to;
+            }
+            tried += 1;
+            w = (w + 1) % workers.len();
+        }
     }
 }
 
@@ -123,6 +197,8 @@ pub(crate) struct Adjoint {
     pub kl_ns: u64,
     /// Planning steps of the last run whose Jacobians a worker thread computed.
     pub worker_steps: usize,
+    /// The chunks of Jacobians given to the workers this cycle.
+    pub feed: JacobianFeed,
 }
 
 impl Adjoint {
@@ -152,6 +228,7 @@ impl Adjoint {
             lu: Vector::zeros(nu),
             kl_ns: 0,
             worker_steps: 0,
+            feed: JacobianFeed::new(p),
         }
     }
 
@@ -190,11 +267,12 @@ impl Adjoint {
     /// Also fills the KL gradient (evaluates the KL once more with gradient). Returns ρ_0's
     /// finiteness (false if any ρ or g became NaN/∞).
     ///
-    /// With `workers` and a model whose Jacobians vary, the steps are cut into
-    /// `workers.len() + 1` consecutive parts: worker j computes the Jacobians of part j while
-    /// this thread runs the backward pass from the last part down, reading each worker's table
-    /// when it gets there (the same bits: a Jacobian depends only on its point). A part a worker
-    /// has not started is taken back and computed here (`patient`: waited for; tests).
+    /// With `workers` and a model whose Jacobians vary, the workers compute the Jacobians of
+    /// the lower steps ([`JacobianFeed`], begun before the rollout of `t`) while this thread
+    /// runs the backward pass from the top down, reading a worker's table when it reaches its
+    /// chunk (the same bits: a Jacobian depends only on its point). A chunk a worker has not
+    /// started is taken back and computed here (`patient`: waited for; tests). Without
+    /// workers every Jacobian is computed here.
     pub fn run(
         &mut self,
         p: &Arc<Problem>,
@@ -205,19 +283,10 @@ impl Adjoint {
         patient: bool,
     ) -> bool {
         let (h, dt) = (p.h, p.dt);
-        // Part j of n_parts: steps bound(j)..bound(j + 1); the last is this thread's.
-        let n_parts = if jacobians_per_step(p) > 0 {
-            workers.len().min(h / 2) + 1
-        } else {
-            1
-        };
-        let bound = |j: usize| j * h / n_parts;
-        let mut posted = 0u64;
-        for (j, w) in workers[..n_parts - 1].iter().enumerate() {
-            if w.post_jacobians(p, t, bound(j), bound(j + 1)) {
-                posted |= 1 << j;
-            }
+        if workers.is_empty() {
+            self.feed.begin(p, 0, false);
         }
+        self.feed.offer(p, t, h, workers);
         self.worker_steps = 0;
         for g in &mut self.gv {
             g.fill(0.0);
@@ -249,17 +318,33 @@ impl Adjoint {
             return small::dispatch_len!(p.nx, run_linear, (self, p, ls, a, t, zero_cost)) && ok;
         }
 
-        // The worker part step k is in, and its table once collected.
-        let mut part = n_parts - 1;
+        // The posted chunk step k is in (an index into the feed's chunks), and the table of
+        // its worker once it is known to be done.
+        let mut chunk: Option<usize> = None;
         let mut done = None;
         for k in (0..h).rev() {
-            while k < bound(part) {
-                part -= 1;
-                done = None;
-                if posted & (1 << part) != 0 {
-                    done = workers[part].collect_jacobians(patient);
-                    if done.is_some() {
-                        self.worker_steps += bound(part + 1) - bound(part);
+            if k >= self.feed.front {
+                self.feed.offer(p, t, k, workers);
+            }
+            if k < self.feed.front {
+                // Below the upward front: no chunk is posted any more. Entering a chunk, wait
+                // for it if it is its worker's last (a worker's earlier chunks were done when it
+                // took the next).
+                let c = chunk.map_or(self.feed.chunks.len() - 1, |c| {
+                    if k < self.feed.chunks[c].0 {
+                        c - 1
+                    } else {
+                        c
+                    }
+                });
+                if chunk != Some(c) {
+                    chunk = Some(c);
+                    done = None;
+                    let (from, to, w) = self.feed.chunks[c];
+                    let ready = self.feed.last[w] != Some(c) || workers[w].wait_jacobians(patient);
+                    if ready {
+                        done = Some(workers[w].jacobian_table());
+                        self.worker_steps += to - from;
                     }
                 }
             }

@@ -404,6 +404,23 @@ impl Traj {
         window: Option<TrialWindow<'_>>,
         prefix: Option<&Traj>,
     ) -> f64 {
+        self.simulate_observed(p, cov, kl_weight, x0, window, prefix, &mut |_, _| {})
+    }
+
+    /// [`Self::simulate`], calling `on_step(self, k + 1)` after each step k of the step-by-step
+    /// loop (the steps of a linear model's fused loops are not reported): steps 0..=k are then
+    /// final — the planner hands them to its workers' Jacobians as the rollout runs.
+    #[allow(clippy::too_many_arguments)]
+    pub fn simulate_observed(
+        &mut self,
+        p: &Problem,
+        cov: &mut Coverage,
+        kl_weight: f64,
+        x0: &Vector,
+        window: Option<TrialWindow<'_>>,
+        prefix: Option<&Traj>,
+        on_step: &mut dyn FnMut(&Traj, usize),
+    ) -> f64 {
         let dt = p.dt;
         self.beta = f64::NEG_INFINITY;
         self.hit_limit = false;
@@ -545,6 +562,7 @@ impl Traj {
                     }
                 }
             }
+            on_step(self, k + 1);
         }
         if let Some((a, ls)) = fused {
             let limits = window.is_some();

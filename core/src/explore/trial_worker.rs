@@ -1,6 +1,6 @@
 //! A thread that runs λ line-search trials next to the calling one
-//! ([`crate::explore::Kle3Settings::threads`]), and the model Jacobians of a part of the
-//! adjoint's steps ([`crate::explore::adjoint::Adjoint::run`]).
+//! ([`crate::explore::Kle3Settings::threads`]), and chunks of the model Jacobians of the
+//! adjoint ([`crate::explore::adjoint::JacobianFeed`]).
 //!
 //! Each worker owns what a trial writes (its trajectory, a copy of the coverage's trial inputs,
 //! the prefix of the nominal trajectory it starts from) and receives the problem as an `Arc`
@@ -299,20 +299,35 @@ impl TrialWorker {
 }
 
 impl TrialWorker {
-    /// Posts the adjoint's Jacobians of steps `from..to` of the nominal trajectory `t` (their
-    /// points copied here); false if the worker has ended (compute them on the caller). Call
-    /// with no trial posted, outside a line search.
-    pub fn post_jacobians(&self, p: &Arc<Problem>, t: &Traj, from: usize, to: usize) -> bool {
-        if self.dead() {
-            return false;
+    /// Whether the worker can take a job now: it is not running one and has not ended.
+    pub fn free(&self) -> bool {
+        matches!(self.shared.state.load(Ordering::Acquire), IDLE | DONE)
+    }
+
+    /// Waits until the worker is [`Self::free`]: false if it has ended (tests' patient mode).
+    pub fn wait_free(&self) -> bool {
+        loop {
+            match self.shared.state.load(Ordering::Acquire) {
+                IDLE | DONE => return true,
+                DEAD => return false,
+                _ => std::thread::yield_now(),
+            }
         }
+    }
+
+    /// Posts the adjoint's Jacobians of steps `from..to` of the nominal trajectory `t` (their
+    /// points copied here; the table keeps the steps of earlier chunks); false if the worker
+    /// has ended. Call only when [`Self::free`], outside a line search.
+    pub fn post_jacobians(&self, p: &Arc<Problem>, t: &Traj, from: usize, to: usize) -> bool {
         {
             let mut s = self.shared.slot();
-            if self.shared.state.load(Ordering::Acquire) == DEAD {
+            if self.dead() {
                 return false;
             }
             s.job = Job::Jacobians;
-            s.p = Some(Arc::clone(p));
+            if s.p.as_ref().is_none_or(|q| !Arc::ptr_eq(q, p)) {
+                s.p = Some(Arc::clone(p));
+            }
             s.nom.copy_steps_from(t, p, from, to);
             (s.jac.from, s.jac.to) = (from, to);
         }
@@ -320,25 +335,23 @@ impl TrialWorker {
         true
     }
 
-    /// The posted Jacobians, held until the returned guard is dropped (which releases the
-    /// problem); `None` if the worker had not started them (withdrawn: compute them on the
-    /// caller) or it panicked. `patient`: wait also for a job not started yet (tests).
-    pub fn collect_jacobians(&self, patient: bool) -> Option<JacobiansDone<'_>> {
-        let st = &self.shared.state;
+    /// Waits for the last posted chunk of Jacobians: true when it is done; false if the worker
+    /// had not started it (withdrawn: compute it on the caller) or it panicked. `patient`: wait
+    /// also for a chunk not started yet (tests).
+    pub fn wait_jacobians(&self, patient: bool) -> bool {
         let withdrawn = !patient
-            && st
+            && self
+                .shared
+                .state
                 .compare_exchange(POSTED, IDLE, Ordering::AcqRel, Ordering::Acquire)
                 .is_ok();
-        if withdrawn || !self.wait_done() {
-            if withdrawn {
-                self.shared.slot().p = None;
-            }
-            return None;
-        }
-        Some(JacobiansDone {
-            slot: self.shared.slot(),
-            state: st,
-        })
+        !withdrawn && self.wait_done()
+    }
+
+    /// The worker's Jacobian table, to read the chunks it has done. Call only when it runs no
+    /// job (its chunks are done or withdrawn).
+    pub fn jacobian_table(&self) -> JacobianGuard<'_> {
+        JacobianGuard(self.shared.slot())
     }
 
     /// Waits for the posted job: true when it is done, false if it panicked.
@@ -363,25 +376,13 @@ impl TrialWorker {
     }
 }
 
-/// A worker's finished Jacobian table ([`TrialWorker::collect_jacobians`]); dropping it frees
-/// the worker for the next job.
-pub(crate) struct JacobiansDone<'a> {
-    slot: MutexGuard<'a, Box<Slot>>,
-    state: &'a AtomicU8,
-}
+/// A worker's Jacobian table ([`TrialWorker::jacobian_table`]), locked while it is read.
+pub(crate) struct JacobianGuard<'a>(MutexGuard<'a, Box<Slot>>);
 
-impl std::ops::Deref for JacobiansDone<'_> {
+impl std::ops::Deref for JacobianGuard<'_> {
     type Target = JacobianTable;
     fn deref(&self) -> &JacobianTable {
-        &self.slot.jac
-    }
-}
-
-impl Drop for JacobiansDone<'_> {
-    fn drop(&mut self) {
-        self.slot.p = None;
-        // Under the lock, as the worker's own stores.
-        self.state.store(IDLE, Ordering::Release);
+        &self.0.jac
     }
 }
 

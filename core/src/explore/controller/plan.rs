@@ -115,9 +115,19 @@ impl Kle3Controller {
     /// The nominal rollout under μ from `x` and its objective J(0); `None` (with the fallback
     /// recorded) when J is not finite.
     fn rollout_under_mu(&mut self, x: &Vector, w_kl: f64) -> Option<f64> {
-        let j0 = self
-            .nom
-            .simulate(&self.p, &mut self.coverage, w_kl, x, None, None);
+        // The workers take the Jacobians of the simulated steps meanwhile (a model whose
+        // Jacobians vary; see `JacobianFeed`).
+        let (feed, p, workers) = (&mut self.adj.feed, &self.p, &self.workers);
+        feed.begin(p, workers.len(), self.patient_workers);
+        let j0 = self.nom.simulate_observed(
+            p,
+            &mut self.coverage,
+            w_kl,
+            x,
+            None,
+            None,
+            &mut |t, done| feed.offer(p, t, done, workers),
+        );
         self.diag.j0 = j0;
         self.diag.j_lambda = j0;
         self.diag.kl = self.nom.kl;

@@ -144,9 +144,8 @@ fn controller_of(
 fn adjoint_jacobians_on_worker_threads_give_the_one_thread_cycles_and_costates_bit_for_bit() {
     // A model whose Jacobians vary (the adjoint evaluates them at every stage point): 30 cycles
     // with 1, 2, 3 and 8 threads, RK4 with one and three substeps and explicit Euler with two;
-    // every diagnostic and every ρ_k identical bit for bit. `patient`: a worker's part is
-    // waited for, so the worker path runs whatever the wake-up time (else the caller takes back
-    // a part not started yet).
+    // every diagnostic and every ρ_k identical bit for bit. `patient`: a worker's chunk is
+    // waited for, never taken back (else the caller takes back a chunk not started yet).
     use crate::integrate::Integrator;
     for (integrator, substeps) in [
         (Integrator::Rk4, 1),
@@ -186,7 +185,6 @@ fn adjoint_jacobians_on_worker_threads_give_the_one_thread_cycles_and_costates_b
         let (one, none, windows) = run(1, false);
         assert_eq!(none, 0);
         assert!(windows > 3, "{windows} cycles with a window");
-        let h = 25;
         for (threads, patient) in [(2, true), (3, true), (8, true), (2, false)] {
             let (many, on_workers, _) = run(threads, patient);
             let what = format!(
@@ -196,13 +194,12 @@ fn adjoint_jacobians_on_worker_threads_give_the_one_thread_cycles_and_costates_b
                 assert_eq!(a, b, "{what}");
             }
             eprintln!("{what}: {on_workers} steps' Jacobians on workers");
+            // Patient: every chunk is posted as soon as the rollout has simulated it, the
+            // workers in turn, so all 25 steps of every cycle's adjoint come from their tables
+            // (chunks of one step; each worker holds several). Otherwise which steps the
+            // workers take depends on their timing.
             if patient {
-                // Parts 0..threads − 1 of the 25 steps, every cycle (an adjoint runs in each).
-                let per_cycle = (threads - 1) * h / threads;
-                assert!(
-                    on_workers >= 30 * per_cycle,
-                    "{what}: {on_workers} steps on workers, {per_cycle} per cycle expected"
-                );
+                assert_eq!(on_workers, 30 * 25, "{what}");
             }
         }
     }
