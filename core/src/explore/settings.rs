@@ -89,10 +89,12 @@ pub struct Kle3Settings {
     /// experiment a cycle is ≈ 5 % dearer with it (README, Speed). Ignored for
     /// other models and policies. Default false.
     pub closed_loop: bool,
-    /// Threads of the λ line search (between 1 and 64): with n > 1, n − 1 worker threads run
-    /// the next trials while the calling thread runs one, and the results are read in the order
-    /// of λ — the same windows, J and diagnostics bit for bit as with 1 (tested), in less wall
-    /// time. The workers spin while a cycle plans and for 20 ms after it (yielding to anything
+    /// Threads of the planner (between 1 and 64): with n > 1, n − 1 worker threads run the
+    /// next λ line-search trials while the calling thread runs one (the results read in the
+    /// order of λ), and on a model whose Jacobians vary they compute the adjoint's Jacobians of
+    /// the early steps while the rollout runs and the backward pass comes down — the same
+    /// windows, J, ρ and diagnostics bit for bit as with 1 (tested), in less wall time. The
+    /// workers spin while a cycle plans and for 20 ms after it (yielding to anything
     /// else runnable), then park: a loop that plans every control period holds n − 1 cores.
     /// At most the cores the process may run on; `kle3 run` gives its concurrent trials the
     /// cores first. Worth it only with a free core per worker (README, Speed). Default 1.
