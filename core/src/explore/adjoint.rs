@@ -147,16 +147,32 @@ impl JacobianFeed {
     }
 
     /// Posts the next chunks of `t` that end at or below step `limit` (steps < limit are final
-    /// in `t`): one to each free worker, or (`patient`) all of them, the workers in turn.
-    pub fn offer(&mut self, p: &Arc<Problem>, t: &Traj, limit: usize, workers: &[TrialWorker]) {
+    /// in `t`): one to each free worker, or (`patient`) all of them, the workers in turn. A
+    /// chunk is up to `most` chunk lengths of the steps available: fewer hand-offs while the
+    /// rollout runs ahead of the workers, one length where the backward pass comes down to
+    /// meet them (so that it never waits long for a worker's last chunk).
+    pub fn offer(
+        &mut self,
+        p: &Arc<Problem>,
+        t: &Traj,
+        limit: usize,
+        most: usize,
+        workers: &[TrialWorker],
+    ) {
         if !self.on {
             return;
         }
         let mut w = self.chunks.len() % workers.len();
         let mut tried = 0;
         while tried < workers.len() || self.patient {
-            let to = (self.front + self.chunk).min(p.h);
-            if to > limit || to == self.front {
+            let mut to = (self.front + most * self.chunk).min(p.h);
+            if to > limit {
+                // The largest whole number of chunk lengths that is available.
+                to = self.front + limit.saturating_sub(self.front) / self.chunk * self.chunk;
+            }
+            // Patient (tests): whole chunks only, so that chunks of several lengths are posted.
+            if to == self.front || (self.patient && to < self.front + most * self.chunk && to < p.h)
+            {
                 return;
             }
             let worker = &workers[w];
@@ -286,7 +302,7 @@ impl Adjoint {
         if workers.is_empty() {
             self.feed.begin(p, 0, false);
         }
-        self.feed.offer(p, t, h, workers);
+        self.feed.offer(p, t, h, 1, workers);
         self.worker_steps = 0;
         for g in &mut self.gv {
             g.fill(0.0);
@@ -324,7 +340,7 @@ impl Adjoint {
         let mut done = None;
         for k in (0..h).rev() {
             if k >= self.feed.front {
-                self.feed.offer(p, t, k, workers);
+                self.feed.offer(p, t, k, 1, workers);
             }
             if k < self.feed.front {
                 // Below the upward front: no chunk is posted any more. Entering a chunk, wait

@@ -3,6 +3,10 @@
 
 use super::*;
 
+/// While the nominal rollout runs, a worker takes up to this many chunk lengths of the adjoint's
+/// Jacobians at once ([`crate::explore::adjoint::JacobianFeed::offer`]).
+const ROLLOUT_CHUNKS: usize = 4;
+
 impl Kle3Controller {
     /// One planning cycle: Algorithm 1, lines 3–6 of the paper (steps 1–9 of `docs/design.md`).
     /// The line-search workers spin for its length (woken first, so that they are running by
@@ -126,7 +130,7 @@ impl Kle3Controller {
             x,
             None,
             None,
-            &mut |t, done| feed.offer(p, t, done, workers),
+            &mut |t, done| feed.offer(p, t, done, ROLLOUT_CHUNKS, workers),
         );
         self.diag.j0 = j0;
         self.diag.j_lambda = j0;

@@ -194,10 +194,11 @@ fn adjoint_jacobians_on_worker_threads_give_the_one_thread_cycles_and_costates_b
                 assert_eq!(a, b, "{what}");
             }
             eprintln!("{what}: {on_workers} steps' Jacobians on workers");
-            // Patient: every chunk is posted as soon as the rollout has simulated it, the
-            // workers in turn, so all 25 steps of every cycle's adjoint come from their tables
-            // (chunks of one step; each worker holds several). Otherwise which steps the
-            // workers take depends on their timing.
+            // Patient: every whole chunk is posted as soon as the rollout has simulated it (4
+            // steps while the rollout runs, the last one after it), the workers in turn, so all
+            // 25 steps of every cycle's adjoint come from their tables (each worker holding
+            // several chunks with 2 threads). Otherwise which steps the workers take depends on
+            // their timing.
             if patient {
                 assert_eq!(on_workers, 30 * 25, "{what}");
             }
