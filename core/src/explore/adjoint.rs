@@ -8,10 +8,10 @@
 //! with g_k = w_KL ∂D/∂v_k + w_b dt ∂b/∂v_k (k ≥ 1). It also returns h(x_k)ᵀρ_{k+1}, from which
 //! μ⋆ and the mode insertion gradient follow.
 
-use crate::explore::coverage::Coverage;
-use crate::explore::domain::Component;
 use std::sync::Arc;
 
+use crate::explore::coverage::Coverage;
+use crate::explore::domain::Component;
 use crate::explore::rollout::{LinearStep, Problem, Traj};
 use crate::explore::trial_worker::TrialWorker;
 use crate::integrate::Integrator;
@@ -49,6 +49,13 @@ fn jacobian_point<'a>(p: &Problem, t: &'a Traj, k: usize, e: usize) -> (&'a Vect
     (y, &t.kd[j][i])
 }
 
+/// The backward pass's Jacobian `e` of step `k` of `t` ([`jacobian_point`]) into `fx`, `fu` —
+/// on the calling thread and in a worker's table alike.
+fn eval_jacobian(p: &Problem, t: &Traj, k: usize, e: usize, fx: &mut Matrix, fu: &mut Matrix) {
+    let (y, xdot) = jacobian_point(p, t, k, e);
+    p.model.jacobians_with_derivative(y, &t.us[k], xdot, fx, fu);
+}
+
 /// f_x, f_u of the backward pass for a worker thread to compute ([`jacobians_per_step`] per
 /// step, in the order of [`jacobian_point`], indexed by step): a worker fills chunks of it
 /// ([`Self::fill`]) while the calling thread runs the rollout and the backward pass. Each is a
@@ -83,15 +90,8 @@ impl JacobianTable {
         }
         for k in from..to {
             for e in 0..self.per_step {
-                let (y, xdot) = jacobian_point(p, t, k, e);
                 let i = k * self.per_step + e;
-                p.model.jacobians_with_derivative(
-                    y,
-                    &t.us[k],
-                    xdot,
-                    &mut self.fx[i],
-                    &mut self.fu[i],
-                );
+                eval_jacobian(p, t, k, e, &mut self.fx[i], &mut self.fu[i]);
             }
         }
     }
@@ -261,11 +261,7 @@ impl Adjoint {
                 self.fx.copy_from(fx);
                 self.fu.copy_from(fu);
             }
-            None => {
-                let (y, xdot) = jacobian_point(p, t, k, e);
-                p.model
-                    .jacobians_with_derivative(y, &t.us[k], xdot, &mut self.fx, &mut self.fu);
-            }
+            None => eval_jacobian(p, t, k, e, &mut self.fx, &mut self.fu),
         }
     }
 
@@ -357,7 +353,7 @@ impl Adjoint {
                     chunk = Some(c);
                     done = None;
                     let (from, to, w) = self.feed.chunks[c];
-                    let ready = self.feed.last[w] != Some(c) || workers[w].wait_jacobians(patient);
+                    let ready = self.feed.last[w] != Some(c) || workers[w].finish(patient);
                     if ready {
                         done = Some(workers[w].jacobian_table());
                         self.worker_steps += to - from;

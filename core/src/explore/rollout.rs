@@ -343,7 +343,7 @@ impl Traj {
     /// Copies what the adjoint's Jacobians read of steps `from..to` of `nom` (x_k, u_k, and per
     /// substep its start state, RK4 stage states and stage derivatives; for the Euler forms
     /// only k₁): a trajectory holding only these serves Jacobians of those steps on another
-    /// thread ([`crate::explore::adjoint::jacobians_of_steps`]).
+    /// thread ([`crate::explore::adjoint::JacobianTable::fill`]).
     pub fn copy_steps_from(&mut self, nom: &Traj, p: &Problem, from: usize, to: usize) {
         let n = p.substeps;
         for k in from..to {

@@ -281,24 +281,14 @@ impl TrialWorker {
     /// caller runs it) or it panicked there; otherwise waits for it. `patient`: wait also for a
     /// trial not started yet (tests).
     pub fn collect(&self, patient: bool) -> Option<TrialOutcome> {
-        let st = &self.shared.state;
-        if !patient
-            && st
-                .compare_exchange(POSTED, IDLE, Ordering::AcqRel, Ordering::Acquire)
-                .is_ok()
-        {
-            return None;
-        }
-        if !self.wait_done() {
+        if !self.finish(patient) {
             return None;
         }
         let outcome = self.shared.slot().outcome.take();
-        st.store(IDLE, Ordering::Release);
+        self.shared.state.store(IDLE, Ordering::Release);
         outcome
     }
-}
 
-impl TrialWorker {
     /// Whether the worker can take a job now: it is not running one and has not ended.
     pub fn free(&self) -> bool {
         matches!(self.shared.state.load(Ordering::Acquire), IDLE | DONE)
@@ -335,10 +325,10 @@ impl TrialWorker {
         true
     }
 
-    /// Waits for the last posted chunk of Jacobians: true when it is done; false if the worker
-    /// had not started it (withdrawn: compute it on the caller) or it panicked. `patient`: wait
-    /// also for a chunk not started yet (tests).
-    pub fn wait_jacobians(&self, patient: bool) -> bool {
+    /// Waits for the posted job (a trial, or the last chunk of Jacobians): true when it is done;
+    /// false if the worker had not started it (withdrawn: run it on the caller) or it panicked.
+    /// `patient`: wait also for a job not started yet (tests).
+    pub fn finish(&self, patient: bool) -> bool {
         let withdrawn = !patient
             && self
                 .shared
