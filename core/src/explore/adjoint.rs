@@ -146,6 +146,11 @@ impl JacobianFeed {
         self.patient = patient;
     }
 
+    /// Whether this cycle feeds the workers (set by [`Self::begin`]).
+    pub fn is_on(&self) -> bool {
+        self.on
+    }
+
     /// Posts the next chunks of `t` that end at or below step `limit` (steps < limit are final
     /// in `t`): one to each free worker, or (`patient`) all of them, the workers in turn. A
     /// chunk is up to `most` chunk lengths of the steps available: fewer hand-offs while the

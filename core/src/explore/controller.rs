@@ -4,14 +4,14 @@
 
 use crate::cost::TaskCost;
 use crate::explore::adjoint::Adjoint;
-use crate::explore::coverage::{Coverage, ImportanceError};
+use crate::explore::coverage::{ColumnHelper, Coverage, ImportanceError};
 use crate::explore::domain::SearchDomain;
 use crate::explore::mu_star::{clamp_with_cap, solve_qp, MuStarProblem, QpStatus};
 use crate::explore::rollout::{
     ClosedLoop, LinearStep, Problem, StepScratch, Traj, TrialOutcome, TrialWindow,
 };
 use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
-use crate::explore::trial_worker::{TrialSetup, TrialWorker};
+use crate::explore::trial_worker::{ColumnWorker, TrialSetup, TrialWorker};
 use crate::integrate::IntegratorWorkspace;
 use crate::linalg::{check_pd, check_shape, Matrix, Vector};
 use crate::plant::{check_len, Plant};

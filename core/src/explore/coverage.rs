@@ -76,10 +76,11 @@ pub struct Coverage {
     /// One column of exponents, recomputed for a sample that needs the shifted sum.
     e_col: Vec<f64>,
     /// Cache of the last full evaluation: reference r_j (0 unless the sample needed the shift),
-    /// E_kj = e^{e_jk − r_j} (packed points × N), acc_j = Σ_k E_kj + e^{ln_mem_j − r_j},
-    /// ln Q_j, q_j.
+    /// E_kj = e^{e_jk − r_j} (one column of max_points per sample, rows ..points used),
+    /// acc_j = Σ_k E_kj + e^{ln_mem_j − r_j}, ln Q_j, q_j. A column is its own allocation, so
+    /// that columns formed on another thread ([`ColumnHelper`]) are swapped in, not copied.
     r: Vec<f64>,
-    big_e: Vec<f64>,
+    big_e: Vec<Vec<f64>>,
     acc: Vec<f64>,
     ln_q: Vec<f64>,
     q: Vec<f64>,
@@ -98,11 +99,104 @@ pub struct Coverage {
     /// N·d uniform numbers of one resampling.
     unit: Vec<f64>,
     p_floor: f64,
+    /// A helper's progress with the kernel columns of the rollout being simulated.
+    feed: ColumnFeed,
 }
 
 mod kernels;
 
 use kernels::*;
+
+/// The kernel columns m..N of one full evaluation as a job for another thread
+/// ([`ColumnHelper`]): its inputs (copies of the whitened points of its rows and of its
+/// samples), then its columns. Sized once for the coverage.
+#[derive(Debug, Clone)]
+pub(crate) struct KernelColumns {
+    d: usize,
+    /// Number of columns (samples) of the job; its rows (points); whether to sum the columns
+    /// over rows ..to when they are formed (the last part).
+    count: usize,
+    rows: (usize, usize),
+    sum: bool,
+    /// Whitened points, column-major with column stride max_points (entry (k, i) at i·ld + k;
+    /// the job's rows only).
+    w: Vec<f64>,
+    ld: usize,
+    /// The job's whitened samples, d values each.
+    s: Vec<f64>,
+    /// Per column e^{e_jk} (each max_points long; rows ..to formed by this and the earlier
+    /// parts of the evaluation), and its sum.
+    cols: Vec<Vec<f64>>,
+    sums: Vec<f64>,
+}
+
+impl KernelColumns {
+    /// A job of up to N columns for `cov`'s sizes.
+    pub(crate) fn new(cov: &Coverage) -> Self {
+        let (d, n, ld) = (cov.d, cov.samples.len(), cov.v_w.nrows());
+        Self {
+            d,
+            count: 0,
+            rows: (0, 0),
+            sum: false,
+            w: vec![0.0; d * ld],
+            ld,
+            s: vec![0.0; d * n],
+            cols: vec![vec![0.0; ld]; n],
+            sums: vec![0.0; n],
+        }
+    }
+
+    /// Forms the job's rows of its columns ([`kernels::kernel_rows`], as the caller forms its
+    /// own), and their sums if it is the last part.
+    pub(crate) fn form(&mut self) {
+        let d = self.d;
+        for c in 0..self.count {
+            let (s, col) = (&self.s[c * d..(c + 1) * d], &mut self.cols[c]);
+            kernel_rows(&self.w, self.ld, self.rows, s, col);
+            if self.sum {
+                self.sums[c] = sum(&col[..self.rows.1]);
+            }
+        }
+    }
+}
+
+/// Another thread that forms kernel columns while the caller forms its own
+/// ([`Coverage::kl_shared`], [`Coverage::feed_columns`]).
+pub(crate) trait ColumnHelper {
+    /// Whether it runs no job (the last one is done, or there was none).
+    fn free(&self) -> bool;
+    /// Posts a job whose inputs `fill` writes; false when it cannot be taken now.
+    fn post_columns(&self, fill: &mut dyn FnMut(&mut KernelColumns)) -> bool;
+    /// Settles the posted job: true when it is done (waiting for it if it runs), false when it
+    /// had not started (it is withdrawn) or cannot finish.
+    fn settle(&self) -> bool;
+    /// Its job's columns, when it runs none.
+    fn take_columns(&self, take: &mut dyn FnMut(&mut KernelColumns));
+}
+
+/// How far a helper has come with the kernel columns m..N of a nominal rollout's D_KL while the
+/// rollout runs ([`Coverage::feed_columns`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct ColumnFeed {
+    /// A rollout feeds a helper.
+    on: bool,
+    /// Points whitened into `v_w` so far.
+    whitened: usize,
+    /// Rows of the helper's columns posted to it (done, or in `posted`).
+    front: usize,
+    /// Rows of the part posted last, not known to be done.
+    posted: Option<(usize, usize)>,
+}
+
+/// The first of the columns a helper forms: it takes three quarters of the samples, as it
+/// starts on them while the rollout runs.
+fn helper_columns_from(n: usize) -> usize {
+    n / 4
+}
+
+/// The fewest new rows posted to a helper as one part while the rollout runs.
+const FEED_MIN_ROWS: usize = 16;
 
 impl Coverage {
     /// `n_samples` samples, memory of `memory` points, up to `max_points` predicted points,
@@ -154,7 +248,7 @@ impl Coverage {
             t_part: vec![0.0; 2 * max_points * n],
             e_col: vec![0.0; memory.max(max_points)],
             r: vec![0.0; n],
-            big_e: vec![0.0; max_points * n],
+            big_e: vec![vec![0.0; max_points]; n],
             acc: vec![0.0; n],
             ln_q: vec![0.0; n],
             q: vec![0.0; n],
@@ -169,6 +263,7 @@ impl Coverage {
             rng: SplitMix64::new(seed),
             unit: vec![0.0; n * d],
             p_floor,
+            feed: ColumnFeed::default(),
         };
         c.resample(domain);
         Ok(c)
@@ -376,19 +471,18 @@ impl Coverage {
         }
     }
 
-    /// Whitens predicted points `v[from..]` and forms their e_jk (packed (len − from) × N) in
-    /// `big_e` (a full evaluation, from = 0) or `t_part` (a partial one).
-    fn kernels(&mut self, v: &[Vector], from: usize, partial: bool) {
-        let kp = v.len();
-        let (w, w_sq, out) = if partial {
-            (&mut self.v_w_part, &mut self.v_sq_part, &mut self.t_part)
+    /// Whitens predicted points `v[from..]` into `v_w` (a full evaluation) or `v_w_part` (a
+    /// partial one) with their squared norms.
+    fn whiten_points(&mut self, v: &[Vector], from: usize, partial: bool) {
+        let (w, w_sq) = if partial {
+            (&mut self.v_w_part, &mut self.v_sq_part)
         } else {
-            (&mut self.v_w, &mut self.v_sq, &mut self.big_e)
+            (&mut self.v_w, &mut self.v_sq)
         };
         // w is column-major (max points × d): entry (k, i) at i·ld + k.
         let ld = w.nrows();
         let vw = w.as_mut_slice();
-        for k in from..kp {
+        for k in from..v.len() {
             w_sq[k] = whiten(
                 self.d,
                 &self.l_inv,
@@ -397,7 +491,24 @@ impl Coverage {
                 |i, s| vw[i * ld + k] = s,
             );
         }
-        exponents(w, from, kp - from, w_sq, &self.s_w, &self.s_sq, out);
+    }
+
+    /// Whitens predicted points `v[from..]` and forms their e_jk (packed (len − from) × N) in
+    /// `t_part`, for a full evaluation (from = 0, points into `v_w`) or a partial one.
+    fn kernels(&mut self, v: &[Vector], from: usize, partial: bool) {
+        self.whiten_points(v, from, partial);
+        let w = if partial { &self.v_w_part } else { &self.v_w };
+        let w_sq = if partial { &self.v_sq_part } else { &self.v_sq };
+        let kp = v.len();
+        exponents(
+            w,
+            from,
+            kp - from,
+            w_sq,
+            &self.s_w,
+            &self.s_sq,
+            &mut self.t_part,
+        );
     }
 
     fn divergence(&self, ln_q_raw: &[f64]) -> (f64, f64) {
@@ -412,17 +523,110 @@ impl Coverage {
     /// D_KL(p ‖ q) for predicted points `v` (search-domain units; at most the `max_points` given
     /// at construction); caches what [`Self::gradient`] and [`Self::kl_from`] reuse.
     pub fn kl(&mut self, v: &[Vector]) -> f64 {
+        self.kl_shared(v, None)
+    }
+
+    /// Starts feeding `helper` the kernel columns of a nominal rollout's points as they are
+    /// simulated ([`Self::feed_columns`], then [`Self::kl_shared`] with the same helper).
+    pub(crate) fn begin_feed(&mut self) {
+        self.feed = ColumnFeed {
+            on: true,
+            ..ColumnFeed::default()
+        };
+    }
+
+    /// Points `v[..ready]` of the rollout being simulated are final: whitens them and, when the
+    /// helper is free and at least [`FEED_MIN_ROWS`] new rows are ready, posts their rows of
+    /// the helper's columns (domains of up to 8 dimensions).
+    pub(crate) fn feed_columns(&mut self, v: &[Vector], ready: usize, helper: &dyn ColumnHelper) {
+        if !self.feed.on {
+            return;
+        }
+        self.whiten_points(&v[..ready], self.feed.whitened, false);
+        self.feed.whitened = ready;
+        let (n, front) = (self.samples.len(), self.feed.front);
+        let m = helper_columns_from(n);
+        if self.d > DIRECT_DIMS || m == n || ready < front + FEED_MIN_ROWS {
+            return;
+        }
+        if self.feed.posted.is_some() {
+            if !helper.free() {
+                return;
+            }
+            self.feed.posted = None;
+        }
+        if helper.post_columns(&mut |job| self.column_job(job, m, (front, ready), false)) {
+            self.feed.posted = Some((front, ready));
+            self.feed.front = ready;
+        }
+    }
+
+    /// [`Self::kl`], with the kernel columns of the upper three quarters of the samples formed
+    /// by `helper` on another thread (domains of up to 8 dimensions, two samples or more) —
+    /// their rows fed to it while the rollout ran ([`Self::feed_columns`]), the rest meanwhile —
+    /// or here what it does not take: every entry is formed by the same function and every
+    /// column summed in the same order, so the result is the same bit for bit.
+    pub(crate) fn kl_shared(&mut self, v: &[Vector], helper: Option<&dyn ColumnHelper>) -> f64 {
         self.part_from = None;
         self.prefix_sums_from = None;
-        self.kernels(v, 0, false);
+        let feed = std::mem::take(&mut self.feed);
         let (kp, n, d) = (v.len(), self.samples.len(), self.d);
-        exp_columns_in_place(&mut self.big_e[..kp * n], kp, &mut self.acc);
+        if d <= DIRECT_DIMS {
+            let whitened = if feed.on { feed.whitened.min(kp) } else { 0 };
+            self.whiten_points(v, whitened, false);
+            let m = helper_columns_from(n);
+            // The rows of the helper's columns done, and whether it sums them.
+            let mut front = if feed.on { feed.front } else { 0 };
+            let mut summed = false;
+            let helper = helper.filter(|_| kp > 0 && m < n);
+            if let Some(h) = helper {
+                if let Some((from, _)) = feed.posted {
+                    if !h.settle() {
+                        front = from;
+                    }
+                }
+                summed = h.post_columns(&mut |job| self.column_job(job, m, (front, kp), true));
+            }
+            let mine = if helper.is_some() { m } else { n };
+            self.kernel_columns(0, mine, (0, kp), true);
+            if let Some(h) = helper {
+                if summed {
+                    summed = h.settle();
+                }
+                if summed {
+                    front = kp;
+                }
+                if front > 0 {
+                    h.take_columns(&mut |job| {
+                        for (c, col) in job.cols[..n - m].iter_mut().enumerate() {
+                            std::mem::swap(&mut self.big_e[m + c], col);
+                        }
+                        if summed {
+                            self.acc[m..].copy_from_slice(&job.sums[..n - m]);
+                        }
+                    });
+                }
+                if !summed {
+                    // What the helper did not form (or sum), here.
+                    self.kernel_columns(m, n, (front, kp), true);
+                }
+            }
+        } else {
+            // The exponents by one matrix product (packed in t_part), then column by column.
+            self.kernels(v, 0, false);
+            for (j, col) in self.big_e.iter_mut().enumerate() {
+                let col = &mut col[..kp];
+                col.copy_from_slice(&self.t_part[j * kp..(j + 1) * kp]);
+                exp_in_place(col);
+                self.acc[j] = sum(col);
+            }
+        }
         for j in 0..n {
             self.acc[j] += self.mem_sum[j];
             self.r[j] = 0.0;
             if self.acc[j] < TINY {
                 // Shifted by the largest exponent, so the largest term is 1.
-                let (e, big) = (&mut self.e_col[..kp], &mut self.big_e[j * kp..(j + 1) * kp]);
+                let (e, big) = (&mut self.e_col[..kp], &mut self.big_e[j][..kp]);
                 exponent_column(&self.s_w.as_slice()[j * d..(j + 1) * d], &self.v_w, 0, e);
                 let r = max_of(e, self.ln_mem[j]);
                 self.acc[j] = exp(self.ln_mem[j] - r) + exp_sum_into(e, r, big);
@@ -440,6 +644,37 @@ impl Coverage {
             self.q[j] = exp(self.ln_q[j] - ln_s);
         }
         kl
+    }
+
+    /// Rows `rows` of columns `from..to` of E for the points whitened in `v_w` (domains of up
+    /// to 8 dimensions); with `sum`, each column's sum over rows ..rows.1 into `acc`.
+    fn kernel_columns(&mut self, from: usize, to: usize, rows: (usize, usize), sum_them: bool) {
+        let d = self.d;
+        let (ws, ld) = (self.v_w.as_slice(), self.v_w.nrows());
+        let s = self.s_w.as_slice();
+        for j in from..to {
+            let col = &mut self.big_e[j];
+            kernel_rows(ws, ld, rows, &s[j * d..(j + 1) * d], col);
+            if sum_them {
+                self.acc[j] = sum(&col[..rows.1]);
+            }
+        }
+    }
+
+    /// The inputs of rows `rows` of the kernel columns `m..N` into `job` (copies of those
+    /// whitened points and of the samples); `sum`: the last part, the columns are summed.
+    fn column_job(&self, job: &mut KernelColumns, m: usize, rows: (usize, usize), sum: bool) {
+        let (d, n, ld) = (self.d, self.samples.len(), self.v_w.nrows());
+        job.d = d;
+        job.count = n - m;
+        job.rows = rows;
+        job.sum = sum;
+        let vw = self.v_w.as_slice();
+        for i in 0..d {
+            let r = i * ld + rows.0..i * ld + rows.1;
+            job.w[r.clone()].copy_from_slice(&vw[r]);
+        }
+        job.s[..(n - m) * d].copy_from_slice(&self.s_w.as_slice()[m * d..n * d]);
     }
 
     /// D_KL for points `v` that equal those of the last [`Self::kl`] call before index `from`:
@@ -498,9 +733,8 @@ impl Coverage {
     /// [`Self::kl_from`] with this `from` (formed once, then kept).
     pub(crate) fn prepare_prefix(&mut self, from: usize) {
         if self.prefix_sums_from != Some(from) {
-            let kp = self.cached_points;
-            for j in 0..self.samples.len() {
-                self.prefix_sums[j] = sum(&self.big_e[j * kp..j * kp + from]);
+            for (ps, col) in self.prefix_sums.iter_mut().zip(&self.big_e) {
+                *ps = sum(&col[..from]);
             }
             self.prefix_sums_from = Some(from);
         }
@@ -544,7 +778,7 @@ impl Coverage {
         if self.d <= DIRECT_DIMS {
             // Few dimensions: csum and G accumulated directly, d + 1 passes per sample.
             direct_moments(
-                &self.big_e[..kp * n],
+                &self.big_e,
                 kp,
                 &self.scratch,
                 self.s_w.as_slice(),
@@ -558,7 +792,7 @@ impl Coverage {
             csum.fill(0.0);
             for j in 0..n {
                 let w = self.scratch[j];
-                let e = &self.big_e[j * kp..(j + 1) * kp];
+                let e = &self.big_e[j][..kp];
                 let c = &mut self.c_kj[j * kp..(j + 1) * kp];
                 for ((ck, ek), sk) in c.iter_mut().zip(e).zip(csum.iter_mut()) {
                     *ck = w * ek;
@@ -588,3 +822,6 @@ impl Coverage {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -7,7 +7,7 @@
 //! the chosen integrator, u_k held.
 
 use crate::cost::TaskCost;
-use crate::explore::coverage::Coverage;
+use crate::explore::coverage::{ColumnHelper, Coverage};
 use crate::explore::domain::SearchDomain;
 use crate::integrate::{Integrator, IntegratorWorkspace};
 use crate::linalg::{Matrix, Vector};
@@ -21,6 +21,10 @@ mod free_steps;
 use free_steps::free_steps_fused;
 
 pub(crate) use closed_loop::ClosedLoop;
+
+/// Steps per part of a nominal rollout's fused free steps when a helper forms kernel columns of
+/// its D_KL meanwhile ([`Coverage::feed_columns`]).
+const COLUMN_FEED_STEPS: usize = 64;
 
 /// One planning step of a linear model as the affine map x⁺ = Φ_x x + Φ_u u + φ₀ — exactly the
 /// integrator's result (obtained by applying it to unit vectors), at a fraction of the cost.
@@ -404,7 +408,7 @@ impl Traj {
         window: Option<TrialWindow<'_>>,
         prefix: Option<&Traj>,
     ) -> f64 {
-        self.simulate_observed(p, cov, kl_weight, x0, window, prefix, &mut |_, _| {})
+        self.simulate_observed(p, cov, kl_weight, x0, window, prefix, &mut |_, _| {}, None)
     }
 
     /// [`Self::simulate`], calling `on_step(self, k + 1)` after each step k of the step-by-step
@@ -420,6 +424,7 @@ impl Traj {
         window: Option<TrialWindow<'_>>,
         prefix: Option<&Traj>,
         on_step: &mut dyn FnMut(&Traj, usize),
+        helper: Option<&dyn ColumnHelper>,
     ) -> f64 {
         let dt = p.dt;
         self.beta = f64::NEG_INFINITY;
@@ -567,17 +572,36 @@ impl Traj {
         if let Some((a, ls)) = fused {
             let limits = window.is_some();
             let cl = p.closed_loop.as_ref();
-            let refused = small::dispatch_len!(
-                p.nx,
-                free_steps_fused,
-                (self, p, a, ls, cl, free_from, limits, zero_cost)
-            );
-            if let Some(k) = refused {
-                self.hit_limit = true;
-                self.refused_by_limit = true;
-                self.refused_at = Some(k);
-                self.kl = f64::NAN;
-                return f64::INFINITY;
+            // With a helper for the D_KL's kernel columns (a nominal rollout, whose x_k are all
+            // stored), the steps in parts, so that it starts on the points simulated so far.
+            let feed = helper.filter(|_| kl_weight > 0.0 && cl.is_none() && !limits);
+            let part = if feed.is_some() {
+                cov.begin_feed();
+                COLUMN_FEED_STEPS
+            } else {
+                p.h
+            };
+            let mut from = free_from;
+            while from < p.h {
+                let to = (from + part).min(p.h);
+                let range = (from, to);
+                let refused = small::dispatch_len!(
+                    p.nx,
+                    free_steps_fused,
+                    (self, p, a, ls, cl, range, limits, zero_cost)
+                );
+                if let Some(k) = refused {
+                    self.hit_limit = true;
+                    self.refused_by_limit = true;
+                    self.refused_at = Some(k);
+                    self.kl = f64::NAN;
+                    return f64::INFINITY;
+                }
+                if let Some(h) = feed {
+                    // v_k is formed at step k + 1: v_0..v_{to−2} are final.
+                    cov.feed_columns(&self.vs, to - 1, h);
+                }
+                from = to;
             }
         }
         let h = p.h;
@@ -595,7 +619,7 @@ impl Traj {
             (false, _, _) => 0.0,
             // Points v_1..v_start are the nominal ones whose kernels the cache holds.
             (true, Some(w), Some(_)) => cov.kl_from(&self.vs, w.start, kept.unwrap_or(w.start)),
-            (true, _, _) => cov.kl(&self.vs),
+            (true, _, _) => cov.kl_shared(&self.vs, helper),
         };
         self.kl_ns = t_kl.elapsed().as_nanos() as u64;
         j + kl_weight * self.kl

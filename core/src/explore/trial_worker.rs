@@ -20,7 +20,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 
 use crate::explore::adjoint::JacobianTable;
-use crate::explore::coverage::Coverage;
+use crate::explore::coverage::{ColumnHelper, Coverage, KernelColumns};
 use crate::explore::rollout::{Problem, Traj, TrialOutcome, TrialWindow};
 use crate::linalg::Vector;
 
@@ -43,6 +43,8 @@ enum Job {
     Trial,
     /// The adjoint's Jacobians of `jac.from..jac.to`, at the points copied into `nom`.
     Jacobians,
+    /// Kernel columns of the nominal rollout's D_KL ([`KernelColumns`]).
+    Columns,
 }
 
 /// The cycle data of one line search and the worker's own trial state.
@@ -50,6 +52,8 @@ struct Slot {
     job: Job,
     /// The Jacobians of a [`Job::Jacobians`].
     jac: JacobianTable,
+    /// The inputs and columns of a [`Job::Columns`].
+    columns: KernelColumns,
     /// The problem, held only for the length of a line search.
     p: Option<Arc<Problem>>,
     cov: Coverage,
@@ -74,6 +78,9 @@ struct Slot {
 
 impl Slot {
     fn run(&mut self) {
+        if self.job == Job::Columns {
+            return self.columns.form();
+        }
         let Some(p) = self.p.as_deref() else {
             return;
         };
@@ -152,6 +159,7 @@ impl TrialWorker {
         let slot = Slot {
             job: Job::Trial,
             jac: JacobianTable::new(p),
+            columns: KernelColumns::new(cov),
             p: None,
             cov: cov.clone(),
             nom: Traj::new(p, d),
@@ -363,6 +371,44 @@ impl TrialWorker {
                 }
             }
         }
+    }
+}
+
+/// A worker as the [`ColumnHelper`] of the nominal rollout's D_KL; `patient` (tests): it is
+/// waited for even when it has not started the job.
+pub(crate) struct ColumnWorker<'a> {
+    pub worker: &'a TrialWorker,
+    pub patient: bool,
+}
+
+impl ColumnHelper for ColumnWorker<'_> {
+    fn free(&self) -> bool {
+        self.worker.free()
+    }
+
+    fn post_columns(&self, fill: &mut dyn FnMut(&mut KernelColumns)) -> bool {
+        let w = self.worker;
+        if !w.free() {
+            return false;
+        }
+        {
+            let mut s = w.shared.slot();
+            if w.dead() {
+                return false;
+            }
+            s.job = Job::Columns;
+            fill(&mut s.columns);
+        }
+        w.shared.state.store(POSTED, Ordering::Release);
+        true
+    }
+
+    fn settle(&self) -> bool {
+        self.worker.finish(self.patient)
+    }
+
+    fn take_columns(&self, take: &mut dyn FnMut(&mut KernelColumns)) {
+        take(&mut self.worker.shared.slot().columns);
     }
 }
 

@@ -121,8 +121,17 @@ impl Kle3Controller {
     fn rollout_under_mu(&mut self, x: &Vector, w_kl: f64) -> Option<f64> {
         // The workers take the Jacobians of the simulated steps meanwhile (a model whose
         // Jacobians vary; see `JacobianFeed`).
+        // Otherwise (constant Jacobians) the first worker forms half of the D_KL's kernel
+        // columns.
         let (feed, p, workers) = (&mut self.adj.feed, &self.p, &self.workers);
         feed.begin(p, workers.len(), self.patient_workers);
+        let helper = workers
+            .first()
+            .filter(|_| !feed.is_on())
+            .map(|worker| ColumnWorker {
+                worker,
+                patient: self.patient_workers,
+            });
         let j0 = self.nom.simulate_observed(
             p,
             &mut self.coverage,
@@ -131,6 +140,7 @@ impl Kle3Controller {
             None,
             None,
             &mut |t, done| feed.offer(p, t, done, ROLLOUT_CHUNKS, workers),
+            helper.as_ref().map(|h| h as &dyn ColumnHelper),
         );
         self.diag.j0 = j0;
         self.diag.j_lambda = j0;

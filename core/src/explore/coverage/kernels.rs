@@ -113,12 +113,29 @@ pub(super) fn direct_exponents(
     }
 }
 
+/// Rows `from..to` of one column of the kernel block: e^{e_jk} for the sample s̃ (d values)
+/// and the points w̃_k (column-major, column stride `stride`, d ≤ [`DIRECT_DIMS`]) into
+/// `col[from..to]` — the same operations for whichever thread, and in whatever parts, the
+/// column is formed (each entry on its own).
+pub(super) fn kernel_rows(
+    ws: &[f64],
+    stride: usize,
+    (from, to): (usize, usize),
+    s: &[f64],
+    col: &mut [f64],
+) {
+    let col = &mut col[from..to];
+    direct_exponents(ws, stride, from, to - from, s, s.len(), col);
+    exp_in_place(col);
+}
+
 /// csum_k = Σ_j w_j E_kj and G[k, i] = Σ_j w_j E_kj s̃_ji (G column-major, column stride
-/// `stride`) for the packed block E (kp × N) and whitened samples s̃ (column-major d×N).
+/// `stride`) for the kernel columns E_·j (rows ..kp of each) and whitened samples s̃
+/// (column-major d×N).
 #[allow(clippy::too_many_arguments)]
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512dq", "x86_64+avx2+fma"))]
 pub(super) fn direct_moments(
-    e: &[f64],
+    e: &[Vec<f64>],
     kp: usize,
     w: &[f64],
     s: &[f64],
@@ -131,7 +148,8 @@ pub(super) fn direct_moments(
     for i in 0..d {
         g[i * stride..i * stride + kp].fill(0.0);
     }
-    for ((ecol, wj), sj) in e.chunks_exact(kp).zip(w).zip(s.chunks_exact(d)) {
+    for ((ecol, wj), sj) in e.iter().zip(w).zip(s.chunks_exact(d)) {
+        let ecol = &ecol[..kp];
         for (c, ek) in csum.iter_mut().zip(ecol) {
             *c += wj * ek;
         }

@@ -15,14 +15,14 @@ pub(super) fn free_steps_fused<const N: usize>(
     a: &AffinePolicy,
     ls: &LinearStep,
     cl: Option<&ClosedLoop>,
-    from: usize,
+    (from, to): (usize, usize),
     limits: bool,
     zero_cost: bool,
 ) -> Option<usize> {
     if N > 0 && zero_cost {
-        free_steps_lean::<N>(t, p, a, ls, cl, from, limits)
+        free_steps_lean::<N>(t, p, a, ls, cl, (from, to), limits)
     } else {
-        free_steps::<N>(t, p, a, ls, cl, from, limits, zero_cost)
+        free_steps::<N>(t, p, a, ls, cl, (from, to), limits, zero_cost)
     }
 }
 
@@ -36,7 +36,7 @@ fn free_steps_lean<const N: usize>(
     a: &AffinePolicy,
     ls: &LinearStep,
     cl: Option<&ClosedLoop>,
-    from: usize,
+    (from, to): (usize, usize),
     limits: bool,
 ) -> Option<usize> {
     let mut x: [f64; N] = t.xs[from].as_slice().try_into().expect("length N");
@@ -46,7 +46,7 @@ fn free_steps_lean<const N: usize>(
     // No running cost: cum stays at its value at `from`, as in [`free_steps`].
     let cum_from = t.cum[from];
     let (phi_0, phi_x, phi_u) = (ls.phi_0.as_slice(), ls.phi_x(), ls.phi_u());
-    for k in from..h {
+    for k in from..to {
         t.steps += 1;
         let mu = t.mus[k].as_mut_slice();
         let mut next = [0.0; N];
@@ -85,7 +85,8 @@ fn free_steps_lean<const N: usize>(
     None
 }
 
-/// Steps `from..H` of [`Traj::simulate`] under μ alone (after the window, or all of them
+/// Steps `from..to` (`to` = H, or a part of them for a nominal rollout without the closed
+/// loop's powers, whose x_k are all stored) of [`Traj::simulate`] under μ alone (after the window, or all of them
 /// without one) for a linear model under an affine μ, nx = N fixed at compile time (0: run
 /// time): μ(x_k), v_k, the running cost, x_{k+1} = φ₀ + Φ_x x_k + Φ_u μ(x_k), with the generic
 /// loop's arithmetic in its order. With `cl`, the closed loop's powers instead while μ is
@@ -100,7 +101,7 @@ fn free_steps<const N: usize>(
     a: &AffinePolicy,
     ls: &LinearStep,
     cl: Option<&ClosedLoop>,
-    from: usize,
+    (from, to): (usize, usize),
     limits: bool,
     zero_cost: bool,
 ) -> Option<usize> {
@@ -112,7 +113,7 @@ fn free_steps<const N: usize>(
     }
     let mut base = from;
     let mut refused = None;
-    for k in from..p.h {
+    for k in from..to {
         t.steps += 1;
         let (head, tail) = t.xs.split_at_mut(k + 1);
         let (x, next) = (&head[k], &mut tail[0]);
