@@ -91,8 +91,10 @@ pub struct Kle3Settings {
     pub closed_loop: bool,
     /// Threads of the planner (between 1 and 64): with n > 1, n − 1 worker threads run the
     /// next λ line-search trials while the calling thread runs one (the results read in the
-    /// order of λ), and on a model whose Jacobians vary they compute the adjoint's Jacobians of
-    /// the early steps while the rollout runs and the backward pass comes down — the same
+    /// order of λ); on a model whose Jacobians vary they compute the adjoint's Jacobians of
+    /// the early steps while the rollout runs and the backward pass comes down, and on one
+    /// whose Jacobians are constant the first forms three quarters of the nominal rollout's
+    /// D_KL kernel columns while the rollout runs and after it — the same
     /// windows, J, ρ and diagnostics bit for bit as with 1 (tested), in less wall time. The
     /// workers spin while a cycle plans and for 20 ms after it (yielding to anything
     /// else runnable), then park: a loop that plans every control period holds n − 1 cores.
