@@ -35,8 +35,29 @@ fn the_bench_records_every_stage_of_every_planned_cycle() {
         trials >= 1 && steps >= trials,
         "{trials} trials, {steps} steps"
     );
+    for (i, s) in b.stages.iter().enumerate() {
+        assert!(
+            s.trials_refused_beta + s.trials_refused_limit <= s.trials,
+            "cycle {i}: {s:?}"
+        );
+    }
+    // As shipped (λ₀ = 0.3 s, β_max = 300) the cap refuses most trials in their first steps;
+    // the means are the per-cycle sums over the cycles.
+    let (beta, limit, full) = b.trial_outcome_means();
+    let n = b.stages.len() as f64;
+    let sum = |f: &dyn Fn(&kle3_core::explore::StageTimes) -> usize| {
+        b.stages.iter().map(f).sum::<usize>() as f64 / n
+    };
+    assert!(beta > 0.0, "{beta}");
+    assert_eq!(beta + limit + full, sum(&|s| s.trials));
     let table = b.stage_table();
-    for name in ["importance", "rollout_kl", "line_search_kl", "model steps"] {
+    for name in [
+        "importance",
+        "rollout_kl",
+        "line_search_kl",
+        "model steps",
+        "refused by the β cap",
+    ] {
         assert!(table.contains(name), "{table}");
     }
     let j = b.json("cart");
@@ -45,6 +66,7 @@ fn the_bench_records_every_stage_of_every_planned_cycle() {
         "{j}"
     );
     assert_eq!(j["horizon_steps"], 500);
+    assert_eq!(j["line_search_refused_beta_mean"].as_f64(), Some(beta));
 }
 
 #[test]

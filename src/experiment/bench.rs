@@ -446,6 +446,18 @@ impl BenchReport {
         )
     }
 
+    /// Per cycle on average over the timed cycles: line-search trials refused by the β cap,
+    /// refused by a state limit, and run to the horizon (the rest: these pay for the
+    /// re-simulation and the D_KL of the whole remaining horizon). Zeros without cycles.
+    pub fn trial_outcome_means(&self) -> (f64, f64, f64) {
+        let n = self.stages.len().max(1) as f64;
+        let total = |f: &dyn Fn(&StageTimes) -> usize| self.stages.iter().map(f).sum::<usize>();
+        let beta = total(&|s| s.trials_refused_beta);
+        let limit = total(&|s| s.trials_refused_limit);
+        let full = total(&|s| s.trials - s.trials_refused_beta - s.trials_refused_limit);
+        (beta as f64 / n, limit as f64 / n, full as f64 / n)
+    }
+
     /// The median of one per-cycle count over the timed cycles.
     fn count_median(&self, f: &dyn Fn(&StageTimes) -> usize) -> usize {
         self.stage_median(&|s| f(s) as u64) as usize
@@ -485,6 +497,10 @@ impl BenchReport {
         out += &format!(
             "  (sum of the stage medians {total:.1} µs; line search: median {trials} trial(s), {steps} model steps{workers}{jac_steps})\n"
         );
+        let (beta, limit, full) = self.trial_outcome_means();
+        out += &format!(
+            "  line-search trials per cycle, mean: {beta:.2} refused by the β cap, {limit:.2} by a state limit (both stop at the refused step), {full:.2} run to the horizon\n"
+        );
         if let Some(e) = &self.plan_step_error {
             out += "  planning rollout vs the model's own step at the control period, nominal rollout under μ over the horizon: max |error| (max |x|)\n   ";
             for (name, err, scale) in e {
@@ -504,6 +520,7 @@ impl BenchReport {
             .map(|(name, _, us)| (format!("{name}_us"), us.into()))
             .collect();
         let (trials, trial_steps, worker_trials) = self.trial_medians();
+        let (refused_beta, refused_limit, full_trials) = self.trial_outcome_means();
         serde_json::json!({
             "config": config,
             "cycles": self.times_us.len(),
@@ -518,6 +535,9 @@ impl BenchReport {
             "line_search_trials": trials,
             "line_search_steps": trial_steps,
             "line_search_worker_trials": worker_trials,
+            "line_search_refused_beta_mean": refused_beta,
+            "line_search_refused_limit_mean": refused_limit,
+            "line_search_full_trials_mean": full_trials,
             "adjoint_worker_jacobian_steps": self.worker_jacobian_steps(),
             "plan_step_error": self.plan_step_error.as_ref().map(|e| e.iter().map(|(n, err, sc)| serde_json::json!({"state": n, "max_abs_error": err, "max_abs": sc})).collect::<Vec<_>>()),
         })

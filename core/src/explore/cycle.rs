@@ -169,6 +169,13 @@ pub struct StageTimes {
     pub line_search_kl_ns: u64,
     /// Line-search trials simulated.
     pub trials: usize,
+    /// Of the trials, those refused by the β cap (a window step's rate of V above β_max,
+    /// [`crate::explore::Kle3Settings::beta_max`]): their simulation stops at that step.
+    pub trials_refused_beta: usize,
+    /// Of the trials, those refused because a predicted state left a state limit: their
+    /// simulation stops at that step. The others (`trials` minus both) ran to the horizon and
+    /// paid for their D_KL; at most one of them is accepted.
+    pub trials_refused_limit: usize,
     /// Model steps the trials simulated (the steps copied from a previous rollout not counted).
     pub trial_steps: usize,
     /// Of the trials, those the line-search worker threads ran ([`crate::explore::Kle3Settings::threads`];

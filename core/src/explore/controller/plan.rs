@@ -371,12 +371,15 @@ impl Kle3Controller {
         } else {
             st.worker_trials += 1;
         }
-        if o.hit_limit {
-            self.limit_refusals += 1;
-        }
         let lam = steps as f64 * self.p.dt;
         let beta = o.beta.max(0.0);
         let beta_ok = self.settings.beta_max.is_none_or(|b| beta <= b);
+        if o.hit_limit {
+            self.limit_refusals += 1;
+            st.trials_refused_limit += 1;
+        } else if !beta_ok {
+            st.trials_refused_beta += 1;
+        }
         (o.j.is_finite() && o.j - j0 < self.settings.armijo * lam * mig_tau && beta_ok)
             .then_some((o.j, lam, beta))
     }

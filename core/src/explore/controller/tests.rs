@@ -259,8 +259,10 @@ fn plans(reuse: bool, state_limit: bool, cycles: usize) -> (Vec<CycleDiagnostics
 }
 
 /// [`plans`] with `threads` line-search threads (`patient`: a trial posted to a worker is
-/// waited for, never taken back); also returns the trials the workers ran and the windows
-/// refused by the state limit.
+/// waited for, never taken back); also returns the trials the workers ran, the windows
+/// refused by the state limit and the trials refused by the β cap. Checks each cycle's trial
+/// outcomes: the refusals are among its trials, a limit refusal is booked as one, and a
+/// committed window is a trial that ran to the horizon.
 fn plans_on(
     threads: usize,
     patient: bool,
@@ -268,7 +270,7 @@ fn plans_on(
     state_limit: bool,
     capped: bool,
     cycles: usize,
-) -> (Vec<CycleDiagnostics>, usize, (usize, usize)) {
+) -> (Vec<CycleDiagnostics>, usize, (usize, usize, usize)) {
     let (mut ctl, x) = controller_with(&[("px", -1.0, 1.0), ("py", -1.0, 1.0)], threads);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     assert_eq!(ctl.threads(), threads.min(cores), "clamped to the cores");
@@ -294,18 +296,38 @@ fn plans_on(
             *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
         }
     };
-    let (mut steps, mut on_workers) = (0, 0);
+    let (mut steps, mut on_workers, mut refused_beta) = (0, 0, 0);
     let diags = (0..cycles)
         .map(|i| {
             let xi = &x * (1.0 + 0.05 * i as f64);
             let t = 10.0 * i as f64;
+            let limits_before = ctl.windows_refused_by_limits();
             let d = ctl.plan(t, &xi, &mut imp).unwrap().clone();
-            steps += ctl.stage_times().trial_steps;
-            on_workers += ctl.stage_times().worker_trials;
+            let st = *ctl.stage_times();
+            steps += st.trial_steps;
+            on_workers += st.worker_trials;
+            refused_beta += st.trials_refused_beta;
+            let refused = st.trials_refused_beta + st.trials_refused_limit;
+            assert!(refused <= st.trials, "cycle {i}: {st:?}");
+            assert_eq!(
+                st.trials_refused_limit,
+                ctl.windows_refused_by_limits() - limits_before,
+                "cycle {i}"
+            );
+            if d.lambda > 0.0 {
+                assert!(
+                    st.trials > refused,
+                    "cycle {i}: a window from no full trial"
+                );
+            }
+            if !capped {
+                assert_eq!(st.trials_refused_beta, 0, "cycle {i}: no cap, no β refusal");
+            }
             d
         })
         .collect();
-    (diags, steps, (on_workers, ctl.windows_refused_by_limits()))
+    let limits = ctl.windows_refused_by_limits();
+    (diags, steps, (on_workers, limits, refused_beta))
 }
 
 #[test]
@@ -317,8 +339,11 @@ fn line_search_trials_on_worker_threads_give_the_one_thread_cycles_bit_for_bit()
     // takes back what a worker has not started, which a slow wake-up decides).
     for (state_limit, capped) in [(false, true), (true, true), (false, false), (true, false)] {
         for reuse in [true, false] {
-            let (one, _, (none, refused)) = plans_on(1, false, reuse, state_limit, capped, 30);
+            let (one, _, (none, refused, by_beta)) =
+                plans_on(1, false, reuse, state_limit, capped, 30);
             assert_eq!(none, 0);
+            // The cap refuses most trials at their first window steps (~5 of 7 a search).
+            assert_eq!(by_beta > 0, capped, "{by_beta} trials refused by the β cap");
             let committed = one.iter().filter(|d| d.lambda > 0.0).count();
             let searched: usize = one.iter().map(|d| d.line_search_iterations).sum();
             assert!(
@@ -326,13 +351,14 @@ fn line_search_trials_on_worker_threads_give_the_one_thread_cycles_bit_for_bit()
                 "{searched} trials, {committed} windows"
             );
             for (threads, patient) in [(2, true), (3, true), (8, true), (2, false)] {
-                let (many, _, (on_workers, refused_many)) =
+                let (many, _, (on_workers, refused_many, by_beta_many)) =
                     plans_on(threads, patient, reuse, state_limit, capped, 30);
                 let what = format!(
                     "{threads} threads, patient {patient}, reuse {reuse}, limit {state_limit}, β cap {capped}"
                 );
                 assert_eq!(format!("{many:?}"), format!("{one:?}"), "{what}");
                 assert_eq!(refused_many, refused, "{what}");
+                assert_eq!(by_beta_many, by_beta, "{what}");
                 eprintln!(
                     "{what}: {searched} trials, {committed} windows, {on_workers} on workers"
                 );
