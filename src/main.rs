@@ -141,6 +141,10 @@ enum Command {
         /// to this file, for `tools/bench/cycle_peers.py`.
         #[arg(long)]
         export: Option<PathBuf>,
+        /// Write every timed cycle (wall time, each stage, the line search's counts) as one CSV
+        /// row to this file, in the order the cycles ran.
+        #[arg(long, value_name = "FILE.csv")]
+        trace: Option<PathBuf>,
         /// Set a value as if written in the file (as `kle3 run --set`). Repeatable.
         #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
         set: Vec<String>,
@@ -232,14 +236,20 @@ fn main() -> ExitCode {
             cycles,
             json,
             export,
+            trace,
             set,
             against,
             block,
         } if !against.is_empty() => {
-            if export.is_some() {
-                return finish(Err(
-                    "--export times one experiment: it cannot be combined with --against".into(),
-                ));
+            if export.is_some() || trace.is_some() {
+                let flag = if export.is_some() {
+                    "--export"
+                } else {
+                    "--trace"
+                };
+                return finish(Err(format!(
+                    "{flag} times one experiment: it cannot be combined with --against"
+                )));
             }
             let both: Vec<String> = set.iter().chain(&against).cloned().collect();
             let load = |set: &[String]| {
@@ -268,6 +278,7 @@ fn main() -> ExitCode {
             cycles,
             json,
             export,
+            trace,
             set,
             ..
         } => {
@@ -285,6 +296,10 @@ fn main() -> ExitCode {
                                         .map_err(|e| format!("{}: {e}", path.display()))
                                 })
                                 .map_err(|e| format!("--export: {e}"))?;
+                        }
+                        if let Some(path) = &trace {
+                            std::fs::write(path, t.trace_csv())
+                                .map_err(|e| format!("--trace: {}: {e}", path.display()))?;
                         }
                         Ok(if json {
                             t.json(&name).to_string()

@@ -241,3 +241,71 @@ fn bench_against_names_a_bad_value_and_refuses_export() {
     );
     assert_eq!(v["a"]["cycles"], 6);
 }
+
+#[test]
+fn bench_trace_writes_every_timed_cycle_in_order_and_refuses_against() {
+    let bin = env!("CARGO_BIN_EXE_kle3");
+    let cfg = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/cart_double_pendulum.toml");
+    let dir = std::env::temp_dir().join(format!("kle3-trace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("trace.csv");
+    let out = std::process::Command::new(bin)
+        .arg("bench")
+        .arg(&cfg)
+        .args(["--cycles", "25", "--json", "--trace"])
+        .arg(&trace)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (header, rows) = kle3::experiment::csv::read_csv(&trace).unwrap();
+    assert_eq!(header[..2], ["cycle", "wall_us"]);
+    assert_eq!(header.len(), 16, "{header:?}");
+    assert_eq!(rows.len(), 25);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], i as f64);
+        assert!(r.iter().all(|v| v.is_finite()), "row {i}: {r:?}");
+        // The stages are timed inside the cycle's wall time (3 decimals in the file).
+        let stages: f64 = r[2..10].iter().sum();
+        assert!(
+            stages <= r[1] + 0.01,
+            "row {i}: stages {stages} µs, wall {}",
+            r[1]
+        );
+        assert!(
+            r[col("rollout_us")] > 0.0 && r[col("trials")] >= 1.0,
+            "row {i}: {r:?}"
+        );
+        assert!(
+            r[col("trials_refused_beta")] + r[col("trials_refused_limit")] <= r[col("trials")],
+            "row {i}: {r:?}"
+        );
+    }
+    // The rows are the cycles the report's median is taken over.
+    let mut wall: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+    wall.sort_by(f64::total_cmp);
+    let median = j["median_us"].as_f64().unwrap();
+    assert!(
+        (wall[12] - median).abs() < 1e-3,
+        "{} against {median}",
+        wall[12]
+    );
+    let out = std::process::Command::new(bin)
+        .arg("bench")
+        .arg(&cfg)
+        .args(["--cycles", "4", "--against", "explore.threads=1", "--trace"])
+        .arg(&trace)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--trace times one experiment"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

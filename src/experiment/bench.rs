@@ -80,10 +80,12 @@ impl Prepared {
         stages: Vec<StageTimes>,
         planned: usize,
     ) -> BenchReport {
+        let cycle_us = times_us.clone();
         times_us.sort_by(f64::total_cmp);
         let c = &self.tr.controller;
         BenchReport {
             times_us,
+            cycle_us,
             stages,
             linear_cycle: Err(String::new()),
             plan_step_error: None,
@@ -331,6 +333,9 @@ fn plan_step_error_of(c: &kle3_core::explore::Kle3Controller) -> Option<Vec<(Str
 pub struct BenchReport {
     /// Per-cycle planning times \[µs\], sorted ascending (at least one).
     pub times_us: Vec<f64>,
+    /// The same times in the order the cycles ran \[µs\]: `cycle_us[i]` is the cycle whose
+    /// breakdown is `stages[i]`.
+    pub cycle_us: Vec<f64>,
     /// Each timed cycle's stage breakdown, in the order the cycles ran.
     pub stages: Vec<StageTimes>,
     /// Per state, the largest |x_plan(t) − x_fine(t)| over the horizon between the nominal
@@ -357,7 +362,71 @@ pub struct BenchReport {
     pub cycles_that_planned: usize,
 }
 
+/// The columns of [`BenchReport::trace_csv`] after `cycle` and `wall_us`: each stage of
+/// [`StageTimes`] \[µs\], then its counts.
+const TRACE_STAGES: [&str; 8] = [
+    "importance_us",
+    "rollout_us",
+    "rollout_kl_us",
+    "adjoint_kl_us",
+    "adjoint_us",
+    "mu_star_us",
+    "line_search_us",
+    "line_search_kl_us",
+];
+const TRACE_COUNTS: [&str; 6] = [
+    "trials",
+    "trials_refused_beta",
+    "trials_refused_limit",
+    "trial_steps",
+    "worker_trials",
+    "worker_jacobian_steps",
+];
+
 impl BenchReport {
+    /// Every timed cycle as one CSV row, in the order the cycles ran (`kle3 bench --trace`):
+    /// `cycle` (0 = the first timed one, after the warm-up), `wall_us` (the cycle's wall time
+    /// \[µs\]), each stage's time \[µs\] ([`StageTimes`]; their sum is at most `wall_us`) and the
+    /// line search's counts. Shows what a median hides: a slow start, phases in which a worker
+    /// thread takes no trial (`worker_trials` 0), the machine changing speed.
+    pub fn trace_csv(&self) -> String {
+        let mut out = String::from("cycle,wall_us,");
+        out.push_str(&TRACE_STAGES.join(","));
+        out.push(',');
+        out.push_str(&TRACE_COUNTS.join(","));
+        out.push('\n');
+        let us = |ns: u64| ns as f64 * 1e-3;
+        for (i, (wall, s)) in self.cycle_us.iter().zip(&self.stages).enumerate() {
+            let stages = [
+                s.importance_ns,
+                s.rollout_ns,
+                s.rollout_kl_ns,
+                s.adjoint_kl_ns,
+                s.adjoint_ns,
+                s.mu_star_ns,
+                s.line_search_ns,
+                s.line_search_kl_ns,
+            ];
+            let counts = [
+                s.trials,
+                s.trials_refused_beta,
+                s.trials_refused_limit,
+                s.trial_steps,
+                s.worker_trials,
+                s.worker_jacobian_steps,
+            ];
+            out.push_str(&format!("{i},{wall:.3}"));
+            for ns in stages {
+                out.push_str(&format!(",{:.3}", us(ns)));
+            }
+            for c in counts {
+                out.push_str(&format!(",{c}"));
+            }
+            out.push('\n');
+        }
+        out
+    }
+
     /// The median time \[µs\].
     pub fn median_us(&self) -> f64 {
         self.times_us[self.times_us.len() / 2]
