@@ -4,6 +4,19 @@ use std::path::PathBuf;
 
 use kle3::experiment::Experiment;
 
+/// `kle3 bench examples/NAME ARGS…`, run to its end.
+fn kle3_bench(name: &str, args: &[&str]) -> std::process::Output {
+    let cfg = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name);
+    std::process::Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .arg("bench")
+        .arg(cfg)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
 fn example(name: &str) -> Experiment {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("examples")
@@ -190,16 +203,7 @@ fn bench_against_times_both_sides_in_alternating_blocks_and_compares_their_plans
 
 #[test]
 fn bench_against_names_a_bad_value_and_refuses_export() {
-    let bin = env!("CARGO_BIN_EXE_kle3");
-    let cfg = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/point_coverage.toml");
-    let run = |args: &[&str]| {
-        std::process::Command::new(bin)
-            .arg("bench")
-            .arg(&cfg)
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&str]| kle3_bench("point_coverage.toml", args);
     let out = run(&["--cycles", "4", "--against", "explore.closed_loop=maybe"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
@@ -244,18 +248,12 @@ fn bench_against_names_a_bad_value_and_refuses_export() {
 
 #[test]
 fn bench_trace_writes_every_timed_cycle_in_order_and_refuses_against() {
-    let bin = env!("CARGO_BIN_EXE_kle3");
-    let cfg = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/cart_double_pendulum.toml");
     let dir = std::env::temp_dir().join(format!("kle3-trace-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let trace = dir.join("trace.csv");
-    let out = std::process::Command::new(bin)
-        .arg("bench")
-        .arg(&cfg)
-        .args(["--cycles", "25", "--json", "--trace"])
-        .arg(&trace)
-        .output()
-        .unwrap();
+    let path = trace.to_str().unwrap();
+    let cart = "cart_double_pendulum.toml";
+    let out = kle3_bench(cart, &["--cycles", "25", "--json", "--trace", path]);
     assert!(
         out.status.success(),
         "{}",
@@ -295,13 +293,17 @@ fn bench_trace_writes_every_timed_cycle_in_order_and_refuses_against() {
         "{} against {median}",
         wall[12]
     );
-    let out = std::process::Command::new(bin)
-        .arg("bench")
-        .arg(&cfg)
-        .args(["--cycles", "4", "--against", "explore.threads=1", "--trace"])
-        .arg(&trace)
-        .output()
-        .unwrap();
+    let out = kle3_bench(
+        cart,
+        &[
+            "--cycles",
+            "4",
+            "--against",
+            "explore.threads=1",
+            "--trace",
+            path,
+        ],
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && err.contains("--trace times one experiment"),
