@@ -371,6 +371,16 @@ impl Traj {
         }
     }
 
+    /// Whether a trial with a window of `steps` steps from `start` is refused without being
+    /// simulated, by the reuse of [`Self::simulate`]: the last trial had the same start and a
+    /// window at least as long, and was refused inside this one's window (its steps up to the
+    /// refusal are this trial's, so it is refused at the same step).
+    pub fn refused_by_reuse(&self, start: usize, steps: usize) -> bool {
+        self.last_window
+            .is_some_and(|(s0, last)| s0 == start && steps <= last)
+            && self.refused_at.is_some_and(|k| k < start + steps)
+    }
+
     /// One λ line-search trial: simulates `window` from `x0` on the prefix `nom` (the nominal
     /// trajectory, or what [`Self::copy_prefix_from`] copied of it) and returns J(λ) and the
     /// trajectory's counters — on the calling thread and on a worker alike (`on_caller` true;

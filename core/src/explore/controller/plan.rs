@@ -241,7 +241,9 @@ impl Kle3Controller {
     /// [τ, τ + λ] until J(λ) − J(0) < armijo·λ·MIG(τ) and β ≤ β_max. Returns (J(λ), λ, β) of the
     /// accepted trial, or `None` (μ is applied). With workers ([`Kle3Settings::threads`]) the
     /// trials run in batches of `threads`, the calling thread taking the longest window of each;
-    /// the results are read in the order of λ, as one thread would have produced them.
+    /// the results are read in the order of λ, as one thread would have produced them. A trial
+    /// that the caller's last one already decides ([`Traj::refused_by_reuse`]) is booked on the
+    /// caller instead of batched.
     fn line_search_lambda(
         &mut self,
         x: &Vector,
@@ -292,6 +294,23 @@ impl Kle3Controller {
         let mut caller_ran = false;
         let mut i = 0;
         while i < cands.len() && accepted.is_none() {
+            // Trials the caller's last one already decides (refused inside their window, and
+            // so refused at the same step: [`Traj::refused_by_reuse`]) cost it almost nothing;
+            // handed to a worker they would cost a hand-off each. Only the others are batched.
+            while i < cands.len()
+                && self.reuse_trials
+                && caller_ran
+                && self.trial.refused_by_reuse(k_tau, cands[i].1)
+            {
+                let (it, steps) = cands[i];
+                let o = self.trial_on_caller(x, w_kl, k_tau, steps, hold, true);
+                debug_assert!(o.j == f64::INFINITY);
+                accepted = self.consider_trial(it, steps, &o, j0, mig_tau);
+                i += 1;
+            }
+            if i == cands.len() || accepted.is_some() {
+                break;
+            }
             let batch = (n_workers + 1).min(cands.len() - i);
             // Bit b: the worker b − 1 holds trial i + b.
             let mut posted = 0u64;

@@ -377,6 +377,56 @@ fn line_search_trials_on_worker_threads_give_the_one_thread_cycles_bit_for_bit()
 }
 
 #[test]
+fn line_search_trials_the_callers_last_refusal_decides_are_not_handed_to_workers() {
+    // A tight β cap refuses a search's first (longest) window within its first steps, which
+    // decides every window longer than that step (`Traj::refused_by_reuse`): the caller books
+    // those itself and batches only the rest. Patient workers run every trial posted to them,
+    // so the count is the batches' and does not depend on timing; without reuse nothing is
+    // decided in advance and every batch's second trial goes to the worker.
+    let run = |reuse: bool| {
+        let (mut ctl, x) = controller_with(&[("px", -1.0, 1.0), ("py", -1.0, 1.0)], 2);
+        ctl.set_threads_unclamped(2);
+        ctl.patient_workers = true;
+        ctl.reuse_trials = reuse;
+        // Long first windows: several candidates per search.
+        (ctl.settings.lambda0, ctl.settings.lambda_max) = (0.5, 0.5);
+        let mut imp = |s: &[Vector], out: &mut [f64]| {
+            for (o, si) in out.iter_mut().zip(s) {
+                *o = (-((si[0] - 0.5).powi(2) + (si[1] - 0.5).powi(2)) / 0.05).exp();
+            }
+        };
+        let (mut diags, mut trials, mut by_beta, mut on_workers) = (Vec::new(), 0, 0, 0);
+        for i in 0..30 {
+            let xi = &x * (1.0 + 0.05 * i as f64);
+            diags.push(format!(
+                "{:?}",
+                ctl.plan(10.0 * i as f64, &xi, &mut imp).unwrap()
+            ));
+            let st = ctl.stage_times();
+            (trials, by_beta) = (trials + st.trials, by_beta + st.trials_refused_beta);
+            on_workers += st.worker_trials;
+        }
+        (diags, trials, by_beta, on_workers)
+    };
+    let (with, trials, by_beta, on_workers) = run(true);
+    let (without, trials_all, by_beta_all, on_workers_all) = run(false);
+    assert_eq!(with, without);
+    assert_eq!((trials, by_beta), (trials_all, by_beta_all));
+    eprintln!(
+        "{trials} trials, {by_beta} refused by the cap; on the worker {on_workers} with reuse, \
+         {on_workers_all} without"
+    );
+    assert!(
+        trials > 90 && by_beta > 60,
+        "{trials} trials, {by_beta} refused"
+    );
+    assert!(
+        on_workers < on_workers_all,
+        "{on_workers} trials on the worker with reuse, {on_workers_all} without"
+    );
+}
+
+#[test]
 fn line_search_trials_reusing_the_previous_trials_steps_give_the_same_cycles_bit_for_bit() {
     for state_limit in [false, true] {
         let ((with, kept), (without, all)) =
