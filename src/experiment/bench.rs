@@ -362,25 +362,50 @@ pub struct BenchReport {
     pub cycles_that_planned: usize,
 }
 
-/// The columns of [`BenchReport::trace_csv`] after `cycle` and `wall_us`: each stage of
-/// [`StageTimes`] \[µs\], then its counts.
-const TRACE_STAGES: [&str; 8] = [
-    "importance_us",
-    "rollout_us",
-    "rollout_kl_us",
-    "adjoint_kl_us",
-    "adjoint_us",
-    "mu_star_us",
-    "line_search_us",
-    "line_search_kl_us",
+/// The cycle's stages ([`StageTimes`]): name, what it is, its time \[ns\] — the rows of
+/// [`BenchReport::stage_medians`] and the time columns of [`BenchReport::trace_csv`].
+type Stage = (&'static str, &'static str, fn(&StageTimes) -> u64);
+const STAGES: [Stage; 8] = [
+    (
+        "importance",
+        "samples, importance measure, memory kernels",
+        |s| s.importance_ns,
+    ),
+    (
+        "rollout",
+        "nominal rollout under μ (model, policy, cost)",
+        |s| s.rollout_ns,
+    ),
+    (
+        "rollout_kl",
+        "its D_KL (kernels of every predicted point)",
+        |s| s.rollout_kl_ns,
+    ),
+    ("adjoint_kl", "KL gradient ∂D/∂v", |s| s.adjoint_kl_ns),
+    ("adjoint", "backward pass ρ, hᵀρ", |s| s.adjoint_ns),
+    ("mu_star", "μ⋆ and MIG at every step, τ", |s| {
+        s.mu_star_ns
+    }),
+    ("line_search", "λ trials: re-simulation", |s| {
+        s.line_search_ns
+    }),
+    (
+        "line_search_kl",
+        "λ trials: D_KL of the changed points",
+        |s| s.line_search_kl_ns,
+    ),
 ];
-const TRACE_COUNTS: [&str; 6] = [
-    "trials",
-    "trials_refused_beta",
-    "trials_refused_limit",
-    "trial_steps",
-    "worker_trials",
-    "worker_jacobian_steps",
+
+/// The line search's counts per cycle ([`StageTimes`]), the last columns of
+/// [`BenchReport::trace_csv`].
+type Count = (&'static str, fn(&StageTimes) -> usize);
+const TRACE_COUNTS: [Count; 6] = [
+    ("trials", |s| s.trials),
+    ("trials_refused_beta", |s| s.trials_refused_beta),
+    ("trials_refused_limit", |s| s.trials_refused_limit),
+    ("trial_steps", |s| s.trial_steps),
+    ("worker_trials", |s| s.worker_trials),
+    ("worker_jacobian_steps", |s| s.worker_jacobian_steps),
 ];
 
 impl BenchReport {
@@ -390,37 +415,21 @@ impl BenchReport {
     /// line search's counts. Shows what a median hides: a slow start, phases in which a worker
     /// thread takes no trial (`worker_trials` 0), the machine changing speed.
     pub fn trace_csv(&self) -> String {
-        let mut out = String::from("cycle,wall_us,");
-        out.push_str(&TRACE_STAGES.join(","));
-        out.push(',');
-        out.push_str(&TRACE_COUNTS.join(","));
+        let mut out = String::from("cycle,wall_us");
+        for (name, _, _) in STAGES {
+            out.push_str(&format!(",{name}_us"));
+        }
+        for (name, _) in TRACE_COUNTS {
+            out.push_str(&format!(",{name}"));
+        }
         out.push('\n');
-        let us = |ns: u64| ns as f64 * 1e-3;
         for (i, (wall, s)) in self.cycle_us.iter().zip(&self.stages).enumerate() {
-            let stages = [
-                s.importance_ns,
-                s.rollout_ns,
-                s.rollout_kl_ns,
-                s.adjoint_kl_ns,
-                s.adjoint_ns,
-                s.mu_star_ns,
-                s.line_search_ns,
-                s.line_search_kl_ns,
-            ];
-            let counts = [
-                s.trials,
-                s.trials_refused_beta,
-                s.trials_refused_limit,
-                s.trial_steps,
-                s.worker_trials,
-                s.worker_jacobian_steps,
-            ];
             out.push_str(&format!("{i},{wall:.3}"));
-            for ns in stages {
-                out.push_str(&format!(",{:.3}", us(ns)));
+            for (_, _, ns) in STAGES {
+                out.push_str(&format!(",{:.3}", ns(s) as f64 * 1e-3));
             }
-            for c in counts {
-                out.push_str(&format!(",{c}"));
+            for (_, count) in TRACE_COUNTS {
+                out.push_str(&format!(",{}", count(s)));
             }
             out.push('\n');
         }
@@ -461,41 +470,10 @@ impl BenchReport {
     /// Per stage: (name, what it is, median \[µs\] over the timed cycles). The medians of the
     /// parts need not add up to the median of the whole.
     pub fn stage_medians(&self) -> Vec<(&'static str, &'static str, f64)> {
-        let med = |f: &dyn Fn(&StageTimes) -> u64| self.stage_median(f) as f64 * 1e-3;
-        vec![
-            (
-                "importance",
-                "samples, importance measure, memory kernels",
-                med(&|s| s.importance_ns),
-            ),
-            (
-                "rollout",
-                "nominal rollout under μ (model, policy, cost)",
-                med(&|s| s.rollout_ns),
-            ),
-            (
-                "rollout_kl",
-                "its D_KL (kernels of every predicted point)",
-                med(&|s| s.rollout_kl_ns),
-            ),
-            ("adjoint_kl", "KL gradient ∂D/∂v", med(&|s| s.adjoint_kl_ns)),
-            ("adjoint", "backward pass ρ, hᵀρ", med(&|s| s.adjoint_ns)),
-            (
-                "mu_star",
-                "μ⋆ and MIG at every step, τ",
-                med(&|s| s.mu_star_ns),
-            ),
-            (
-                "line_search",
-                "λ trials: re-simulation",
-                med(&|s| s.line_search_ns),
-            ),
-            (
-                "line_search_kl",
-                "λ trials: D_KL of the changed points",
-                med(&|s| s.line_search_kl_ns),
-            ),
-        ]
+        STAGES
+            .iter()
+            .map(|&(name, what, ns)| (name, what, self.stage_median(&ns) as f64 * 1e-3))
+            .collect()
     }
 
     /// The median of one per-cycle quantity over the timed cycles (0 without cycles).
