@@ -237,6 +237,64 @@ fn bilinear_dyn(cols: &[f64], n: usize, a: impl Fn(usize) -> f64, b: impl Fn(usi
     s
 }
 
+/// Lanes of [`Lanes`]: one AVX-512 vector of f64 (two AVX2 ones, four SSE2 ones).
+pub(crate) const LANES: usize = 8;
+
+/// Up to [`LANES`] columns of length n side by side, row-major: row i holds entry i of every
+/// column, padded with zeros — so that all the dot products `cols[c] · w` come from one pass
+/// over w with the lanes in parallel ([`lanes_tr`]). Empty when the columns do not fit.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Lanes {
+    rows: Vec<[f64; LANES]>,
+}
+
+impl Lanes {
+    /// The columns of the column-major blocks `blocks` (each n × mᵢ, n rows), in order, as
+    /// lanes; empty if they are more than [`LANES`] in all or n is 0.
+    pub fn of_columns(n: usize, blocks: &[&[f64]]) -> Self {
+        let cols: Vec<&[f64]> = blocks
+            .iter()
+            .flat_map(|b| b.chunks_exact(n.max(1)))
+            .collect();
+        if n == 0 || cols.len() > LANES {
+            return Self::default();
+        }
+        let mut rows = vec![[0.0; LANES]; n];
+        for (l, col) in cols.iter().enumerate() {
+            for (row, v) in rows.iter_mut().zip(col.iter()) {
+                row[l] = *v;
+            }
+        }
+        Self { rows }
+    }
+
+    /// The rows, if there are N of them (N > 0).
+    #[inline(always)]
+    pub fn rows<const N: usize>(&self) -> Option<&[[f64; LANES]; N]> {
+        (N > 0)
+            .then(|| self.rows.as_slice().try_into().ok())
+            .flatten()
+    }
+}
+
+/// s_c = cols[c] · w for every lane c of `m` ([`Lanes`]), each summed exactly as [`dot_n`]
+/// sums it (four partial sums by i mod 4, then (a₀ + a₁) + (a₂ + a₃)): identical bits, one
+/// vector operation per row instead of one dot product per column.
+#[inline(always)]
+pub(crate) fn lanes_tr<const N: usize>(m: &[[f64; LANES]; N], w: &[f64; N]) -> [f64; LANES] {
+    let mut acc = [[0.0f64; LANES]; 4];
+    for i in 0..N {
+        for l in 0..LANES {
+            acc[i % 4][l] += m[i][l] * w[i];
+        }
+    }
+    let mut s = [0.0; LANES];
+    for l in 0..LANES {
+        s[l] = (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]);
+    }
+    s
+}
+
 /// x · y with four partial sums (the same order for fixed and run-time lengths).
 #[inline(always)]
 pub(crate) fn dot_n<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
@@ -309,6 +367,40 @@ mod tests {
                 "bilinear n={n}"
             );
         }
+    }
+
+    #[test]
+    fn lane_parallel_dots_give_the_bits_of_the_dot_products_one_by_one() {
+        // Every lane of `lanes_tr` sums as `dot_n` does, including the signs of zero sums.
+        fn check<const N: usize>() {
+            let blocks = [data(N, N, 0.3), data(N, 1, 0.8), data(N, 1, 1.9)];
+            let slices: Vec<&[f64]> = blocks.iter().map(|b| b.as_slice()).collect();
+            let fits = N + 2 <= LANES;
+            let lanes = Lanes::of_columns(N, &slices);
+            assert_eq!(lanes.rows::<N>().is_some(), fits, "N = {N}");
+            let Some(m) = lanes.rows::<N>() else {
+                return;
+            };
+            let mut w: [f64; N] = data(N, 1, 2.7).as_slice().try_into().unwrap();
+            w[0] = -0.0;
+            let s = lanes_tr::<N>(m, &w);
+            let cols = slices.iter().flat_map(|b| b.chunks_exact(N));
+            for (l, col) in cols.enumerate() {
+                let one = dot_n::<N>(col.try_into().unwrap(), &w);
+                assert_eq!(s[l].to_bits(), one.to_bits(), "N = {N}, lane {l}");
+            }
+            // Columns of −0.0 sum to +0.0 as `dot_n` sums them.
+            let zeros = vec![-0.0; N];
+            let z = Lanes::of_columns(N, &[&zeros]);
+            let s = lanes_tr::<N>(z.rows::<N>().unwrap(), &w);
+            assert_eq!(s[0].to_bits(), dot_n::<N>(&[-0.0; N], &w).to_bits());
+        }
+        check::<1>();
+        check::<3>();
+        check::<5>();
+        check::<6>();
+        check::<7>();
+        assert!(Lanes::of_columns(0, &[]).rows::<1>().is_none());
     }
 
     #[test]

@@ -220,6 +220,10 @@ pub(crate) struct Adjoint {
     pub worker_steps: usize,
     /// The chunks of Jacobians given to the workers this cycle.
     pub feed: JacobianFeed,
+    /// For a linear step with nx + 2nu ≤ [`small::LANES`]: the columns of Φ_x, f_u and Φ_u
+    /// side by side, one row per state ([`small::Lanes`]), so that every product with
+    /// ρ_{k+1} of a backward step is one lane-parallel pass; empty otherwise.
+    lanes: small::Lanes,
 }
 
 impl Adjoint {
@@ -250,6 +254,12 @@ impl Adjoint {
             kl_ns: 0,
             worker_steps: 0,
             feed: JacobianFeed::new(p),
+            lanes: match (&p.linear_step, &p.constant_jacobians) {
+                (Some(ls), Some((_, b))) => {
+                    small::Lanes::of_columns(nx, &[ls.phi_x(), b.as_slice(), ls.phi_u()])
+                }
+                _ => small::Lanes::default(),
+            },
         }
     }
 
@@ -572,11 +582,24 @@ fn run_linear_registers<const N: usize>(
     let fu = adj.fu.as_slice();
     let mut w: [f64; N] = adj.rho[p.h].as_slice().try_into().expect("length N");
     let mut ok = true;
+    let nu = p.nu;
+    let lanes = adj.lanes.rows::<N>();
     for k in (0..p.h).rev() {
         let mut rho = [0.0; N];
-        small::gemv_tr_fixed::<N>(phi_x, &w, &mut rho);
         let g = adj.g[k].as_mut_slice();
-        small::gemv_tr_fixed::<N>(fu, &w, g);
+        // Φ_xᵀρ_{k+1}, f_uᵀρ_{k+1} and Φ_uᵀρ_{k+1}: in one lane-parallel pass when they fit
+        // (the same sums in the same order as the products one by one).
+        let s = lanes.map(|m| small::lanes_tr::<N>(m, &w));
+        match &s {
+            Some(s) => {
+                rho.copy_from_slice(&s[..N]);
+                g.copy_from_slice(&s[N..N + nu]);
+            }
+            None => {
+                small::gemv_tr_fixed::<N>(phi_x, &w, &mut rho);
+                small::gemv_tr_fixed::<N>(fu, &w, g);
+            }
+        }
         let gv = (k >= 1).then(|| adj.gv[k - 1].as_slice());
         if let Some(gv) = gv {
             for (r, &c) in rho.iter_mut().zip(&state_of) {
@@ -591,7 +614,10 @@ fn run_linear_registers<const N: usize>(
             .zip(k_rows.chunks_exact(N))
             .enumerate()
         {
-            let mut ub = small::dot_n(col.try_into().expect("length N"), &w);
+            let mut ub = match &s {
+                Some(s) => s[N + nu + i],
+                None => small::dot_n(col.try_into().expect("length N"), &w),
+            };
             if let Some(gv) = gv {
                 if control_of[i] != usize::MAX {
                     ub += gv[control_of[i]];
