@@ -315,15 +315,14 @@ impl Adjoint {
         }
         self.feed.offer(p, t, h, 1, workers);
         self.worker_steps = 0;
-        for g in &mut self.gv {
-            g.fill(0.0);
-        }
         let t_kl = std::time::Instant::now();
         if kl_weight > 0.0 {
-            // The KL kernels of `t` are the coverage cache (t is the last full evaluation).
-            cov.gradient(&t.vs, &mut self.gv);
+            // The KL kernels of `t` are the coverage cache (t is the last full evaluation); it
+            // writes every g_k, scaled as it forms them.
+            cov.gradient_scaled(&t.vs, &mut self.gv, kl_weight);
+        } else {
             for g in &mut self.gv {
-                *g *= kl_weight;
+                g.fill(0.0);
             }
         }
         self.kl_ns = t_kl.elapsed().as_nanos() as u64;

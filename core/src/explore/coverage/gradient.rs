@@ -3,13 +3,24 @@
 use super::*;
 
 impl Coverage {
-    /// ∂D/∂v_k for the points of the last [`Self::kl`] call, into `grad[k]` (length d each).
+    /// ∂D/∂v_k for the points of the last [`Self::kl`] call, into `grad[k]` (length d each;
+    /// entries past the points are set to zero).
     pub fn gradient(&mut self, v: &[Vector], grad: &mut [Vector]) {
+        self.gradient_scaled(v, grad, 1.0);
+    }
+
+    /// `scale`·∂D/∂v_k as [`Self::gradient`] computes it: each ∂D/∂v_k as it is formed, times
+    /// `scale` — bit for bit the gradient scaled afterwards, in one pass (the adjoint's
+    /// w_KL·∂D/∂v).
+    pub fn gradient_scaled(&mut self, v: &[Vector], grad: &mut [Vector], scale: f64) {
         let kp = self.cached_points;
         assert_eq!(v.len(), kp, "gradient needs the points of the last kl call");
         let n = self.samples.len();
         // c_kj = (p_j − q_j) E_kj / acc_j (one contiguous pass over each sample's column of E),
         // csum_k = Σ_j c_kj, and G[k, :] = Σ_j c_kj s̃_jᵀ as one matrix product C·S̃ᵀ.
+        for g in grad.iter_mut().skip(kp) {
+            g.fill(0.0);
+        }
         if kp == 0 {
             return;
         }
@@ -44,21 +55,31 @@ impl Coverage {
             let c = nalgebra::DMatrixView::from_slice(&self.c_kj[..kp * n], kp, n);
             self.g_kd.rows_mut(0, kp).gemm(1.0, &c, &self.s_wt, 0.0);
         }
-        for (k, g) in grad.iter_mut().enumerate().take(kp) {
-            let csum = self.csum[k];
-            // G̃ = Σ_j c_jk (s̃_j − ṽ_k); ∂D/∂v_k = −L⁻ᵀ G̃.
-            for i in 0..self.d {
-                self.tmp[i] = self.g_kd[(k, i)] - csum * self.v_w[(k, i)];
-            }
-            match &self.l_inv_diag {
-                Some(diag) => {
-                    for i in 0..self.d {
-                        g[i] = -diag[i] * self.tmp[i];
+        // G̃_k = Σ_j c_jk (s̃_j − ṽ_k) = G[k, :] − csum_k ṽ_k; ∂D/∂v_k = −L⁻ᵀ G̃_k.
+        let (gs, vs) = (self.g_kd.as_slice(), self.v_w.as_slice());
+        let (g_ld, v_ld) = (self.g_kd.nrows(), self.v_w.nrows());
+        let d = self.d;
+        let csum = &self.csum[..kp];
+        match &self.l_inv_diag {
+            Some(diag) => {
+                let diag = diag.as_slice();
+                for (k, g) in grad[..kp].iter_mut().enumerate() {
+                    let g = g.as_mut_slice();
+                    for i in 0..d {
+                        let g_tilde = gs[i * g_ld + k] - csum[k] * vs[i * v_ld + k];
+                        g[i] = (-diag[i] * g_tilde) * scale;
                     }
                 }
-                None => {
+            }
+            None => {
+                for (k, g) in grad[..kp].iter_mut().enumerate() {
+                    for i in 0..d {
+                        self.tmp[i] = gs[i * g_ld + k] - csum[k] * vs[i * v_ld + k];
+                    }
                     self.tmp2.gemv_tr(-1.0, &self.l_inv, &self.tmp, 0.0);
-                    g.copy_from(&self.tmp2);
+                    for (gi, ti) in g.iter_mut().zip(self.tmp2.iter()) {
+                        *gi = ti * scale;
+                    }
                 }
             }
         }

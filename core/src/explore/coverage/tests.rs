@@ -193,3 +193,26 @@ fn kernel_columns_formed_by_a_helper_fed_withdrawn_or_refused_give_the_one_threa
         }
     }
 }
+
+#[test]
+fn the_gradient_scaled_as_it_is_formed_has_the_bits_of_the_gradient_scaled_afterwards() {
+    // The adjoint takes w_KL·∂D/∂v in one pass (`Coverage::gradient` with scale w_KL): each
+    // entry must be the unscaled entry times w_KL, rounded once more — as before the scale was
+    // folded in. Entries past the points are zeroed.
+    for d in [1, 2] {
+        let (mut cov, v) = coverage(d, 0.5, 0.2, 3);
+        cov.kl(&v);
+        let mut once = vec![Vector::zeros(d); v.len()];
+        cov.gradient(&v, &mut once);
+        let mut scaled = vec![Vector::from_element(d, f64::NAN); v.len() + 2];
+        cov.gradient_scaled(&v, &mut scaled, 1000.0);
+        for (a, b) in once.iter().zip(&scaled) {
+            for (x, y) in a.iter().zip(b.iter()) {
+                assert_eq!((x * 1000.0).to_bits(), y.to_bits(), "d = {d}");
+            }
+        }
+        assert!(scaled[v.len()..]
+            .iter()
+            .all(|g| g.iter().all(|x| *x == 0.0)));
+    }
+}
