@@ -124,24 +124,29 @@ impl AffinePolicy {
     }
 
     /// One step x⁺ = φ₀ + Φ_x x + Φ_u μ(x) of a linear model under this policy, nx = N > 0 fixed
-    /// (Φ_x nx × nx and Φ_u nx × nu column-major): μ(x) into `mu` as [`Self::control_fixed`]
-    /// computes it, and x⁺ into `next` as `small::gemv_acc2_fixed` sums it (φ₀, then Φ_x's
-    /// columns, then Φ_u's, in order) — identical bits, but each μᵢ enters x⁺'s sum from a
-    /// register as it is formed instead of being stored and read back (three store-to-load
-    /// round trips off the step's dependency chain). Returns whether every axis of μ is inside
-    /// its bounds unclamped.
+    /// (φ₀ and the columns of Φ_x as arrays, copied once per run of steps by the caller so that
+    /// they are not reloaded through pointers the step's stores might alias; Φ_u nx × nu
+    /// column-major): μ(x) into `mu` as [`Self::control_fixed`] computes it, and x⁺ into `next`
+    /// as `small::gemv_acc2_fixed` sums it (φ₀, then Φ_x's columns, then Φ_u's, in order) —
+    /// identical bits, but each μᵢ enters x⁺'s sum from a register as it is formed instead of
+    /// being stored and read back (three store-to-load round trips off the step's dependency
+    /// chain). Returns whether every axis of μ is inside its bounds unclamped.
     #[inline(always)]
     pub(crate) fn step_fixed<const N: usize>(
         &self,
-        phi_0: &[f64],
-        phi_x: &[f64],
+        phi_0: &[f64; N],
+        phi_x_cols: &[[f64; N]; N],
         phi_u: &[f64],
         x: &[f64; N],
         mu: &mut [f64],
         next: &mut [f64; N],
     ) -> bool {
-        let mut acc: [f64; N] = phi_0.try_into().expect("length N");
-        small::acc_columns_n::<N>(phi_x, x, &mut acc);
+        let mut acc = *phi_0;
+        for (col, xj) in phi_x_cols.iter().zip(x) {
+            for i in 0..N {
+                acc[i] += col[i] * xj;
+            }
+        }
         let mut inside = true;
         for (i, (k_row, col)) in self
             .k_rows

@@ -46,13 +46,20 @@ fn free_steps_lean<const N: usize>(
     // No running cost: cum stays at its value at `from`, as in [`free_steps`].
     let cum_from = t.cum[from];
     let (phi_0, phi_x, phi_u) = (ls.phi_0.as_slice(), ls.phi_x(), ls.phi_u());
+    // φ₀ and Φ_x's columns on the stack for `step_fixed` (measured on the cart, alternated in
+    // one process: the nominal rollout's free steps 5–8 % faster, a trial's 1–5 %).
+    let phi_0_n: [f64; N] = phi_0.try_into().expect("length N");
+    let mut phi_x_cols = [[0.0f64; N]; N];
+    for (c, col) in phi_x_cols.iter_mut().zip(phi_x.chunks_exact(N)) {
+        *c = col.try_into().expect("length N");
+    }
     for k in from..to {
         t.steps += 1;
         let mu = t.mus[k].as_mut_slice();
         let mut next = [0.0; N];
         let free = match cl {
             // μ(x_k) and x_{k+1} in one pass, μ kept in registers on the step's chain.
-            None => a.step_fixed::<N>(phi_0, phi_x, phi_u, &x, mu, &mut next),
+            None => a.step_fixed::<N>(&phi_0_n, &phi_x_cols, phi_u, &x, mu, &mut next),
             Some(cl) => {
                 let free = a.control_fixed::<N>(&x, mu);
                 if free {
