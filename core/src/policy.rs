@@ -143,9 +143,7 @@ impl AffinePolicy {
     ) -> bool {
         let mut acc = *phi_0;
         for (col, xj) in phi_x_cols.iter().zip(x) {
-            for i in 0..N {
-                acc[i] += col[i] * xj;
-            }
+            small::acc_columns_n::<N>(col, &[*xj], &mut acc);
         }
         let mut inside = true;
         for (i, (k_row, col)) in self

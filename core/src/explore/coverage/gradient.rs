@@ -16,11 +16,11 @@ impl Coverage {
         let kp = self.cached_points;
         assert_eq!(v.len(), kp, "gradient needs the points of the last kl call");
         let n = self.samples.len();
-        // c_kj = (p_j − q_j) E_kj / acc_j (one contiguous pass over each sample's column of E),
-        // csum_k = Σ_j c_kj, and G[k, :] = Σ_j c_kj s̃_jᵀ as one matrix product C·S̃ᵀ.
         for g in grad.iter_mut().skip(kp) {
             g.fill(0.0);
         }
+        // c_kj = (p_j − q_j) E_kj / acc_j (one contiguous pass over each sample's column of E),
+        // csum_k = Σ_j c_kj, and G[k, :] = Σ_j c_kj s̃_jᵀ as one matrix product C·S̃ᵀ.
         if kp == 0 {
             return;
         }

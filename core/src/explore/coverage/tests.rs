@@ -196,7 +196,7 @@ fn kernel_columns_formed_by_a_helper_fed_withdrawn_or_refused_give_the_one_threa
 
 #[test]
 fn the_gradient_scaled_as_it_is_formed_has_the_bits_of_the_gradient_scaled_afterwards() {
-    // The adjoint takes w_KL·∂D/∂v in one pass (`Coverage::gradient` with scale w_KL): each
+    // The adjoint takes w_KL·∂D/∂v in one pass (`Coverage::gradient_scaled` with scale w_KL): each
     // entry must be the unscaled entry times w_KL, rounded once more — as before the scale was
     // folded in. Entries past the points are zeroed.
     for d in [1, 2] {
