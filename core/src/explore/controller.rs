@@ -8,7 +8,7 @@ use crate::explore::coverage::{ColumnHelper, Coverage, ImportanceError};
 use crate::explore::domain::SearchDomain;
 use crate::explore::mu_star::{clamp_with_cap, solve_qp, MuStarProblem, QpStatus};
 use crate::explore::rollout::{
-    ClosedLoop, LinearStep, Problem, StepScratch, Traj, TrialOutcome, TrialWindow,
+    ClosedLoop, LimitBox, LinearStep, Problem, StepScratch, Traj, TrialOutcome, TrialWindow,
 };
 use crate::explore::settings::{Kle3Settings, QpMethod, SettingsError, TauRule, WindowControl};
 use crate::explore::trial_worker::{ColumnWorker, TrialSetup, TrialWorker};
@@ -233,6 +233,7 @@ impl Kle3Controller {
             nu,
             barrier_weight: settings.barrier_weight,
             state_limits: Vec::new(),
+            limit_box: LimitBox::new(nx, &[]),
             linear_step,
             constant_jacobians,
             fused_linear: true,
@@ -602,7 +603,7 @@ impl Kle3Controller {
                 ));
             }
         }
-        self.problem_mut().state_limits = limits.to_vec();
+        self.problem_mut().set_limits(limits);
         Ok(())
     }
 

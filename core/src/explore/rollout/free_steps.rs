@@ -2,7 +2,7 @@
 //! μ ([`Problem::linear_step`], [`crate::policy::EquilibriumPolicy::affine`]): loops on slices
 //! with nx fixed at compile time, the generic loop's arithmetic in its order (identical bits).
 
-use super::{ClosedLoop, LinearStep, Problem, Traj};
+use super::{ClosedLoop, LimitBox, LinearStep, Problem, Traj};
 use crate::policy::AffinePolicy;
 use crate::small;
 
@@ -53,6 +53,10 @@ fn free_steps_lean<const N: usize>(
     for (c, col) in phi_x_cols.iter_mut().zip(phi_x.chunks_exact(N)) {
         *c = col.try_into().expect("length N");
     }
+    // A trial's state limits as a box, tested without branches (the cart's four limits as a
+    // loop over the list: 1.1–2.0 µs of its line search, alternated in one process).
+    let check = limits && p.limit_box.any();
+    let lim = p.limit_box.fixed::<N>();
     for k in from..to {
         t.steps += 1;
         let mu = t.mus[k].as_mut_slice();
@@ -85,7 +89,7 @@ fn free_steps_lean<const N: usize>(
             t.xs[k + 1].as_mut_slice().copy_from_slice(&x);
             t.cum[k + 1] = cum_from;
         }
-        if limits && !p.inside_limits(&x) {
+        if check && !LimitBox::inside_n::<N>(&x, &lim) {
             return Some(k);
         }
     }
