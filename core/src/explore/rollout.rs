@@ -742,10 +742,13 @@ mod tests {
                         specials[(u() * 5.0) as usize % 5]
                     } else if r < 0.3 {
                         // On a bound of a limit of this component, if it has one.
-                        limits
-                            .iter()
-                            .find(|l| l.0 == i)
-                            .map_or(0.5, |l| if u() < 0.5 { l.1 } else { l.2 })
+                        limits.iter().find(|l| l.0 == i).map_or(0.5, |l| {
+                            if u() < 0.5 {
+                                l.1
+                            } else {
+                                l.2
+                            }
+                        })
                     } else {
                         -3.0 + 6.0 * u()
                     };
@@ -765,6 +768,9 @@ mod tests {
             }
         }
         // Both outcomes are exercised.
-        assert!(inside > 1000 && outside > 1000, "{inside} inside, {outside} outside");
+        assert!(
+            inside > 1000 && outside > 1000,
+            "{inside} inside, {outside} outside"
+        );
     }
 }

@@ -53,8 +53,8 @@ fn free_steps_lean<const N: usize>(
     for (c, col) in phi_x_cols.iter_mut().zip(phi_x.chunks_exact(N)) {
         *c = col.try_into().expect("length N");
     }
-    // A trial's state limits as a box, tested without branches (the cart's four limits as a
-    // loop over the list: 1.1–2.0 µs of its line search, alternated in one process).
+    // A trial's state limits as a box, tested without branches: on the cart (four limits) the
+    // line search 0.89× of the loop over the list (`tools/bench/ab_builds.py`, 30 and 40 pairs).
     let check = limits && p.limit_box.any();
     let lim = p.limit_box.fixed::<N>();
     for k in from..to {
