@@ -622,7 +622,10 @@ fn run_linear_registers<const N: usize>(
                     ub += gv[control_of[i]];
                 }
             }
-            if ub != 0.0 && !a.saturated::<N>(i, k_row, x) {
+            // μ unsaturated on every axis at x_k, as the rollout found it with the same
+            // arithmetic (`Traj::unsaturated`): no axis saturates, and the test is skipped
+            // (adjoint 0.87×, alternated in one process on the cart).
+            if ub != 0.0 && (t.unsaturated[k] || !a.saturated::<N>(i, k_row, x)) {
                 let k_row: &[f64; N] = k_row.try_into().expect("length N");
                 for r in 0..N {
                     rho[r] += -ub * k_row[r];
