@@ -330,12 +330,13 @@ pub(crate) struct Traj {
     /// x_0..x_H. A trial of the fused loops without a running cost ([`free_steps_lean`])
     /// keeps only x_H of its free steps (after the window): nothing reads the others.
     pub xs: Vec<Vector>,
-    /// Applied u_0..u_{H−1}.
+    /// Applied u_0..u_{H−1}. A trial's lean free steps (after its window) do not write them,
+    /// nor `mus` and `unsaturated` ([`free_steps_lean`]): nothing reads them there.
     pub us: Vec<Vector>,
     /// μ(x_0)..μ(x_H).
     pub mus: Vec<Vector>,
     /// Whether μ(x_k) is unsaturated on every axis, k = 0..H−1, as the fused free steps found it
-    /// (not written by the generic loop); the adjoint's closed-loop steps read it.
+    /// (not written by the generic loop); the adjoint reads it.
     pub unsaturated: Vec<bool>,
     /// v_1..v_H (index k − 1).
     pub vs: Vec<Vector>,

@@ -26,9 +26,10 @@ pub(super) fn free_steps_fused<const N: usize>(
     }
 }
 
-/// [`free_steps`] (the same arithmetic in the same order, identical bits) for N > 0 without a running cost, the state carried in registers: a
-/// trial (`limits`) stores only what J and the next trial read — v_k, u_k, μ(x_k), x_H and
-/// cum_H — the nominal rollout every x_k and cum_k too.
+/// [`free_steps`] (the same arithmetic in the same order, identical bits) for N > 0 without a
+/// running cost, the state carried in registers: a trial (`limits`) stores only what J reads —
+/// v_k, x_H and cum_H — the nominal rollout u_k, μ(x_k), whether μ saturated, every x_k and
+/// cum_k too.
 #[inline(always)]
 fn free_steps_lean<const N: usize>(
     t: &mut Traj,
@@ -57,9 +58,23 @@ fn free_steps_lean<const N: usize>(
     // line search 0.89× of the loop over the list (`tools/bench/ab_builds.py`, 30 and 40 pairs).
     let check = limits && p.limit_box.any();
     let lim = p.limit_box.fixed::<N>();
+    // A trial (`limits`) keeps μ(x_k) on the stack and stores neither u_k nor whether μ
+    // saturated, and counts its steps once: nothing reads them after its free steps (the next
+    // trial keeps only steps inside its own, shorter window). Alternated in one process on the
+    // cart: the line search 1.2–1.7 µs (7–8 %) faster.
+    let trial = limits;
+    let nu = a.gain_rows().len() / N;
+    let mut mu_trial = [0.0f64; small::MAX_FIXED];
+    if trial {
+        t.steps += to - from;
+    }
     for k in from..to {
-        t.steps += 1;
-        let mu = t.mus[k].as_mut_slice();
+        let mu = if trial {
+            &mut mu_trial[..nu]
+        } else {
+            t.steps += 1;
+            t.mus[k].as_mut_slice()
+        };
         let mut next = [0.0; N];
         let free = match cl {
             // μ(x_k) and x_{k+1} in one pass, μ kept in registers on the step's chain.
@@ -77,9 +92,11 @@ fn free_steps_lean<const N: usize>(
                 free
             }
         };
-        t.unsaturated[k] = free;
-        for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
-            *u = *m;
+        if !trial {
+            t.unsaturated[k] = free;
+            for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
+                *u = *m;
+            }
         }
         if k >= 1 {
             p.domain.project_slices(&x, mu, t.vs[k - 1].as_mut_slice());
@@ -90,6 +107,8 @@ fn free_steps_lean<const N: usize>(
             t.cum[k + 1] = cum_from;
         }
         if check && !LimitBox::inside_n::<N>(&x, &lim) {
+            // The steps after the refused one were counted and are not run.
+            t.steps -= to - k - 1;
             return Some(k);
         }
     }
