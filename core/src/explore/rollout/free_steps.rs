@@ -20,26 +20,30 @@ pub(super) fn free_steps_fused<const N: usize>(
     zero_cost: bool,
 ) -> Option<usize> {
     if N > 0 && zero_cost {
-        free_steps_lean::<N>(t, p, a, ls, cl, (from, to), limits)
+        // A trial's loop and the nominal rollout's compiled apart (they store different things).
+        match limits {
+            true => free_steps_lean::<N, true>(t, p, a, ls, cl, (from, to)),
+            false => free_steps_lean::<N, false>(t, p, a, ls, cl, (from, to)),
+        }
     } else {
         free_steps::<N>(t, p, a, ls, cl, (from, to), limits, zero_cost)
     }
 }
 
 /// [`free_steps`] (the same arithmetic in the same order, identical bits) for N > 0 without a
-/// running cost, the state carried in registers: a trial (`limits`) stores only what J reads —
+/// running cost, the state carried in registers: a trial (`LIMITS`) stores only what J reads —
 /// v_k, x_H and cum_H — the nominal rollout u_k, μ(x_k), whether μ saturated, every x_k and
 /// cum_k too.
 #[inline(always)]
-fn free_steps_lean<const N: usize>(
+fn free_steps_lean<const N: usize, const LIMITS: bool>(
     t: &mut Traj,
     p: &Problem,
     a: &AffinePolicy,
     ls: &LinearStep,
     cl: Option<&ClosedLoop>,
     (from, to): (usize, usize),
-    limits: bool,
 ) -> Option<usize> {
+    let limits = LIMITS;
     let mut x: [f64; N] = t.xs[from].as_slice().try_into().expect("length N");
     let mut x_base = x;
     let mut base = from;
@@ -58,7 +62,7 @@ fn free_steps_lean<const N: usize>(
     // line search 0.89× of the loop over the list (`tools/bench/ab_builds.py`, 30 and 40 pairs).
     let check = limits && p.limit_box.any();
     let lim = p.limit_box.fixed::<N>();
-    // A trial (`limits`) keeps μ(x_k) on the stack and stores neither u_k nor whether μ
+    // A trial (`LIMITS`) keeps μ(x_k) on the stack and stores neither u_k nor whether μ
     // saturated, and counts its steps once: nothing reads them after its free steps (the next
     // trial keeps only steps inside its own, shorter window). Alternated in one process on the
     // cart: the line search 1.2–1.7 µs (7–8 %) faster.
