@@ -43,11 +43,10 @@ fn free_steps_lean<const N: usize, const LIMITS: bool>(
     cl: Option<&ClosedLoop>,
     (from, to): (usize, usize),
 ) -> Option<usize> {
-    let limits = LIMITS;
     let mut x: [f64; N] = t.xs[from].as_slice().try_into().expect("length N");
     let mut x_base = x;
     let mut base = from;
-    let (h, store) = (p.h, !limits);
+    let (h, store) = (p.h, !LIMITS);
     // No running cost: cum stays at its value at `from`, as in [`free_steps`].
     let cum_from = t.cum[from];
     let (phi_0, phi_x, phi_u) = (ls.phi_0.as_slice(), ls.phi_x(), ls.phi_u());
@@ -60,20 +59,19 @@ fn free_steps_lean<const N: usize, const LIMITS: bool>(
     }
     // A trial's state limits as a box, tested without branches: on the cart (four limits) the
     // line search 0.89× of the loop over the list (`tools/bench/ab_builds.py`, 30 and 40 pairs).
-    let check = limits && p.limit_box.any();
+    let check = LIMITS && p.limit_box.any();
     let lim = p.limit_box.fixed::<N>();
     // A trial (`LIMITS`) keeps μ(x_k) on the stack and stores neither u_k nor whether μ
     // saturated, and counts its steps once: nothing reads them after its free steps (the next
     // trial keeps only steps inside its own, shorter window). Alternated in one process on the
     // cart: the line search 1.2–1.7 µs (7–8 %) faster.
-    let trial = limits;
     let nu = a.gain_rows().len() / N;
     let mut mu_trial = [0.0f64; small::MAX_FIXED];
-    if trial {
+    if LIMITS {
         t.steps += to - from;
     }
     for k in from..to {
-        let mu = if trial {
+        let mu = if LIMITS {
             &mut mu_trial[..nu]
         } else {
             t.steps += 1;
@@ -96,7 +94,7 @@ fn free_steps_lean<const N: usize, const LIMITS: bool>(
                 free
             }
         };
-        if !trial {
+        if !LIMITS {
             t.unsaturated[k] = free;
             for (u, m) in t.us[k].iter_mut().zip(mu.iter()) {
                 *u = *m;
