@@ -167,24 +167,28 @@ impl Kle3Controller {
             self.p.bounds.upper.as_slice(),
         );
         let r_inv = self.r_inv.as_slice();
+        // The choices made once, not per step.
+        let r_diag = self
+            .r_diag
+            .as_ref()
+            .filter(|_| use_clamp)
+            .map(|r| r.as_slice());
+        let (penalty, power) = (self.settings.tau_penalty, self.settings.tau_penalty_power);
         for k in 0..h {
-            let (mu, g) = (self.nom.mus[k].as_slice(), &self.adj.g[k]);
+            let (mu, g) = (self.nom.mus[k].as_slice(), self.adj.g[k].as_slice());
             let delta = self.delta_k[k].as_mut_slice();
-            match &self.r_diag {
-                Some(rd) if use_clamp => {
-                    clamp_solution_slices(rd.as_slice(), g.as_slice(), lower, upper, mu, delta)
-                }
-                _ => unconstrained_clamped_slices(r_inv, g.as_slice(), lower, upper, mu, delta),
+            match r_diag {
+                Some(rd) => clamp_solution_slices(rd, g, lower, upper, mu, delta),
+                None => unconstrained_clamped_slices(r_inv, g, lower, upper, mu, delta),
             }
             // MIG = ρᵀ(f(x, μ⋆) − f(x, μ)) = ρᵀ h δ for a control-affine model.
-            self.mig[k] = g.dot(&self.delta_k[k]);
+            let mig = dot_as_nalgebra(&self.adj.g[k], &self.delta_k[k]);
+            self.mig[k] = mig;
             if k < k_range {
-                let score = if self.settings.tau_penalty == 0.0 {
-                    self.mig[k]
+                let score = if penalty == 0.0 {
+                    mig
                 } else {
-                    self.mig[k]
-                        + self.settings.tau_penalty
-                            * (k as f64 * dt).powf(self.settings.tau_penalty_power)
+                    mig + penalty * (k as f64 * dt).powf(power)
                 };
                 if score < best.0 {
                     best = (score, k);
@@ -423,6 +427,20 @@ impl Kle3Controller {
         d.beta = beta;
         d.bound = beta * lambda;
     }
+}
+
+/// aᵀb with nalgebra's `dot` bits: for fewer than 8 entries summed as it sums them — from 0, in
+/// order — without its loop's set-up (test `the_mig_sum_has_nalgebras_dot_bits`), else by it.
+#[inline]
+pub(super) fn dot_as_nalgebra(a: &Vector, b: &Vector) -> f64 {
+    if a.len() >= 8 {
+        return a.dot(b);
+    }
+    let mut s = 0.0;
+    for (x, y) in a.iter().zip(b.iter()) {
+        s += x * y;
+    }
+    s
 }
 
 /// [`clamp_solution`] on slices, the box [lower − μ, upper − μ] formed per axis: δᵢ =

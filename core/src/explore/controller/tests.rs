@@ -698,3 +698,26 @@ fn the_slice_forms_of_mu_star_give_the_vector_forms_bits() {
         "{saturated} saturated, {inside} inside"
     );
 }
+
+#[test]
+fn the_mig_sum_has_nalgebras_dot_bits() {
+    // MIG(t_k) = gᵀδ at every step sums the products as nalgebra's `dot` does (plan::
+    // dot_as_nalgebra): the same bits for 1..12 entries, with signed zeros (−0 products, whose
+    // sum from +0 is +0), mixed signs and magnitudes 10^±8.
+    let mut rng = crate::splitmix::SplitMix64::new(3);
+    let mut u = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+    for case in 0..4000 {
+        let n = 1 + case % 12;
+        let mut v = |_: usize, _: usize| match (u() * 8.0) as u32 {
+            0 => -0.0,
+            1 => 0.0,
+            _ => (u() - 0.5) * 10f64.powf(u() * 16.0 - 8.0),
+        };
+        let (a, b) = (Vector::from_fn(n, &mut v), Vector::from_fn(n, &mut v));
+        assert_eq!(
+            super::plan::dot_as_nalgebra(&a, &b).to_bits(),
+            a.dot(&b).to_bits(),
+            "case {case}: {a:?} · {b:?}"
+        );
+    }
+}
