@@ -693,4 +693,6 @@ impl Kle3Controller {
 }
 
 #[cfg(test)]
+mod mu_star_tests;
+#[cfg(test)]
 mod tests;
