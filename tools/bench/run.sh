@@ -13,12 +13,16 @@
 # one (JAX here: ≈ 2.0 ms unpinned, ≈ 1.4 ms pinned), so each side is timed at its best of the
 # two. Prints each side's median of the round medians per placement and the ratios of the bests;
 # per placement also the median of the per-round ratios and the ratios of each side's fastest round
-# (ROUNDS=7 or more makes these meaningful on a machine that changes speed).
+# (ROUNDS=7 or more makes these meaningful on a machine that changes speed). Then PAIRS (40)
+# paired bursts (tools/bench/paired.py): kle3 bursts of 1000 cycles alternated with JAX and NumPy
+# bursts of ≈ 0.06 s, each kle3 burst against the peer bursts on either side of it — the measure
+# that survives the machine's speed modes, which switch every 0.1–1 s (paired.py says more).
 # Only experiments with a linear planning model and an LQR policy, no task cost, are covered
 # (what `kle3 bench --export` accepts; it says why otherwise).
 set -eu
 cfg=${1:-examples/cart_double_pendulum.toml}
 rounds=${ROUNDS:-3}
+pairs=${PAIRS:-40}
 here=$(cd "$(dirname "$0")" && pwd)
 venv=${XDG_CACHE_HOME:-$HOME/.cache}/kle3-peers-venv
 if ! "$venv/bin/python" -c 'import numpy, jax' 2>/dev/null; then
@@ -82,3 +86,4 @@ for place in places:
     )
 print(f"cycle-peers (peer/kle3, higher is better): JAX {ju / ku:.1f}x, NumPy {nu / ku:.1f}x")
 PY
+"$venv/bin/python" "$here/paired.py" "$tmp/cycle.json" "$kle3" "$cfg" --pairs "$pairs"
