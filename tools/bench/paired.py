@@ -31,7 +31,6 @@ import csv
 import subprocess
 import sys
 import tempfile
-import time
 
 ALL_CPUS = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
 
@@ -45,12 +44,11 @@ def pin_to_cpu0():
 
 
 def burst(f, calls):
-    ts = []
-    for _ in range(calls):
-        t0 = time.perf_counter()
-        f()
-        ts.append((time.perf_counter() - t0) * 1e6)
-    return statistics.median(ts)
+    """The median µs of `calls` calls of f (cycle_peers.timeit; imported after pin_to_cpu0,
+    as its numpy import starts BLAS's threads)."""
+    import cycle_peers
+
+    return cycle_peers.timeit(f, calls)
 
 
 def kle3_burst(kle3, cfg, cycles, unpin):
@@ -106,13 +104,13 @@ def main():
     if a.pairs < 1 or a.kle3_cycles < 1 or a.jax_calls < 1 or a.numpy_calls < 1:
         sys.exit("paired: --pairs, --kle3-cycles, --jax-calls and --numpy-calls must be ≥ 1")
     pinned = pin_to_cpu0()
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     unpin = []
     if pinned:
         cpus = ",".join(str(c) for c in sorted(ALL_CPUS))
         if subprocess.run(["taskset", "-c", cpus, "true"], capture_output=True).returncode != 0:
             sys.exit("paired: taskset is needed to run kle3 unpinned from a pinned process")
         unpin = ["taskset", "-c", cpus]
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     import cycle_peers as cp
     import numpy as np
 
