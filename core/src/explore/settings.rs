@@ -86,11 +86,8 @@ pub struct Kle3Settings {
     /// adjoint — instead of one step after another. The same maps in exact arithmetic, ≈ 1e-15
     /// relative apart in floating point (so a chaotic closed loop's runs differ from those
     /// without it). Since the free steps carry x in registers it no longer pays: on the cart
-    /// experiment a cycle is 19–36 % dearer with it (whole-cycle medians, two runs of `kle3
-    /// bench examples/cart_double_pendulum.toml --set explore.closed_loop=true --against
-    /// explore.closed_loop=false`, 2026-12-25; its nominal rollout does not feed the D_KL's
-    /// kernel columns to a worker while it runs). Ignored for other models and policies.
-    /// Default false.
+    /// experiment a cycle costs about as much with it, or more (README, Speed). Ignored for
+    /// other models and policies. Default false.
     pub closed_loop: bool,
     /// Threads of the planner (between 1 and 64): with n > 1, n − 1 worker threads run the
     /// next λ line-search trials while the calling thread runs one (the results read in the
