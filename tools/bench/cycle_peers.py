@@ -362,6 +362,15 @@ def check(name, out, ref):
     return worst
 
 
+# The largest relative difference to kle3's numbers at which the peers reproduce its cycle.
+TOL = 1e-7  # the messages below say "1e-7"
+
+
+def disagreements(checks):
+    """The quantities beyond TOL in {peer: check(...)}, as "peer quantity value" strings."""
+    return [f"{n} {k} {v:.1e}" for n, c in checks.items() for k, v in c.items() if not v < TOL]
+
+
 def timeit(f, reps):
     ts = []
     for _ in range(reps):
@@ -380,7 +389,6 @@ def main():
     a = ap.parse_args()
     prob, ref = load(a.export)
     res = {}
-    tol = 1e-7
     if a.only in (None, "numpy"):
         nc = NumpyCycle(prob)
         out = nc.cycle(prob["x0"])
@@ -390,7 +398,7 @@ def main():
         run = jax_cycle(prob)
         out = {k: np.asarray(v) for k, v in run().items()}
         res["jax"] = dict(check=check("jax", out, ref), us=timeit(run, a.reps))
-    bad = [f"{n} {k} {v:.1e}" for n, r in res.items() for k, v in r["check"].items() if not v < tol]
+    bad = disagreements({n: r["check"] for n, r in res.items()})
     if a.json:
         print(json.dumps(res))
     else:

@@ -2,12 +2,15 @@
 bursts, alternated, each kle3 burst paired with the peer bursts just before and after it.
 
 Why: on this project's 2-core VMs every program's speed switches between a fast and a slow mode
-every 0.1–1 s, whatever the program (kle3's 1000-cycle blocks of one 40 000-cycle run: 54–55 µs
-or 62–68 µs; JAX's 100-call blocks of one process: 1.45–1.6 ms or 2.0–2.3 ms). A side's
-median over whole rounds of seconds then says which mode the round met as much as how fast the
-code is, and two sides timed seconds apart can meet different modes. Bursts of ≈ 0.1 s
-alternated, a kle3 burst compared with the mean of the peer's bursts on either side of it, meet
-the same mode far more often; the median of those per-burst ratios measures the code.
+every 0.1–1 s, whatever the program (on one core, kle3's 1000-cycle blocks of one 40 000-cycle
+run near 54–58 µs or near 62–70 µs; JAX's 100-call blocks of one process between 1.42 and
+2.38 ms), and with two threads each core is in its own mode. A side's median over whole rounds
+of seconds then says which mode the round met as much as how fast the code is, and two sides
+timed seconds apart can meet different modes. Bursts of ≈ 0.06 s alternated, a kle3 burst
+compared with the mean of the peer's bursts on either side of it, are closer in time; but the
+modes are only partly shared between the sides (rank correlation 0.41 between a kle3 burst and
+its neighbouring JAX bursts over 80 pairs), so a run where one side stays fast and the other
+does not still shows in the ratio — read the pairs below 30× with the median.
 
 Usage (the venv of tools/bench/run.sh, which calls it; from the root of a kle3 checkout):
     python paired.py EXPORT.json KLE3 CONFIG [--pairs N] [--kle3-cycles C] [--jax-calls J]
@@ -24,10 +27,10 @@ that only the core's speed varies): the medians of 1000-cycle blocks of one kle3
 cycles (`bench --set explore.threads=1 --trace`) and of 30 blocks of 100 JAX calls.
 """
 import argparse
+import csv
 import json
 import os
 import statistics
-import csv
 import subprocess
 import sys
 import tempfile
@@ -118,10 +121,10 @@ def main():
     nc = cp.NumpyCycle(prob)
     jax_run = cp.jax_cycle(prob)
     outs = {"numpy": nc.cycle(prob["x0"]), "jax": {k: np.asarray(v) for k, v in jax_run().items()}}
-    bad = [f"{n} {k} {v:.1e}" for n, o in outs.items()
-           for k, v in cp.check(n, o, ref).items() if not v < 1e-7]
+    bad = cp.disagreements({n: cp.check(n, o, ref) for n, o in outs.items()})
     if bad:
-        sys.exit("paired: the peers do not reproduce kle3's cycle (tolerance 1e-7): " + "; ".join(bad))
+        sys.exit("paired: the peers do not reproduce kle3's cycle (tolerance 1e-7): "
+                 + "; ".join(bad))
     numpy_run = lambda: nc.cycle(prob["x0"])
     if a.modes:
         modes(a.kle3, a.config, jax_run)

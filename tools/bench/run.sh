@@ -15,8 +15,9 @@
 # per placement also the median of the per-round ratios and the ratios of each side's fastest round
 # (ROUNDS=7 or more makes these meaningful on a machine that changes speed). Then PAIRS (40)
 # paired bursts (tools/bench/paired.py): kle3 bursts of 1000 cycles alternated with JAX and NumPy
-# bursts of ≈ 0.06 s, each kle3 burst against the peer bursts on either side of it — the measure
-# that survives the machine's speed modes, which switch every 0.1–1 s (paired.py says more).
+# bursts of ≈ 0.06 s, each kle3 burst against the peer bursts on either side of it — closer in
+# time than the rounds under speed modes that switch every 0.1–1 s, though the two sides share
+# those modes only in part (paired.py says more).
 # Only experiments with a linear planning model and an LQR policy, no task cost, are covered
 # (what `kle3 bench --export` accepts; it says why otherwise).
 set -eu
