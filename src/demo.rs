@@ -16,6 +16,9 @@ use kle3_core::{
 };
 use kle3_robots::{CartDoublePendulum, CartDoublePendulumParams};
 
+/// The most steps (duration / dt) the demo runs.
+pub const MAX_STEPS: usize = 10_000_000;
+
 /// Settings of the demo. Defaults give the shipped run.
 #[derive(Debug, Clone)]
 pub struct DemoSettings {
@@ -53,8 +56,8 @@ pub enum DemoError {
         #[source]
         source: std::io::Error,
     },
-    /// A setting is out of range.
-    #[error("demo setting {field} = {value}: {expected}")]
+    /// A setting is out of range (NaN included).
+    #[error("demo setting {field} = {value}: expected {expected}")]
     Setting {
         field: &'static str,
         value: f64,
@@ -93,6 +96,30 @@ pub fn run(settings: &DemoSettings, csv: Option<&Path>) -> Result<DemoReport, De
                 expected: "a finite value > 0",
             });
         }
+    }
+    let angles = settings.initial_angles;
+    for (field, value) in [
+        ("theta1", angles[0]),
+        ("theta2", angles[1]),
+        ("q_cart", settings.q_cart),
+    ] {
+        if !value.is_finite() {
+            return Err(DemoError::Setting {
+                field,
+                value,
+                expected: "a finite value",
+            });
+        }
+    }
+    // The trajectory is written as it runs (≈ 110 bytes a step), so memory is not the limit:
+    // the file and the wall time are.
+    let steps = settings.duration / settings.dt;
+    if steps.round() > MAX_STEPS as f64 {
+        return Err(DemoError::Setting {
+            field: "duration",
+            value: settings.duration,
+            expected: "at most 10 000 000 steps of dt (20 000 s at 500 Hz; ≈ 1.1 GB of CSV)",
+        });
     }
     let plant = CartDoublePendulum::new(CartDoublePendulumParams::default())
         .expect("default parameters are valid");

@@ -69,8 +69,18 @@ pub struct RunSummary {
     pub median_cycle_us: f64,
 }
 
-/// Runs KL-E3 (`explore`) or LQR alone for `steps` cycles of 0.02 s; optionally writes CSV.
+/// The most control cycles a run takes (its visits stay in memory, 16 bytes a cycle; 10⁷
+/// cycles are 55 simulated hours).
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// Runs KL-E3 (`explore`) or LQR alone for `steps` cycles of 0.02 s (1 to [`MAX_STEPS`]);
+/// optionally writes CSV.
 pub fn run(explore: bool, steps: usize, csv: Option<&Path>) -> Result<RunSummary, String> {
+    if !(1..=MAX_STEPS).contains(&steps) {
+        return Err(format!(
+            "explore: steps = {steps}: expected 1 to {MAX_STEPS} control cycles"
+        ));
+    }
     let mut a = Matrix::zeros(4, 4);
     a[(0, 2)] = 1.0;
     a[(1, 3)] = 1.0;

@@ -19,6 +19,16 @@ macro_rules! out {
     }};
 }
 
+/// The most cycles `kle3 bench` times in one run (its per-cycle records stay in memory; at
+/// ≈ 50 µs a cycle, 10⁷ take about 8 minutes).
+const MAX_BENCH_CYCLES: usize = 10_000_000;
+
+/// A count option's parser: an integer from 1 to `max`, refused by clap with the option's name
+/// and the range otherwise (`--cycles 0`, `--trials 0` used to become 1 silently).
+fn count(max: usize) -> clap::builder::RangedU64ValueParser<usize> {
+    clap::builder::RangedU64ValueParser::<usize>::new().range(1..=max as u64)
+}
+
 /// kle3: safe active data acquisition for robots (KL-ergodic exploration from equilibrium).
 #[derive(Parser, Debug)]
 #[command(name = "kle3", version, about, long_about = None)]
@@ -51,8 +61,8 @@ enum Command {
     /// KL-E3 on a planar point robot held at the origin by LQR, covering a two-bump target,
     /// against LQR alone: trajectories (CSV) and a summary (JSON).
     Explore {
-        /// Control cycles (0.02 s each).
-        #[arg(long, default_value_t = 2000)]
+        /// Control cycles (0.02 s each), 1 to 10 000 000.
+        #[arg(long, default_value_t = 2000, value_parser = count(kle3::explore_demo::MAX_STEPS))]
         steps: usize,
         /// Output folder.
         #[arg(long, default_value = "runs/explore")]
@@ -66,8 +76,8 @@ enum Command {
         /// Output folder (default runs/<name>-<time>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Trials (overrides [run] trials).
-        #[arg(long)]
+        /// Trials (overrides [run] trials), at least 1.
+        #[arg(long, value_parser = count(usize::MAX))]
         trials: Option<usize>,
         /// Seed of trial 0 (overrides [run] seed).
         #[arg(long)]
@@ -131,8 +141,8 @@ enum Command {
     Bench {
         /// The experiment (TOML).
         config: PathBuf,
-        /// Planning cycles to time.
-        #[arg(long, default_value_t = 2000)]
+        /// Planning cycles to time, 1 to 10 000 000.
+        #[arg(long, default_value_t = 2000, value_parser = count(MAX_BENCH_CYCLES))]
         cycles: usize,
         /// Print one JSON object.
         #[arg(long)]
@@ -152,8 +162,8 @@ enum Command {
         /// blocks of cycles in one process, and print both and the ratios B/A. Repeatable.
         #[arg(long = "against", value_name = "SECTION.FIELD=VALUE")]
         against: Vec<String>,
-        /// Cycles per block with --against.
-        #[arg(long, default_value_t = 50)]
+        /// Cycles per block with --against, at least 1.
+        #[arg(long, default_value_t = 50, value_parser = count(usize::MAX))]
         block: usize,
     },
     /// Show a URDF robot's tree, masses, limits and actuation, and its mass matrix, bias forces,
@@ -212,7 +222,7 @@ fn main() -> ExitCode {
                 .map_err(|e| e.to_string())?;
                 // Ctrl-C stops the trials at the next step; what ran is written as usual.
                 let _ = ctrlc::set_handler(|| kle3::experiment::INTERRUPT.store(true, std::sync::atomic::Ordering::Relaxed));
-                let n = trials.unwrap_or(exp.run.trials).max(1);
+                let n = trials.unwrap_or(exp.run.trials);
                 let bar = indicatif::ProgressBar::new((exp.runs_per_trial() * n * exp.steps()) as u64);
                 bar.set_style(
                     indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps ({eta} left)").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -264,7 +274,7 @@ fn main() -> ExitCode {
                     })
                 })?;
                 let c = a
-                    .bench_against(&b, cycles.max(1), block)
+                    .bench_against(&b, cycles, block)
                     .map_err(|e| e.to_string())?;
                 Ok(if json {
                     c.json(&name, &against).to_string()
@@ -286,7 +296,7 @@ fn main() -> ExitCode {
             finish(
                 kle3::experiment::Experiment::load_with(&config, &set)
                     .map_err(|e| e.to_string())
-                    .and_then(|exp| exp.bench_cycles(cycles.max(1)).map_err(|e| e.to_string()))
+                    .and_then(|exp| exp.bench_cycles(cycles).map_err(|e| e.to_string()))
                     .and_then(|t| {
                         if let Some(path) = &export {
                             t.linear_cycle

@@ -83,6 +83,110 @@ fn demo_rejects_a_non_positive_duration() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("duration = -1"));
 }
 
+#[test]
+fn demo_rejects_a_nan_start_and_a_duration_of_more_steps_than_it_writes() {
+    // A NaN angle used to write a trajectory of NaNs; a duration of 1e12 s ran without end.
+    for (args, expected) in [
+        (
+            &["--theta1", "nan"][..],
+            "demo setting theta1 = NaN: expected a finite value",
+        ),
+        (&["--q-cart", "inf"][..], "demo setting q_cart = inf"),
+        (
+            &["--duration", "1e12"][..],
+            "demo setting duration = 1000000000000: expected at most 10 000 000 steps",
+        ),
+    ] {
+        let dir = std::env::temp_dir().join(format!("kle3-demo-bad-{}", std::process::id()));
+        let out = kle3()
+            .arg("demo")
+            .args(args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(expected),
+            "{args:?}: {err}"
+        );
+        assert!(
+            !dir.join("trajectory.csv").exists(),
+            "{args:?} wrote a trajectory"
+        );
+    }
+}
+
+#[test]
+fn counts_of_zero_are_refused_not_run_as_one() {
+    // `--cycles 0`, `--trials 0` and `--block 0` used to become 1 silently, `explore --steps 0`
+    // wrote a summary of no steps, and a huge `--steps` aborted in the allocator.
+    let cart = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/cart_double_pendulum.toml"
+    );
+    let dir = std::env::temp_dir().join(format!("kle3-zero-counts-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    for (args, expected) in [
+        (
+            vec!["bench", cart, "--cycles", "0"],
+            "'--cycles <CYCLES>': 0 is not in 1..=10000000",
+        ),
+        (
+            vec![
+                "bench",
+                cart,
+                "--against",
+                "explore.threads=1",
+                "--block",
+                "0",
+            ],
+            "'--block <BLOCK>': 0 is not in 1..=",
+        ),
+        (
+            vec!["run", cart, "--trials", "0", "--out", d],
+            "'--trials <TRIALS>': 0 is not in 1..=",
+        ),
+        (
+            vec!["explore", "--steps", "0", "--out", d],
+            "'--steps <STEPS>': 0 is not in 1..=10000000",
+        ),
+        (
+            vec!["explore", "--steps", "1000000000000", "--out", d],
+            "'--steps <STEPS>': 1000000000000 is not in 1..=10000000",
+        ),
+    ] {
+        let out = kle3().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(expected),
+            "{args:?}: {err}"
+        );
+        assert!(!dir.exists(), "{args:?} created its output folder");
+    }
+}
+
+#[test]
+fn the_library_refuses_zero_trials_and_zero_bench_cycles_too() {
+    let exp = kle3::experiment::Experiment::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/point_coverage.toml"
+    )))
+    .unwrap();
+    let e = exp
+        .run_with(Some(0), None, &|| ())
+        .err()
+        .unwrap()
+        .to_string();
+    assert_eq!(e, "trials = 0: expected at least 1");
+    let e = exp.bench_cycles(0).err().unwrap().to_string();
+    assert_eq!(e, "cycles = 0: expected at least 1");
+    let e = exp.bench_against(&exp, 10, 0).err().unwrap().to_string();
+    assert_eq!(e, "block = 0: expected at least 1");
+    let e = kle3::explore_demo::run(true, 0, None).err().unwrap();
+    assert!(e.contains("steps = 0: expected 1 to 10000000"), "{e}");
+}
+
 fn urdf(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("robots/urdf")

@@ -123,6 +123,7 @@ impl Experiment {
     /// plans: no window is pending), with the experiment's importance measure, after 20 cycles
     /// of warm-up.
     pub fn bench_cycles(&self, n: usize) -> Result<BenchReport, RunError> {
+        super::run::at_least_one("cycles", n)?;
         let mut b = Prepared::new(self)?;
         let mut times = Vec::with_capacity(n);
         let mut stages = Vec::with_capacity(n);
@@ -158,7 +159,8 @@ impl Experiment {
         n: usize,
         block: usize,
     ) -> Result<BenchComparison, RunError> {
-        let block = block.max(1);
+        super::run::at_least_one("cycles", n)?;
+        super::run::at_least_one("block", block)?;
         let mut sides = [Prepared::new(self)?, Prepared::new(other)?];
         for b in &mut sides {
             for _ in 0..WARM_UP {

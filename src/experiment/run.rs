@@ -24,6 +24,17 @@ pub enum RunError {
         /// What went wrong.
         message: String,
     },
+    /// A count given to a run or a bench is out of range (`run_with` with 0 trials,
+    /// `bench_cycles` with 0 cycles).
+    #[error("{what} = {value}: expected {expected}")]
+    Argument {
+        /// The argument, as the caller named it (`trials`, `cycles`, `block`).
+        what: &'static str,
+        /// The value given.
+        value: usize,
+        /// What is accepted.
+        expected: &'static str,
+    },
     /// The controller refused a state (e.g. the world produced NaN).
     #[error("trial {trial}, t = {t:.3} s: {message}")]
     Control {
@@ -34,6 +45,18 @@ pub enum RunError {
         /// The controller's error.
         message: String,
     },
+}
+
+/// Refuses a count of 0 (`what` names it in the error) instead of running one silently.
+pub(crate) fn at_least_one(what: &'static str, value: usize) -> Result<(), RunError> {
+    match value {
+        0 => Err(RunError::Argument {
+            what,
+            value,
+            expected: "at least 1",
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// One trial: the KL-E3 run and each baseline's run, on the same seed.
@@ -79,7 +102,8 @@ impl Experiment {
     ) -> Result<Report, RunError> {
         let mut me = self.clone();
         if let Some(t) = trials {
-            me.run.trials = t.max(1);
+            at_least_one("trials", t)?;
+            me.run.trials = t;
         }
         if let Some(s) = seed {
             me.run.seed = s;
