@@ -79,7 +79,7 @@ fn sizes_that_would_abort_an_allocator_are_refused_with_the_memory_they_would_ta
         (
             "duration = 40.0",
             "duration = 1e18",
-            "[run] duration = 1000000000000000000",
+            "[run] duration = 1e18",
         ),
         (
             "horizon = 0.6",
@@ -121,6 +121,17 @@ fn sizes_that_would_abort_an_allocator_are_refused_with_the_memory_they_would_ta
         &[("trials = 1", "trials = 1\nmemory_limit_gib = 1e-6")],
     );
     assert!(e.message.contains("memory_limit_gib = 0.000001"), "{e}");
+}
+
+#[test]
+fn a_duration_too_long_to_address_is_shown_as_written_and_said_to_be_unaddressable() {
+    // It read "[run] duration = 1000…(309 digits): the run would need about more than can be
+    // addressed".
+    let e = refused(POINT, &[("duration = 40.0", "duration = 1e308")]);
+    assert!(
+        e.message.contains("[run] duration = 1e308: the run would need more than can be addressed (more than can be addressed for this term alone); the limit is"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -320,4 +331,62 @@ fn a_policy_that_diverges_at_the_control_period_is_reported_with_its_spectral_ra
     let bad = Experiment::from_file(ExperimentFile::parse(&text, &path).unwrap()).unwrap();
     let (rho, diverged) = bad.closed_loop_radius;
     assert!(diverged && rho > 10.0, "{rho} {diverged}");
+}
+
+/// The shipped training file with `(old, new)` replaced, loaded from its own folder.
+fn train_refused(old: &str, new: &str) -> ConfigError {
+    let (text, path) = edited("half_cheetah/stand.toml", &[(old, new)]);
+    let copy = path.with_file_name(format!("hostile-{}.toml", std::process::id()));
+    std::fs::write(&copy, text).unwrap();
+    let result = kle3::experiment::train::TrainJob::load(&copy);
+    std::fs::remove_file(&copy).unwrap();
+    match result {
+        Ok(_) => panic!("{new} was accepted"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn a_training_too_large_for_memory_is_refused_naming_the_field_not_an_allocator_abort() {
+    // `iterations = 1e12` and `directions = 1e11` aborted in the allocator ("memory allocation
+    // of 40000000000000 bytes failed") before any rollout.
+    for (old, new, field) in [
+        (
+            "iterations = 40",
+            "iterations = 1000000000000",
+            "[train] iterations = 1000000000000",
+        ),
+        (
+            "directions = 8",
+            "directions = 100000000000",
+            "[train] directions = 100000000000",
+        ),
+        (
+            "episode = 3.0",
+            "episode = 90000.0",
+            "[train] episode = 90000",
+        ),
+    ] {
+        let e = train_refused(old, new);
+        assert!(
+            e.message.contains(field)
+                && e.message.contains("the training would need about")
+                && e.message.contains("its default); the limit is"),
+            "{new}: {e}"
+        );
+    }
+    let e = train_refused(
+        "iterations = 40",
+        "iterations = 40\nmemory_limit_gib = 1e-9",
+    );
+    assert!(
+        e.message.contains("[train] memory_limit_gib = 0.000000001"),
+        "{e}"
+    );
+    let e = train_refused("iterations = 40", "iterations = 40\nmemory_limit_gib = -1");
+    assert!(
+        e.message
+            .contains("memory_limit_gib = -1: expected a finite value > 0"),
+        "{e}"
+    );
 }

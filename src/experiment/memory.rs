@@ -21,9 +21,9 @@ pub fn default_limit_bytes() -> f64 {
     total.map_or(8.0 * GIB, |b| b / 2.0)
 }
 
-const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+pub(crate) const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
-fn human(bytes: f64) -> String {
+pub(crate) fn human(bytes: f64) -> String {
     let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
     let mut v = bytes;
     let mut k = 0;
@@ -35,6 +35,23 @@ fn human(bytes: f64) -> String {
         format!("{v:.1} {}", units[k])
     } else {
         "more than can be addressed".into()
+    }
+}
+
+/// An estimate as a phrase: "about 1.2 GiB", or "more than can be addressed".
+pub(crate) fn about(bytes: f64) -> String {
+    match bytes.is_finite() {
+        true => format!("about {}", human(bytes)),
+        false => human(bytes),
+    }
+}
+
+/// A value as the estimate's message shows it: as Rust prints it, but in exponent form from
+/// 10¹⁵ on (`1e308`, not its 309 digits).
+pub(crate) fn shown(v: f64) -> String {
+    match v.abs() >= 1e15 {
+        true => format!("{v:e}"),
+        false => format!("{v}"),
     }
 }
 
@@ -55,16 +72,11 @@ impl Experiment {
         // (two controllers per trial thread: the run's and the certificate's counterfactual).
         let per_step = f * (3.0 * nx * nx + 3.0 * nx * nu + 12.0 * (nx + nu) + n);
         let mut t = vec![
-            (
-                "explore",
-                "horizon",
-                format!("{}", e.horizon),
-                2.0 * h * per_step,
-            ),
+            ("explore", "horizon", shown(e.horizon), 2.0 * h * per_step),
             (
                 "explore",
                 "memory",
-                format!("{}", e.memory),
+                shown(e.memory),
                 2.0 * mem * f * (d + n + 4.0),
             ),
             (
@@ -94,7 +106,7 @@ impl Experiment {
         t.push((
             "run",
             "duration",
-            format!("{}", self.run.duration),
+            shown(self.run.duration),
             runs * steps * record,
         ));
         let more = trials.saturating_sub(1) as f64;
@@ -131,9 +143,9 @@ impl Experiment {
         Err(self.file.error(
             section,
             format!(
-                "[{section}] {field} = {value}: the run would need about {} ({} for this term alone); the limit is {} ({limit_text})",
-                human(total),
-                human(bytes),
+                "[{section}] {field} = {value}: the run would need {} ({} for this term alone); the limit is {} ({limit_text})",
+                about(total),
+                about(bytes),
                 human(limit)
             ),
         ))

@@ -38,6 +38,100 @@ pub struct TrainReport {
     pub wall_seconds: f64,
 }
 
+/// What a training will allocate \[bytes\] (f64 arithmetic: no overflow however large the
+/// values), the worst case of rollouts that never terminate: every `record_every`-th step of
+/// every rollout of every iteration stays in the data set as (x, u, ẋ) in three vectors, with
+/// one record per iteration; one iteration's rollouts and directions are held at once, and the
+/// final evaluation keeps every state.
+fn memory_estimate(s: &ArsSettings, nx: usize, nu: usize) -> f64 {
+    let (nx, nu, f) = (nx as f64, nu as f64, 8.0);
+    let steps = (s.episode / s.dt).round().max(1.0);
+    let rows = (steps / s.record_every as f64).ceil();
+    // Three vectors' entries, their headers (24 B) and allocator overhead (≈ 16 B each).
+    let row = f * (2.0 * nx + nu) + 3.0 * 40.0;
+    let (iterations, directions) = (s.iterations as f64, s.directions as f64);
+    let per_iteration = 2.0 * directions * rows * row;
+    iterations * (per_iteration + 48.0)
+        + per_iteration
+        + directions * nx * nu * f
+        + steps * (f * nx + 40.0)
+}
+
+/// Refuses a training whose [`memory_estimate`] exceeds the limit (`[train] memory_limit_gib`,
+/// default half the machine's memory). It blames the field whose default would lower the
+/// estimate most, and says what the estimate would be then.
+fn check_memory(
+    file: &ExperimentFile,
+    s: &ArsSettings,
+    (nx, nu): (usize, usize),
+    limit_gib: Option<f64>,
+) -> Result<(), ConfigError> {
+    use super::memory::{about, default_limit_bytes, human, shown, GIB};
+    let total = memory_estimate(s, nx, nu);
+    let limit = limit_gib.map_or_else(default_limit_bytes, |g| g * GIB);
+    if total.is_finite() && total <= limit {
+        return Ok(());
+    }
+    let d = ArsSettings::default();
+    let candidates = [
+        (
+            "iterations",
+            shown(s.iterations as f64),
+            shown(d.iterations as f64),
+            ArsSettings {
+                iterations: d.iterations,
+                ..s.clone()
+            },
+        ),
+        (
+            "directions",
+            shown(s.directions as f64),
+            shown(d.directions as f64),
+            ArsSettings {
+                directions: d.directions,
+                top: s.top.min(d.directions),
+                ..s.clone()
+            },
+        ),
+        (
+            "episode",
+            shown(s.episode),
+            shown(d.episode),
+            ArsSettings {
+                episode: d.episode,
+                ..s.clone()
+            },
+        ),
+        (
+            "record_every",
+            shown(s.record_every as f64),
+            shown(d.record_every as f64),
+            ArsSettings {
+                record_every: d.record_every,
+                ..s.clone()
+            },
+        ),
+    ];
+    let (field, value, default, lowered) = candidates
+        .into_iter()
+        .map(|(f, v, dv, c)| (f, v, dv, memory_estimate(&c, nx, nu)))
+        .min_by(|a, b| a.3.total_cmp(&b.3))
+        .expect("candidates");
+    let limit_text = match limit_gib {
+        Some(g) => format!("[train] memory_limit_gib = {g}"),
+        None => "half this machine's memory; raise it with [train] memory_limit_gib".into(),
+    };
+    Err(file.error(
+        "train",
+        format!(
+            "[train] {field} = {value}: the training would need {} ({} with {field} = {default}, its default); the limit is {} ({limit_text})",
+            about(total),
+            about(lowered),
+            human(limit)
+        ),
+    ))
+}
+
 impl TrainJob {
     /// Reads and builds a training file (every error located in it).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
@@ -55,6 +149,18 @@ impl TrainJob {
                     ),
                 )
             })?),
+        };
+        let memory_limit_gib = match t.remove("memory_limit_gib") {
+            None => None,
+            Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
+                Some(g) if g.is_finite() && g > 0.0 => Some(g),
+                _ => {
+                    return Err(file.error(
+                        "train",
+                        format!("[train] memory_limit_gib = {v}: expected a finite value > 0"),
+                    ))
+                }
+            },
         };
         let terminate: BTreeMap<String, [f64; 2]> = match t.remove("terminate") {
             None => BTreeMap::new(),
@@ -100,6 +206,7 @@ impl TrainJob {
         };
         let (world, x0) = me.world()?;
         let dims = world.dims().clone();
+        check_memory(&me.file, &me.settings, (dims.nx, dims.nu), memory_limit_gib)?;
         let ctx = BuildContext {
             file: &me.file,
             section: "train",
