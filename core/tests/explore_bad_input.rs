@@ -84,6 +84,14 @@ fn settings_out_of_range_name_the_field() {
             "`horizon`",
         ),
         (
+            // 0.6 of a step rounds to one: refused all the same (regression).
+            Kle3Settings {
+                horizon: 0.006,
+                ..Default::default()
+            },
+            "`horizon` = 0.006: expected a finite value ≥ the planning step",
+        ),
+        (
             Kle3Settings {
                 omega: 1.5,
                 ..Default::default()

@@ -241,7 +241,9 @@ impl Kle3Settings {
                 return err("plan_dt", p, "a whole multiple of dt (≥ dt)");
             }
         }
-        if !pos(self.horizon) || self.horizon_steps() < 1 {
+        // At least one planning step (it is then rounded to whole steps): 0.6 of a step used to
+        // pass as one step while the message said "≥ the planning step".
+        if !pos(self.horizon) || self.horizon < self.planning_dt() * (1.0 - 1e-9) {
             return err(
                 "horizon",
                 self.horizon,
