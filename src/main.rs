@@ -379,15 +379,35 @@ fn main() -> ExitCode {
             match r {
                 Ok(v) => {
                     let mut text = format!(
-                        "{title}: {column}{} at the end (mean ± std over runs)",
+                        "{}{column}{} at the end (mean ± std over runs)",
+                        if title.is_empty() {
+                            String::new()
+                        } else {
+                            format!("{title}: ")
+                        },
                         if relative { " − its start" } else { "" }
                     );
                     if let Some(m) = v["series"].as_object() {
                         for (label, s) in m {
+                            let rows: Vec<u64> = s["rows_per_run"]
+                                .as_array()
+                                .map(|a| a.iter().filter_map(|r| r.as_u64()).collect())
+                                .unwrap_or_default();
+                            let (fewest, most) = (
+                                rows.iter().min().copied().unwrap_or(0),
+                                rows.iter().max().copied().unwrap_or(0),
+                            );
+                            let shorter = match fewest == most {
+                                true => String::new(),
+                                false => format!(
+                                    "; runs of {fewest}–{most} rows, compared over the first {fewest}"
+                                ),
+                            };
                             text.push_str(&format!(
-                                "\n  {label:<28} {:>10.4} ± {:<8.4} ({} runs; range over the runs {:.4} … {:.4})",
+                                "\n  {label:<28} {:>10.4} ± {:<8.4} at t = {} ({} run(s); any run at any time {:.4} … {:.4}{shorter})",
                                 s["final_mean"].as_f64().unwrap_or(f64::NAN),
                                 s["final_std"].as_f64().unwrap_or(f64::NAN),
+                                s["t_final"].as_f64().unwrap_or(f64::NAN),
                                 s["runs"],
                                 s["min"].as_f64().unwrap_or(f64::NAN),
                                 s["max"].as_f64().unwrap_or(f64::NAN)

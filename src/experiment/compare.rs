@@ -47,9 +47,14 @@ impl Series {
 }
 
 /// Reads `column` (and `t`) of every file of every series; writes `<out>.svg` and `<out>.json`
-/// (per series: the final value's mean, standard deviation and every run's, and the smallest
-/// and largest value of any run at any time); `relative`
-/// subtracts each run's first value (∫v dt from a position). Returns the JSON.
+/// (per series: the final value's mean, standard deviation and every run's, the time they are
+/// taken at, each run's row count, and the smallest and largest value of any run at any time);
+/// `relative` subtracts each run's first value (∫v dt from a position). Returns the JSON.
+///
+/// The runs of a series are averaged row by row, so they must share their time grid: a run
+/// whose `t` differs from the first run's at a common row is refused. Runs of different lengths
+/// (an interrupted one) are compared over the rows they all have; `t_final` says where that
+/// ends. Two series may not share a label (the JSON would keep only one).
 pub fn compare(
     out: &Path,
     title: &str,
@@ -60,7 +65,13 @@ pub fn compare(
 ) -> Result<serde_json::Value, String> {
     let mut curves = Vec::new();
     let mut summary = serde_json::Map::new();
-    for s in series {
+    for (i, s) in series.iter().enumerate() {
+        if series[..i].iter().any(|o| o.label == s.label) {
+            return Err(format!(
+                "series `{}` is given twice; expected a distinct label per series",
+                s.label
+            ));
+        }
         let mut runs: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         for f in &s.files {
             let (h, rows) = super::csv::read_csv(f)?;
@@ -95,6 +106,20 @@ pub fn compare(
             return Err(format!("series `{}`: no rows", s.label));
         }
         let t = runs[0].0[..n].to_vec();
+        for (r, f) in runs.iter().zip(&s.files).skip(1) {
+            // The same grid to a relative 1e-9 (times written with a few digits agree exactly).
+            if let Some(k) = (0..n).find(|&k| (r.0[k] - t[k]).abs() > 1e-9 * t[k].abs().max(1.0)) {
+                return Err(format!(
+                    "{}:{}: t = {} where {} has t = {}; expected the runs of series `{}` on one time grid",
+                    f.display(),
+                    k + 2,
+                    r.0[k],
+                    s.files[0].display(),
+                    t[k],
+                    s.label
+                ));
+            }
+        }
         let k = runs.len() as f64;
         let mean: Vec<f64> = (0..n)
             .map(|i| runs.iter().map(|r| r.1[i]).sum::<f64>() / k)
@@ -121,6 +146,8 @@ pub fn compare(
                 "final_mean": mean[n - 1],
                 "final_std": std[n - 1],
                 "final_per_run": finals,
+                "t_final": t[n - 1],
+                "rows_per_run": runs.iter().map(|r| r.0.len()).collect::<Vec<_>>(),
                 "min": lo_all,
                 "max": hi_all,
                 "files": s.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
@@ -154,4 +181,72 @@ pub fn compare(
             .as_bytes(),
     )?;
     Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A folder with one `trajectory.csv` per run (`trial_<i>/`), each given as its rows.
+    fn runs(name: &str, rows: &[&str]) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("kle3-compare-{}-{name}", std::process::id()));
+        for (i, r) in rows.iter().enumerate() {
+            let d = dir.join(format!("trial_{i}"));
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::write(d.join("trajectory.csv"), format!("t,x\n{r}")).unwrap();
+        }
+        dir
+    }
+
+    fn series(label: &str, dir: &Path) -> Series {
+        Series::parse(&format!("{label}={}:trajectory.csv", dir.display())).unwrap()
+    }
+
+    #[test]
+    fn runs_of_different_lengths_are_compared_over_their_common_rows_and_say_so() {
+        let dir = runs("lengths", &["0,1\n1,5\n2,7\n", "0,1\n1,4\n"]);
+        let v = compare(
+            &dir.join("out"),
+            "",
+            "x",
+            false,
+            false,
+            &[series("A", &dir)],
+        )
+        .unwrap();
+        let a = &v["series"]["A"];
+        assert_eq!(a["final_mean"], 4.5);
+        assert_eq!(a["t_final"], 1.0);
+        assert_eq!(a["rows_per_run"], json!([3, 2]));
+    }
+
+    #[test]
+    fn runs_on_different_time_grids_are_refused_not_averaged_row_by_row() {
+        let dir = runs("grids", &["0,1\n1,5\n", "0,1\n0.5,4\n"]);
+        let e = compare(
+            &dir.join("out"),
+            "",
+            "x",
+            false,
+            false,
+            &[series("G", &dir)],
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("trial_1/trajectory.csv:3: t = 0.5")
+                && e.contains("expected the runs of series `G` on one time grid"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_label_given_twice_is_refused_not_one_series_dropped_from_the_json() {
+        let dir = runs("labels", &["0,1\n1,5\n"]);
+        let s = series("A", &dir);
+        let e = compare(&dir.join("out"), "", "x", false, false, &[s.clone(), s]).unwrap_err();
+        assert_eq!(
+            e,
+            "series `A` is given twice; expected a distinct label per series"
+        );
+    }
 }
