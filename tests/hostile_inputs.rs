@@ -124,6 +124,18 @@ fn sizes_that_would_abort_an_allocator_are_refused_with_the_memory_they_would_ta
 }
 
 #[test]
+fn a_duration_shorter_than_one_control_period_is_refused_not_run_with_no_steps() {
+    // duration = 0.005 at dt = 0.02 rounded to 0 steps and wrote empty results.
+    let e = refused(POINT, &[("duration = 40.0", "duration = 0.005")]);
+    assert!(
+        e.message.contains(
+            "[run] duration = 0.005: expected at least one control period ([explore] dt = 0.02 s)"
+        ),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_duration_too_long_to_address_is_shown_as_written_and_said_to_be_unaddressable() {
     // It read "[run] duration = 1000…(309 digits): the run would need about more than can be
     // addressed".

@@ -211,6 +211,17 @@ impl Experiment {
         explore
             .validate()
             .map_err(|e| file.error("explore", format!("[explore] {e}")))?;
+        // round(duration/dt) steps are simulated: less than half a control period ran no step
+        // and wrote empty results.
+        if (run.duration / explore.dt).round() < 1.0 {
+            return Err(file.error(
+                "run",
+                format!(
+                    "[run] duration = {}: expected at least one control period ([explore] dt = {} s)",
+                    run.duration, explore.dt
+                ),
+            ));
+        }
         if !file.has("coverage") {
             return Err(file.error(
                 "coverage",
