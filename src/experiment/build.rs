@@ -213,7 +213,7 @@ impl Experiment {
             .map_err(|e| file.error("explore", format!("[explore] {e}")))?;
         // round(duration/dt) steps are simulated: less than half a control period ran no step
         // and wrote empty results.
-        if (run.duration / explore.dt).round() < 1.0 {
+        if run.duration < explore.dt * (1.0 - 1e-9) {
             return Err(file.error(
                 "run",
                 format!(
