@@ -151,6 +151,21 @@ fn foreign_libraries_and_name_collisions_are_refused() {
         .unwrap()
         .to_string();
     assert!(e.contains("cannot load"), "{e}");
+    // The dynamic loader's reason, not only libloading's "dlopen failed" (regression).
+    assert!(
+        e.contains("no_such_plugin.so: cannot open shared object file: No such file or directory"),
+        "{e}"
+    );
+    let not_elf =
+        std::env::temp_dir().join(format!("kle3-not-a-library-{}.so", std::process::id()));
+    // Text longer than the loader's first read (shorter is "file too short").
+    std::fs::write(&not_elf, "plain text\n".repeat(400)).unwrap();
+    let e = load_plugin(&not_elf, &[]).err().unwrap().to_string();
+    std::fs::remove_file(&not_elf).unwrap();
+    assert!(
+        e.contains("cannot load: dlopen failed: ") && e.contains("invalid ELF header"),
+        "{e}"
+    );
     let first = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[]).unwrap();
     let e = load_plugin(&plugin_path("kle3_plugin_planar_quadrotor"), &[first])
         .err()

@@ -186,6 +186,19 @@ impl std::fmt::Debug for LoadedPlugin {
     }
 }
 
+/// An error with its causes: libloading's own text is only "dlopen failed"; the dynamic
+/// loader's reason ("…: cannot open shared object file: No such file or directory", "…: invalid
+/// ELF header") is its source.
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(&format!(": {c}"));
+        cause = c.source();
+    }
+    text
+}
+
 /// Loads a plugin library and checks its header. `taken` are the type names already in use
 /// (built-ins and earlier plugins) with who owns them.
 pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, PluginError> {
@@ -194,14 +207,14 @@ pub fn load(path: &Path, taken: &[(String, String)]) -> Result<LoadedPlugin, Plu
     // any, and the user chose to load this file.
     let lib = unsafe { libloading::Library::new(path) }.map_err(|e| PluginError::Load {
         path: shown.clone(),
-        message: e.to_string(),
+        message: with_causes(&e),
     })?;
     let header = {
         // SAFETY: the symbol, if present, has the signature `export_plugin!` gives it.
         let f: libloading::Symbol<extern "C" fn() -> PluginHeader> =
             unsafe { lib.get(b"kle3_plugin_header\0") }.map_err(|e| PluginError::Foreign {
                 path: shown.clone(),
-                message: e.to_string(),
+                message: with_causes(&e),
             })?;
         f()
     };
