@@ -229,7 +229,27 @@ fn main() -> ExitCode {
                 );
                 let report = exp.run_with(trials, seed, &|| bar.inc(1)).map_err(|e| e.to_string())?;
                 bar.finish_and_clear();
-                exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
+                let stale = exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
+                if !stale.is_empty() {
+                    // Per top-level entry: `trial_05/`, not each of its files.
+                    let mut entries: Vec<String> = stale
+                        .iter()
+                        .map(|p| {
+                            let mut c = p.components();
+                            let first = c.next().map_or(String::new(), |f| f.as_os_str().to_string_lossy().into_owned());
+                            if c.next().is_some() { format!("{first}/") } else { first }
+                        })
+                        .collect();
+                    entries.dedup();
+                    let shown: Vec<&str> = entries.iter().take(8).map(String::as_str).collect();
+                    eprintln!(
+                        "note: {} held an earlier run's results; {} of its files were not rewritten by this run and are left as they were: {}{} (remove them, or give a fresh --out)",
+                        out.display(),
+                        stale.len(),
+                        shown.join(", "),
+                        if entries.len() > shown.len() { ", …" } else { "" }
+                    );
+                }
                 Ok(format!(
                     "{}: {} trial(s) in {:.2} s wall (means over trials; effort = mean |u|)\n{}  written: {} (summary.json has every number)",
                     config.display(),

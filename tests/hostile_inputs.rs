@@ -402,3 +402,40 @@ fn a_training_too_large_for_memory_is_refused_naming_the_field_not_an_allocator_
         "{e}"
     );
 }
+
+#[test]
+fn a_rerun_into_a_folder_with_more_trials_names_the_files_it_did_not_rewrite() {
+    // `--trials 3 --out X` then `--trials 1 --out X` left trial_00..02/ beside a summary.json of
+    // one trial, silently.
+    let path = root().join("examples").join(POINT);
+    let load = |trials: &str| {
+        Experiment::load_with(
+            &path,
+            &["run.duration=1.0".into(), format!("run.trials={trials}")],
+        )
+        .unwrap()
+    };
+    let out = std::env::temp_dir().join(format!("kle3-rerun-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let three = load("3");
+    let stale = three
+        .write_outputs(&three.run_with(None, None, &|| ()).unwrap(), &out)
+        .unwrap();
+    assert!(stale.is_empty(), "a fresh folder: {stale:?}");
+    let one = load("1");
+    let stale = one
+        .write_outputs(&one.run_with(None, None, &|| ()).unwrap(), &out)
+        .unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+    assert!(
+        !stale.is_empty()
+            && stale.iter().all(|p| p.starts_with("trial_00")
+                || p.starts_with("trial_01")
+                || p.starts_with("trial_02")),
+        "{stale:?}"
+    );
+    assert!(
+        stale.contains(&PathBuf::from("trial_02/trajectory.csv")),
+        "{stale:?}"
+    );
+}

@@ -29,7 +29,11 @@ impl Experiment {
     ///
     /// Every file is written into a staging folder inside `out` and then renamed into place, so
     /// a reader never sees half a file.
-    pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<(), RunError> {
+    ///
+    /// Returns the files (paths relative to `out`) that an earlier run left in `out` (it held a
+    /// `summary.json`) and this one did not rewrite — e.g. `trial_09/` after a run with fewer
+    /// trials. They are left as they were; the caller tells the user (`kle3 run` does).
+    pub fn write_outputs(&self, report: &Report, out: &Path) -> Result<Vec<PathBuf>, RunError> {
         let io_err = |p: &Path, e: std::io::Error| RunError::Io {
             path: p.display().to_string(),
             message: e.to_string(),
@@ -37,12 +41,19 @@ impl Experiment {
         std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
         let stage = out.join(format!(".writing-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&stage);
+        let earlier = match out.join("summary.json").is_file() {
+            true => files_under(out, Path::new("")).map_err(|e| io_err(out, e))?,
+            false => Vec::new(),
+        };
         let written = self.write_outputs_into(report, &stage);
+        let mut stale = Vec::new();
         if written.is_ok() {
+            let new = files_under(&stage, Path::new("")).map_err(|e| io_err(&stage, e))?;
+            stale = earlier.into_iter().filter(|f| !new.contains(f)).collect();
             move_into(&stage, out).map_err(|e| io_err(out, e))?;
         }
         let _ = std::fs::remove_dir_all(&stage);
-        written
+        written.map(|()| stale)
     }
 
     fn write_outputs_into(&self, report: &Report, out: &Path) -> Result<(), RunError> {
@@ -319,6 +330,27 @@ impl Experiment {
 }
 
 /// Renames every file under `from` to the same place under `to` (folders created as needed).
+/// Every file below `dir` (not hidden: staging folders start with a dot), as paths relative to
+/// it prefixed with `rel`, sorted.
+fn files_under(dir: &Path, rel: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name();
+        if name.to_string_lossy().starts_with('.') {
+            continue;
+        }
+        let path = rel.join(&name);
+        if entry.file_type()?.is_dir() {
+            files.extend(files_under(&entry.path(), &path)?);
+        } else {
+            files.push(path);
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
 fn move_into(from: &Path, to: &Path) -> std::io::Result<()> {
     for entry in std::fs::read_dir(from)? {
         let entry = entry?;
