@@ -118,6 +118,35 @@ fn demo_rejects_a_nan_start_and_a_duration_of_more_steps_than_it_writes() {
 }
 
 #[test]
+fn an_explore_within_box_that_excludes_x0_is_warned_about() {
+    // It was accepted silently: no window can start while the robot is outside the box.
+    let cart = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/cart_double_pendulum.toml"
+    );
+    let out = kle3()
+        .args([
+            "validate",
+            cart,
+            "--set",
+            "run.explore_within={cart_slider=[0.9,1.0]}",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("x(0) is outside [run] explore_within (cart_slider = 0 ∉ [0.9, 1]): no window starts until the robot is inside it"),
+        "{err}"
+    );
+    let out = kle3().args(["validate", cart]).output().unwrap();
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("explore_within"),
+        "the shipped box contains x(0)"
+    );
+}
+
+#[test]
 fn counts_of_zero_are_refused_not_run_as_one() {
     // `--cycles 0`, `--trials 0` and `--block 0` used to become 1 silently, `explore --steps 0`
     // wrote a summary of no steps, and a huge `--steps` aborted in the allocator.

@@ -364,6 +364,20 @@ impl Experiment {
                 if diverged { "at x(0)" } else { "there" },
             );
         }
+        // A window never starts while the robot is outside `explore_within`: starting outside
+        // it is legal, but a box that excludes x(0) (and so, often, the equilibrium) may mean
+        // no exploration at all.
+        let names = &tr.world.dims().state_names;
+        for &(i, lo, hi) in &me.explore_within {
+            let x = tr.x0[i];
+            if !(lo..=hi).contains(&x) {
+                eprintln!(
+                    "warning: {}: x(0) is outside [run] explore_within ({} = {x} ∉ [{lo}, {hi}]): no window starts until the robot is inside it",
+                    me.file.path.display(),
+                    names[i],
+                );
+            }
+        }
         Ok(me)
     }
 
