@@ -230,6 +230,24 @@ fn main() -> ExitCode {
                 let report = exp.run_with(trials, seed, &|| bar.inc(1)).map_err(|e| e.to_string())?;
                 bar.finish_and_clear();
                 let stale = exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
+                // Planning that fell back to μ on invalid values: the run is then partly μ alone.
+                for (k, trial) in report.trials.iter().enumerate() {
+                    let s = &trial.kl_e3.summary;
+                    let f = &s["planning_fallbacks"];
+                    let count = |key: &str| f[key].as_u64().unwrap_or(0);
+                    let n = count("invalid_importance") + count("non_finite_objective") + count("non_finite_adjoint");
+                    if n > 0 {
+                        eprintln!(
+                            "warning: trial {k}: {n} of {} planning cycles fell back to μ (invalid importance {}, non-finite objective {}, non-finite adjoint {}); the first at t = {} s: {} (summary.json: planning_fallbacks)",
+                            s["planning_cycles"],
+                            count("invalid_importance"),
+                            count("non_finite_objective"),
+                            count("non_finite_adjoint"),
+                            s["first_planning_fallback"]["t"],
+                            s["first_planning_fallback"]["why"].as_str().unwrap_or("")
+                        );
+                    }
+                }
                 if !stale.is_empty() {
                     // Per top-level entry: `trial_05/`, not each of its files.
                     let mut entries: Vec<String> = stale

@@ -439,3 +439,57 @@ fn a_rerun_into_a_folder_with_more_trials_names_the_files_it_did_not_rewrite() {
         "{stale:?}"
     );
 }
+
+#[test]
+fn planning_that_falls_back_to_mu_is_counted_in_the_summary_and_warned_about() {
+    // A KL weight that overflows J made every cycle fall back to μ, and the run said nothing:
+    // KL-E3's row looked like a run that found nothing to explore.
+    let path = root().join("examples").join(POINT);
+    let summary = |set: &[&str]| {
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        let exp = Experiment::load_with(&path, &set).unwrap();
+        let r = exp.run_with(None, None, &|| ()).unwrap();
+        r.trials[0].kl_e3.summary.clone()
+    };
+    let s = summary(&["run.duration=2.0", "explore.kl_weight=1e308"]);
+    let planned = s["planning_cycles"].as_u64().unwrap();
+    assert!(planned > 0, "{s}");
+    assert_eq!(
+        s["planning_fallbacks"]["non_finite_objective"], planned,
+        "{s}"
+    );
+    assert_eq!(
+        s["first_planning_fallback"]["why"],
+        "the planning rollout gave a non-finite objective"
+    );
+    let s = summary(&["run.duration=2.0"]);
+    assert_eq!(
+        s["planning_fallbacks"],
+        serde_json::json!({"invalid_importance": 0, "non_finite_objective": 0, "non_finite_adjoint": 0})
+    );
+    assert!(s["first_planning_fallback"].is_null());
+    // And `kle3 run` says so.
+    let out = std::env::temp_dir().join(format!("kle3-fallbacks-{}", std::process::id()));
+    let o = kle3()
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--set",
+            "run.duration=2.0",
+            "--set",
+            "explore.kl_weight=1e308",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains(&format!(
+            "warning: trial 0: {planned} of {planned} planning cycles fell back to μ"
+        )),
+        "{err}"
+    );
+}

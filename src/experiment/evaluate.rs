@@ -120,6 +120,17 @@ impl Experiment {
                 .find(|(_, x)| std::ptr::eq(x, b))
                 .map_or("baseline".into(), |(l, _)| l.clone()),
         };
+        // Planning cycles that fell back to μ on an invalid value (a measure's NaN, a model's
+        // non-finite rollout or adjoint): none in a healthy run.
+        let fallbacks = json!({
+            "invalid_importance": tally.fallbacks[0],
+            "non_finite_objective": tally.fallbacks[1],
+            "non_finite_adjoint": tally.fallbacks[2],
+        });
+        let first_fallback = tally
+            .first_fallback
+            .as_ref()
+            .map(|(t, why)| json!({ "t": t, "why": why }));
         let summary = json!({
             "trial": trial, "seed": seed, "mode": label,
             "steps": steps, "steps_run": records.len(), "windows": tally.windows, "max_bound": tally.max_bound, "max_v": max_v,
@@ -161,6 +172,9 @@ impl Experiment {
             "windows_checked": check.windows.len(),
         });
         let mut summary = summary;
+        summary["planning_cycles"] = json!(tally.planning_cycles);
+        summary["planning_fallbacks"] = fallbacks;
+        summary["first_planning_fallback"] = json!(first_fallback);
         // Exploration that ends: when the stop rule fired, when the last window ended, and how
         // long μ then took to bring V back under max(V(x(0)), 1 % of its peak) for good.
         let last_window_end = records

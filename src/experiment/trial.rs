@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use kle3_core::explore::{Component, Mode};
+use kle3_core::explore::{Component, Fallback, Mode};
 use kle3_core::{EquilibriumPolicy, Learner, LearnerError, Observed, Prediction, Vector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -153,6 +153,12 @@ pub(super) struct RunTally {
     /// Observations the learner added, stored in place of another, and discarded.
     pub learner_outcomes: [usize; 3],
     pub learner_first_error: Option<String>,
+    /// Planning cycles that fell back to μ for an invalid value (importance, objective,
+    /// adjoint; not the stop rules), and the first one's time and reason.
+    pub fallbacks: [usize; 3],
+    pub first_fallback: Option<(f64, String)>,
+    /// Planning cycles (those that reached the planner, stop rules included).
+    pub planning_cycles: usize,
     pub interrupted: bool,
     pub diverged: Option<f64>,
     pub wall: f64,
@@ -217,6 +223,9 @@ impl Experiment {
             learner_errors: 0,
             learner_outcomes: [0; 3],
             learner_first_error: None,
+            fallbacks: [0; 3],
+            first_fallback: None,
+            planning_cycles: 0,
             interrupted: false,
             diverged: None,
             wall: 0.0,
@@ -320,6 +329,19 @@ impl Experiment {
                             message: e.to_string(),
                         })?;
                 planned = d.planned;
+                if d.planned {
+                    tally.planning_cycles += 1;
+                    let slot = match d.fallback {
+                        Some(Fallback::InvalidImportance { .. }) => Some(0),
+                        Some(Fallback::NonFiniteObjective) => Some(1),
+                        Some(Fallback::NonFiniteAdjoint) => Some(2),
+                        Some(Fallback::Stopped) | None => None,
+                    };
+                    if let (Some(k), Some(f)) = (slot, d.fallback) {
+                        tally.fallbacks[k] += 1;
+                        tally.first_fallback.get_or_insert((t, f.to_string()));
+                    }
+                }
                 if d.planned && d.lambda > 0.0 {
                     tally.windows += 1;
                     tally.max_bound = tally.max_bound.max(d.bound);
