@@ -230,6 +230,20 @@ fn main() -> ExitCode {
                 let report = exp.run_with(trials, seed, &|| bar.inc(1)).map_err(|e| e.to_string())?;
                 bar.finish_and_clear();
                 let stale = exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
+                // A learner that failed on observations: counted in the summary, said here.
+                for (k, trial) in report.trials.iter().enumerate() {
+                    let runs = std::iter::once(("kl_e3", &trial.kl_e3))
+                        .chain(trial.baselines.iter().map(|(l, r)| (l.as_str(), r)));
+                    for (label, run) in runs {
+                        let s = &run.summary;
+                        if let Some(n) = s["learner_errors"].as_u64().filter(|n| *n > 0) {
+                            eprintln!(
+                                "warning: trial {k}, {label}: the learner failed on {n} observation(s) (they were not stored); the first: {} (summary.json: learner_errors)",
+                                s["learner_first_error"].as_str().unwrap_or("")
+                            );
+                        }
+                    }
+                }
                 // Planning that fell back to μ on invalid values: the run is then partly μ alone.
                 for (k, trial) in report.trials.iter().enumerate() {
                     let s = &trial.kl_e3.summary;

@@ -493,4 +493,24 @@ duration = 0.5
         .as_str()
         .unwrap()
         .contains("learner (observe) panicked: this learner always panics"));
+    // `kle3 run` says so (it used to print the table alone).
+    let cfg = std::env::temp_dir().join(format!(
+        "kle3-panicking-learner-{}.toml",
+        std::process::id()
+    ));
+    std::fs::write(&cfg, &text).unwrap();
+    let out = cfg.with_extension("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .args(["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::remove_file(&cfg).unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("warning: trial 0, kl_e3: the learner failed on ")
+            && err.contains("learner (observe) panicked: this learner always panics"),
+        "{err}"
+    );
 }
