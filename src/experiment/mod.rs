@@ -21,6 +21,7 @@ pub mod curves;
 pub mod evaluate;
 pub mod evaluation;
 pub mod file;
+pub mod load_checks;
 pub mod measurement;
 pub mod memory;
 pub mod metrics;
