@@ -230,57 +230,11 @@ fn main() -> ExitCode {
                 let report = exp.run_with(trials, seed, &|| bar.inc(1)).map_err(|e| e.to_string())?;
                 bar.finish_and_clear();
                 let stale = exp.write_outputs(&report, &out).map_err(|e| e.to_string())?;
-                // A learner that failed on observations: counted in the summary, said here.
-                for (k, trial) in report.trials.iter().enumerate() {
-                    let runs = std::iter::once(("kl_e3", &trial.kl_e3))
-                        .chain(trial.baselines.iter().map(|(l, r)| (l.as_str(), r)));
-                    for (label, run) in runs {
-                        let s = &run.summary;
-                        if let Some(n) = s["learner_errors"].as_u64().filter(|n| *n > 0) {
-                            eprintln!(
-                                "warning: trial {k}, {label}: the learner failed on {n} observation(s) (they were not stored); the first: {} (summary.json: learner_errors)",
-                                s["learner_first_error"].as_str().unwrap_or("")
-                            );
-                        }
-                    }
+                for w in report.warnings() {
+                    eprintln!("warning: {w}");
                 }
-                // Planning that fell back to μ on invalid values: the run is then partly μ alone.
-                for (k, trial) in report.trials.iter().enumerate() {
-                    let s = &trial.kl_e3.summary;
-                    let f = &s["planning_fallbacks"];
-                    let count = |key: &str| f[key].as_u64().unwrap_or(0);
-                    let n = count("invalid_importance") + count("non_finite_objective") + count("non_finite_adjoint");
-                    if n > 0 {
-                        eprintln!(
-                            "warning: trial {k}: {n} of {} planning cycles fell back to μ (invalid importance {}, non-finite objective {}, non-finite adjoint {}); the first at t = {} s: {} (summary.json: planning_fallbacks)",
-                            s["planning_cycles"],
-                            count("invalid_importance"),
-                            count("non_finite_objective"),
-                            count("non_finite_adjoint"),
-                            s["first_planning_fallback"]["t"],
-                            s["first_planning_fallback"]["why"].as_str().unwrap_or("")
-                        );
-                    }
-                }
-                if !stale.is_empty() {
-                    // Per top-level entry: `trial_05/`, not each of its files.
-                    let mut entries: Vec<String> = stale
-                        .iter()
-                        .map(|p| {
-                            let mut c = p.components();
-                            let first = c.next().map_or(String::new(), |f| f.as_os_str().to_string_lossy().into_owned());
-                            if c.next().is_some() { format!("{first}/") } else { first }
-                        })
-                        .collect();
-                    entries.dedup();
-                    let shown: Vec<&str> = entries.iter().take(8).map(String::as_str).collect();
-                    eprintln!(
-                        "note: {} held an earlier run's results; {} of its files were not rewritten by this run and are left as they were: {}{} (remove them, or give a fresh --out)",
-                        out.display(),
-                        stale.len(),
-                        shown.join(", "),
-                        if entries.len() > shown.len() { ", …" } else { "" }
-                    );
+                if let Some(note) = kle3::experiment::outputs::stale_note(&out, &stale) {
+                    eprintln!("note: {note}");
                 }
                 Ok(format!(
                     "{}: {} trial(s) in {:.2} s wall (means over trials; effort = mean |u|)\n{}  written: {} (summary.json has every number)",

@@ -345,6 +345,43 @@ impl Report {
         })
     }
 
+    /// One line per run whose summary counts a failure the run went on past: a learner that
+    /// failed on observations (`learner_errors`), planning cycles that fell back to μ on an
+    /// invalid value (`planning_fallbacks`). Empty for a healthy run.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (label, run) in self.runs() {
+            let s = &run.summary;
+            let k = &s["trial"];
+            if let Some(n) = s["learner_errors"].as_u64().filter(|n| *n > 0) {
+                out.push(format!(
+                    "trial {k}, {label}: the learner failed on {n} observation(s) (they were not stored); the first: {} (summary.json: learner_errors)",
+                    s["learner_first_error"].as_str().unwrap_or("")
+                ));
+            }
+            let f = &s["planning_fallbacks"];
+            let count = |key: &str| f[key].as_u64().unwrap_or(0);
+            let reasons = [
+                count("invalid_importance"),
+                count("non_finite_objective"),
+                count("non_finite_adjoint"),
+            ];
+            let n: u64 = reasons.iter().sum();
+            if n > 0 {
+                out.push(format!(
+                    "trial {k}: {n} of {} planning cycles fell back to μ (invalid importance {}, non-finite objective {}, non-finite adjoint {}); the first at t = {} s: {} (summary.json: planning_fallbacks)",
+                    s["planning_cycles"],
+                    reasons[0],
+                    reasons[1],
+                    reasons[2],
+                    s["first_planning_fallback"]["t"],
+                    s["first_planning_fallback"]["why"].as_str().unwrap_or("")
+                ));
+            }
+        }
+        out
+    }
+
     /// The labels in order (`kl_e3`, then each baseline).
     pub fn labels(&self) -> Vec<String> {
         let mut v = vec!["kl_e3".to_string()];

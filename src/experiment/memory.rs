@@ -46,6 +46,15 @@ pub(crate) fn about(bytes: f64) -> String {
     }
 }
 
+/// Where a limit comes from, for the messages: `[section] memory_limit_gib = g` as given, or
+/// the default and how to raise it.
+pub(crate) fn limit_text(section: &str, limit_gib: Option<f64>) -> String {
+    match limit_gib {
+        Some(g) => format!("[{section}] memory_limit_gib = {g}"),
+        None => format!("half this machine's memory; raise it with [{section}] memory_limit_gib"),
+    }
+}
+
 /// A value as the estimate's message shows it: as Rust prints it, but in exponent form from
 /// 10¹⁵ on (`1e308`, not its 309 digits).
 pub(crate) fn shown(v: f64) -> String {
@@ -136,10 +145,7 @@ impl Experiment {
             .max_by(|a, b| a.3.total_cmp(&b.3))
             .cloned()
             .expect("terms");
-        let limit_text = match self.run.memory_limit_gib {
-            Some(g) => format!("[run] memory_limit_gib = {g}"),
-            None => "half this machine's memory; raise it with [run] memory_limit_gib".into(),
-        };
+        let limit_text = limit_text("run", self.run.memory_limit_gib);
         Err(self.file.error(
             section,
             format!(

@@ -329,7 +329,37 @@ impl Experiment {
     }
 }
 
-/// Renames every file under `from` to the same place under `to` (folders created as needed).
+/// The note `kle3 run` prints for the files [`Experiment::write_outputs`] found left by an
+/// earlier run in `out` (`stale`, relative to it), named per top-level entry (`trial_05/`, not
+/// each of its files); `None` when there are none.
+pub fn stale_note(out: &Path, stale: &[PathBuf]) -> Option<String> {
+    if stale.is_empty() {
+        return None;
+    }
+    let mut entries: Vec<String> = stale
+        .iter()
+        .map(|p| {
+            let mut c = p.components();
+            let first = c.next().map_or(String::new(), |f| {
+                f.as_os_str().to_string_lossy().into_owned()
+            });
+            match c.next() {
+                Some(_) => format!("{first}/"),
+                None => first,
+            }
+        })
+        .collect();
+    entries.dedup();
+    let shown: Vec<&str> = entries.iter().take(8).map(String::as_str).collect();
+    Some(format!(
+        "{} held an earlier run's results; {} of its files were not rewritten by this run and are left as they were: {}{} (remove them, or give a fresh --out)",
+        out.display(),
+        stale.len(),
+        shown.join(", "),
+        if entries.len() > shown.len() { ", …" } else { "" }
+    ))
+}
+
 /// Every file below `dir` (not hidden: staging folders start with a dot), as paths relative to
 /// it prefixed with `rel`, sorted.
 fn files_under(dir: &Path, rel: &Path) -> std::io::Result<Vec<PathBuf>> {
@@ -351,6 +381,7 @@ fn files_under(dir: &Path, rel: &Path) -> std::io::Result<Vec<PathBuf>> {
     Ok(files)
 }
 
+/// Renames every file under `from` to the same place under `to` (folders created as needed).
 fn move_into(from: &Path, to: &Path) -> std::io::Result<()> {
     for entry in std::fs::read_dir(from)? {
         let entry = entry?;

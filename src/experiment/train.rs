@@ -66,61 +66,65 @@ fn check_memory(
     (nx, nu): (usize, usize),
     limit_gib: Option<f64>,
 ) -> Result<(), ConfigError> {
-    use super::memory::{about, default_limit_bytes, human, shown, GIB};
+    use super::memory::{about, default_limit_bytes, human, limit_text, shown, GIB};
     let total = memory_estimate(s, nx, nu);
     let limit = limit_gib.map_or_else(default_limit_bytes, |g| g * GIB);
     if total.is_finite() && total <= limit {
         return Ok(());
     }
     let d = ArsSettings::default();
-    let candidates = [
+    // (field, its value, its default, the estimate with the default in its place).
+    let reset = |field: &'static str, value: f64, default: f64, with: ArsSettings| {
         (
+            field,
+            shown(value),
+            shown(default),
+            memory_estimate(&with, nx, nu),
+        )
+    };
+    let (field, value, default, lowered) = [
+        reset(
             "iterations",
-            shown(s.iterations as f64),
-            shown(d.iterations as f64),
+            s.iterations as f64,
+            d.iterations as f64,
             ArsSettings {
                 iterations: d.iterations,
                 ..s.clone()
             },
         ),
-        (
+        reset(
             "directions",
-            shown(s.directions as f64),
-            shown(d.directions as f64),
+            s.directions as f64,
+            d.directions as f64,
             ArsSettings {
                 directions: d.directions,
                 top: s.top.min(d.directions),
                 ..s.clone()
             },
         ),
-        (
+        reset(
             "episode",
-            shown(s.episode),
-            shown(d.episode),
+            s.episode,
+            d.episode,
             ArsSettings {
                 episode: d.episode,
                 ..s.clone()
             },
         ),
-        (
+        reset(
             "record_every",
-            shown(s.record_every as f64),
-            shown(d.record_every as f64),
+            s.record_every as f64,
+            d.record_every as f64,
             ArsSettings {
                 record_every: d.record_every,
                 ..s.clone()
             },
         ),
-    ];
-    let (field, value, default, lowered) = candidates
-        .into_iter()
-        .map(|(f, v, dv, c)| (f, v, dv, memory_estimate(&c, nx, nu)))
-        .min_by(|a, b| a.3.total_cmp(&b.3))
-        .expect("candidates");
-    let limit_text = match limit_gib {
-        Some(g) => format!("[train] memory_limit_gib = {g}"),
-        None => "half this machine's memory; raise it with [train] memory_limit_gib".into(),
-    };
+    ]
+    .into_iter()
+    .min_by(|a, b| a.3.total_cmp(&b.3))
+    .expect("candidates");
+    let limit_text = limit_text("train", limit_gib);
     Err(file.error(
         "train",
         format!(
