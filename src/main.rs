@@ -97,6 +97,10 @@ enum Command {
         /// Output folder (default runs/<name>-<time>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Set a value as if written in the file (as `kle3 run --set`):
+        /// `--set train.iterations=5`. Repeatable.
+        #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
+        set: Vec<String>,
     },
     /// One column of several runs' trajectories, mean ± std over each series' runs: writes
     /// OUT.svg and OUT.json (the final value's mean, std and every run's) and prints them.
@@ -325,8 +329,8 @@ fn main() -> ExitCode {
                     }),
             )
         }
-        Command::Train { config, out } => {
-            let result = kle3::experiment::train::TrainJob::load(&config).map_err(|e| e.to_string()).and_then(|job| {
+        Command::Train { config, out, set } => {
+            let result = kle3::experiment::train::TrainJob::load_with(&config, &set).map_err(|e| e.to_string()).and_then(|job| {
                 let out = match out {
                     Some(o) => kle3::experiment::outputs::reserve_out(&o, false),
                     None => kle3::experiment::outputs::reserve_out(&job.default_out(), true),

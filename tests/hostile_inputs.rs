@@ -493,3 +493,76 @@ fn planning_that_falls_back_to_mu_is_counted_in_the_summary_and_warned_about() {
         "{err}"
     );
 }
+
+#[test]
+fn an_error_in_a_set_value_names_the_set_not_a_line_of_the_file() {
+    // `--set explore.horizon="abc"` was reported at the file's `horizon = 0.2` line
+    // ("cart_double_pendulum.toml:70:11: [explore] `horizon`: invalid type …"), blaming a
+    // value the file does not hold; an unknown field from --set at the section's header.
+    let path = root().join("examples/cart_double_pendulum.toml");
+    let cases = [
+        (
+            r#"explore.horizon="abc""#,
+            "`horizon`: invalid type: string \"abc\"",
+        ),
+        ("explore.horizn=1", "unknown field `horizn`"),
+        ("explore.horizon=0.0", "setting `horizon` = 0"),
+        (
+            r#"model.type="urdfx""#,
+            "unknown type (did you mean `urdf`?)",
+        ),
+        ("policy.q=[1,2]", "q: 2 numbers given, expected 6"),
+        ("run.duration=-1", "duration = -1"),
+        ("explore=3", "expected struct"),
+    ];
+    for (set, what) in cases {
+        let e = match Experiment::load_with(&path, &[set.to_string()]) {
+            Ok(_) => panic!("--set {set} was accepted"),
+            Err(e) => e,
+        };
+        let shown = e.to_string();
+        assert_eq!(e.set.as_deref(), Some(set), "{shown}");
+        assert!(
+            shown.starts_with(&format!("{}: --set {set}: ", path.display())),
+            "{shown}"
+        );
+        assert!(shown.contains(what), "{set}: {shown}");
+    }
+    // A --set of another field leaves an error in the file's own value located in the file.
+    let (text, _) = edited(
+        "cart_double_pendulum.toml",
+        &[("horizon = 1.0", "horizon = \"x\"")],
+    );
+    let copy = path.with_file_name(format!("hostile-set-{}.toml", std::process::id()));
+    std::fs::write(&copy, &text).unwrap();
+    let result = Experiment::load_with(&copy, &["explore.kl_weight=2".to_string()]);
+    std::fs::remove_file(&copy).unwrap();
+    let Err(e) = result else {
+        panic!("a string horizon was accepted")
+    };
+    assert_eq!(e.set, None, "{e}");
+    assert_eq!((e.line, e.column), position(&text, "\"x\""), "{e}");
+}
+
+#[test]
+fn a_training_files_type_error_is_located_at_the_field_and_train_takes_set() {
+    // `top = "four"` was reported at the [train] header as "[train]: invalid type: string
+    // "four", expected usize", naming no field.
+    let e = train_refused("top = 4", "top = \"four\"");
+    let (text, _) = edited("half_cheetah/stand.toml", &[("top = 4", "top = \"four\"")]);
+    assert!(e.message.contains("[train] `top`: invalid type"), "{e}");
+    assert_eq!((e.line, e.column), position(&text, "\"four\""), "{e}");
+    // The same value from `kle3 train --set`: named as such.
+    let path = root().join("examples/half_cheetah/stand.toml");
+    let set = vec![r#"train.top="four""#.to_string()];
+    let e = match kle3::experiment::train::TrainJob::load_with(&path, &set) {
+        Ok(_) => panic!("--set train.top=\"four\" was accepted"),
+        Err(e) => e,
+    };
+    assert_eq!(e.set.as_deref(), Some(set[0].as_str()), "{e}");
+    // And a valid one applies (and is what the job trains with).
+    let job =
+        kle3::experiment::train::TrainJob::load_with(&path, &["train.iterations=3".to_string()])
+            .unwrap();
+    assert_eq!(job.settings.iterations, 3);
+}

@@ -6,18 +6,46 @@ use std::path::{Path, PathBuf};
 use serde::de::DeserializeOwned;
 use toml::{Spanned, Table, Value};
 
-/// A config error: file, position, the section and field, and what was expected.
+/// A config error: file, position, the section and field, and what was expected. Shown as
+/// `file:line:column: message`, or `file: --set a.b=v: message` when the value at fault was
+/// given on the command line ([`Self::set`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}:{line}:{column}: {message}")]
+#[error("{}", self.render())]
 pub struct ConfigError {
     /// The config file.
     pub file: String,
-    /// 1-based line.
+    /// 1-based line (in the file; not meaningful when [`Self::set`] is given).
     pub line: usize,
     /// 1-based column.
     pub column: usize,
     /// What is wrong (names the section and field).
     pub message: String,
+    /// The `--set section.field=value` assignment the error concerns, when the value at fault
+    /// came from the command line rather than from the file (whose line would mislead).
+    pub set: Option<String>,
+}
+
+impl ConfigError {
+    /// An error at `file:line:column`.
+    pub fn at(file: impl Into<String>, (line, column): (usize, usize), message: String) -> Self {
+        Self {
+            file: file.into(),
+            line,
+            column,
+            message,
+            set: None,
+        }
+    }
+
+    fn render(&self) -> String {
+        match &self.set {
+            Some(a) => format!("{}: --set {a}: {}", self.file, self.message),
+            None => format!(
+                "{}:{}:{}: {}",
+                self.file, self.line, self.column, self.message
+            ),
+        }
+    }
 }
 
 /// A parsed experiment file: its sections with their positions.
@@ -77,6 +105,15 @@ fn field_of(message: &str) -> Option<String> {
     (!word.is_empty() && word != "type").then_some(word)
 }
 
+/// The field an error message concerns, for finding the `--set` that gave it: [`field_of`],
+/// or `type` for a role's "[section] type = …" messages.
+fn set_field_of(message: &str) -> Option<String> {
+    field_of(message).or_else(|| {
+        let rest = message.strip_prefix('[')?.split_once("] ")?.1;
+        rest.starts_with("type").then(|| "type".to_string())
+    })
+}
+
 /// Adds " (did you mean `x`?)" to serde's "unknown field `a`, expected one of `b`, `c`" and
 /// "unknown variant" messages.
 pub fn with_hint(message: &str) -> String {
@@ -104,12 +141,8 @@ impl ExperimentFile {
     /// Reads and parses `path`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
-            file: file.clone(),
-            line: 1,
-            column: 1,
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::at(file, (1, 1), format!("cannot read: {e}")))?;
         Self::parse(&text, path)
     }
 
@@ -121,11 +154,12 @@ impl ExperimentFile {
     /// Reads and parses a file whose top-level sections must be among `sections` (a training
     /// file has its own).
     pub fn load_with_sections(path: &Path, sections: &[&str]) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
-            file: path.display().to_string(),
-            line: 1,
-            column: 1,
-            message: format!("cannot read: {e}"),
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ConfigError::at(
+                path.display().to_string(),
+                (1, 1),
+                format!("cannot read: {e}"),
+            )
         })?;
         Self::parse_with_sections(&text, path, sections)
     }
@@ -138,21 +172,13 @@ impl ExperimentFile {
     ) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
         let spanned: Table = toml::from_str(text).map_err(|e: toml::de::Error| {
-            let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-            ConfigError {
-                file: file.clone(),
-                line,
-                column,
-                message: e.message().to_string(),
-            }
+            let at = e.span().map_or((1, 1), |s| line_col(text, s.start));
+            ConfigError::at(file.clone(), at, e.message().to_string())
         })?;
         // Positions of every top-level section, from a second parse with spans.
         let with_spans: std::collections::BTreeMap<Spanned<String>, Spanned<Value>> =
-            toml::from_str(text).map_err(|e: toml::de::Error| ConfigError {
-                file: file.clone(),
-                line: 1,
-                column: 1,
-                message: e.message().to_string(),
+            toml::from_str(text).map_err(|e: toml::de::Error| {
+                ConfigError::at(file.clone(), (1, 1), e.message().to_string())
             })?;
         let spans: Vec<(String, std::ops::Range<usize>)> = with_spans
             .keys()
@@ -193,10 +219,8 @@ impl ExperimentFile {
     /// that is not in the file is created; an unknown section is refused as in the file.
     pub fn set(&mut self, assignment: &str, sections: &[&str]) -> Result<(), ConfigError> {
         let err = |m: String| ConfigError {
-            file: self.path.display().to_string(),
-            line: 1,
-            column: 1,
-            message: format!("--set {assignment}: {m}"),
+            set: Some(assignment.to_string()),
+            ..ConfigError::at(self.path.display().to_string(), (1, 1), m)
         };
         let (key, value) = assignment
             .split_once('=')
@@ -244,13 +268,29 @@ impl ExperimentFile {
         let offset = field_of(&message)
             .and_then(|f| self.find_key(start, &f))
             .unwrap_or(start);
-        let (line, column) = line_col(&self.text, offset);
+        let set = self.override_of(section, set_field_of(&message).as_deref());
         ConfigError {
-            file: self.path.display().to_string(),
-            line,
-            column,
-            message,
+            set: set.cloned(),
+            ..ConfigError::at(
+                self.path.display().to_string(),
+                line_col(&self.text, offset),
+                message,
+            )
         }
+    }
+
+    /// The last `--set` that gave `section.field` (or a value inside it, or the whole
+    /// section) its value; with no field, one that gave the whole section.
+    fn override_of(&self, section: &str, field: Option<&str>) -> Option<&String> {
+        self.overrides.iter().rev().find(|a| {
+            let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
+            let mut parts = key.split('.');
+            parts.next() == Some(section)
+                && match parts.next() {
+                    None => true,
+                    Some(f) => field == Some(f),
+                }
+        })
     }
 
     /// Deserializes `value` (read from `section`), locating an error at the value of the field
@@ -305,10 +345,13 @@ impl ExperimentFile {
                 };
                 let mut err = self.error(section, message);
                 if let Some(key) = top.filter(|_| !msg.contains("unknown field")) {
-                    if let Some(off) = self.value_offset(section, &key) {
-                        let (line, column) = line_col(&self.text, off);
-                        err.line = line;
-                        err.column = column;
+                    // The value at fault is the command line's when a --set gave it.
+                    err.set = self.override_of(section, Some(&key)).cloned();
+                    match self.value_offset(section, &key) {
+                        Some(off) if err.set.is_none() => {
+                            (err.line, err.column) = line_col(&self.text, off);
+                        }
+                        _ => {}
                     }
                 }
                 err

@@ -139,7 +139,17 @@ fn check_memory(
 impl TrainJob {
     /// Reads and builds a training file (every error located in it).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let file = ExperimentFile::load_with_sections(path, &TRAIN_SECTIONS)?;
+        Self::load_with(path, &[])
+    }
+
+    /// [`Self::load`] with `--set section.field=value` assignments applied over the file, in
+    /// order (as [`crate::experiment::Experiment::load_with`]); an error in such a value names
+    /// the assignment, and summary.json lists them (`overrides`).
+    pub fn load_with(path: &Path, set: &[String]) -> Result<Self, ConfigError> {
+        let mut file = ExperimentFile::load_with_sections(path, &TRAIN_SECTIONS)?;
+        for a in set {
+            file.set(a, &TRAIN_SECTIONS)?;
+        }
         let plugins = super::plugins::load_listed(&file)?;
         let mut t = file.table("train").cloned().unwrap_or_default();
         let observe: Option<Vec<String>> = match t.remove("observe") {
@@ -178,15 +188,9 @@ impl TrainJob {
                 )
             })?,
         };
+        // Located at the field's value, named with its path (as an experiment's sections).
         let settings: ArsSettings =
-            toml::Value::Table(t)
-                .try_into()
-                .map_err(|e: toml::de::Error| {
-                    file.error(
-                        "train",
-                        format!("[train]: {}", super::file::with_hint(e.message())),
-                    )
-                })?;
+            file.deserialize_located("train", toml::Value::Table(t), "[train]", 0)?;
         settings
             .validate()
             .map_err(|e| file.error("train", format!("[train] {e}")))?;
@@ -427,6 +431,7 @@ impl TrainJob {
         let last = t.history.last();
         let summary = json!({
             "file": self.file.path.display().to_string(),
+            "overrides": self.file.overrides,
             "wall_seconds": r.wall_seconds,
             "settings": self.settings,
             "iterations": t.history.len(),
