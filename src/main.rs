@@ -398,7 +398,10 @@ fn main() -> ExitCode {
                         if relative { " − its start" } else { "" }
                     );
                     if let Some(m) = v["series"].as_object() {
-                        for (label, s) in m {
+                        // In the order the series were given, not the object's sorted keys.
+                        let order = v["order"].as_array().into_iter().flatten();
+                        let labels = order.filter_map(|l| l.as_str());
+                        for (label, s) in labels.filter_map(|l| m.get(l).map(|s| (l, s))) {
                             let rows: Vec<u64> = s["rows_per_run"]
                                 .as_array()
                                 .map(|a| a.iter().filter_map(|r| r.as_u64()).collect())

@@ -368,3 +368,37 @@ fn set_overrides_a_value_as_if_written_in_the_file_and_is_recorded() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn compare_prints_its_series_in_the_order_given_not_sorted() {
+    // The text listed the series in the JSON object's sorted key order (`alpha` before `zeta`
+    // whatever the command line said).
+    let dir = std::env::temp_dir().join(format!("kle3-compare-order-{}", std::process::id()));
+    for (name, rows) in [("z", "t,x\n0,1\n1,2\n"), ("a", "t,x\n0,5\n1,3\n")] {
+        std::fs::create_dir_all(dir.join(name)).unwrap();
+        std::fs::write(dir.join(name).join("trajectory.csv"), rows).unwrap();
+    }
+    let out = kle3()
+        .arg("compare")
+        .arg(dir.join("figure"))
+        .args(["--column", "x"])
+        .arg("--series")
+        .arg(format!("zeta={}:trajectory.csv", dir.join("z").display()))
+        .arg("--series")
+        .arg(format!("alpha={}:trajectory.csv", dir.join("a").display()))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (z, a) = (text.find("zeta").unwrap(), text.find("alpha").unwrap());
+    assert!(z < a, "{text}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("figure.json")).unwrap()).unwrap();
+    assert_eq!(json["order"], serde_json::json!(["zeta", "alpha"]));
+    assert_eq!(json["series"]["zeta"]["final_mean"], 2.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

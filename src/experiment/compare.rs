@@ -172,8 +172,15 @@ pub fn compare(
         "±1 std",
     )
     .map_err(|e| format!("{}: {e}", svg.display()))?;
-    let value =
-        json!({ "title": title, "column": column, "relative": relative, "series": summary });
+    // `series` is a JSON object (its keys sorted); `order` keeps the order they were given.
+    let order: Vec<&str> = series.iter().map(|s| s.label.as_str()).collect();
+    let value = json!({
+        "title": title,
+        "column": column,
+        "relative": relative,
+        "series": summary,
+        "order": order,
+    });
     super::outputs::write_atomic(
         &out.with_extension("json"),
         serde_json::to_string_pretty(&value)
