@@ -7,14 +7,20 @@ use clap::{Parser, Subcommand};
 use kle3::demo::{self, DemoSettings};
 
 /// `println!` that ends the program quietly when stdout is closed (`kle3 list | head`): every
-/// output file is written before anything is printed, so nothing is lost.
+/// output file is written before anything is printed, so nothing is lost. Any other write
+/// error (`kle3 schema > file` on a full disk) is an error, exit code 1: it used to be ignored,
+/// leaving a truncated file and exit code 0.
 macro_rules! out {
     ($($t:tt)*) => {{
         use std::io::Write as _;
-        if let Err(e) = writeln!(std::io::stdout(), $($t)*) {
+        let mut stdout = std::io::stdout();
+        let written = writeln!(stdout, $($t)*).and_then(|()| stdout.flush());
+        if let Err(e) = written {
             if e.kind() == std::io::ErrorKind::BrokenPipe {
                 std::process::exit(0);
             }
+            eprintln!("error: cannot write the standard output: {e}");
+            std::process::exit(1);
         }
     }};
 }

@@ -402,3 +402,46 @@ fn compare_prints_its_series_in_the_order_given_not_sorted() {
     assert_eq!(json["series"]["zeta"]["final_mean"], 2.0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_full_disk_under_stdout_is_an_error_not_exit_code_zero() {
+    // `kle3 schema > file` on a full disk left a truncated file and exited 0 (write errors
+    // other than a closed pipe were ignored).
+    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        eprintln!("no /dev/full here: nothing to check");
+        return;
+    };
+    for args in [
+        &["schema"][..],
+        &["list"],
+        &["validate", "examples/point_coverage.toml"],
+    ] {
+        let out = kle3()
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(full.try_clone().unwrap())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write the standard output: No space left on device"),
+            "{args:?}: {err}"
+        );
+    }
+    // A closed pipe (`kle3 list | head -1`) still ends quietly with 0.
+    let mut child = kle3()
+        .arg("list")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
