@@ -139,7 +139,8 @@ pub fn run(settings: &DemoSettings, csv: Option<&Path>) -> Result<DemoReport, De
             if let Some(dir) = path.parent() {
                 std::fs::create_dir_all(dir).map_err(io)?;
             }
-            let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+            // Renamed onto `path` at the end: a failed write leaves no half trajectory.
+            let mut w = crate::experiment::outputs::AtomicFile::create(path).map_err(io)?;
             let d = plant.dims();
             let header: Vec<&str> = std::iter::once("t")
                 .chain(d.state_names.iter().map(String::as_str))
@@ -195,8 +196,8 @@ pub fn run(settings: &DemoSettings, csv: Option<&Path>) -> Result<DemoReport, De
         std::mem::swap(&mut x, &mut next);
     }
     let wall_seconds = start.elapsed().as_secs_f64();
-    if let Some((mut w, path)) = writer {
-        w.flush().map_err(|source| DemoError::Io {
+    if let Some((w, path)) = writer {
+        w.finish().map_err(|source| DemoError::Io {
             path: path.display().to_string(),
             source,
         })?;

@@ -137,11 +137,11 @@ pub fn run(explore: bool, steps: usize, csv: Option<&Path>) -> Result<RunSummary
             if let Some(d) = path.parent() {
                 std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
             }
-            let mut w = std::io::BufWriter::new(
-                std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?,
-            );
+            // Renamed onto `path` at the end: a failed write leaves no half trajectory.
+            let mut w = crate::experiment::outputs::AtomicFile::create(path)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
             writeln!(w, "t,px,py,vx,vy,ax,ay,V,mode,MIG,tau,lambda,beta,bound")
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| format!("{}: {e}", path.display()))?;
             Some(w)
         }
         None => None,
@@ -187,7 +187,7 @@ pub fn run(explore: bool, steps: usize, csv: Option<&Path>) -> Result<RunSummary
                 lyap.value(&x),
                 mode.as_str()
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| format!("{}: {e}", w.path().display()))?;
         }
         visits.push((x[0], x[1]));
         near[0] += usize::from((x[0] - 0.5).hypot(x[1] - 0.5) < 0.25);
@@ -196,8 +196,9 @@ pub fn run(explore: bool, steps: usize, csv: Option<&Path>) -> Result<RunSummary
         Integrator::Rk4.step(&plant, &x, &u, 0.02, &mut ws, &mut next);
         std::mem::swap(&mut x, &mut next);
     }
-    if let Some(mut w) = w {
-        w.flush().map_err(|e| e.to_string())?;
+    if let Some(w) = w {
+        let path = w.path().display().to_string();
+        w.finish().map_err(|e| format!("{path}: {e}"))?;
     }
     cycle_us.sort_by(f64::total_cmp);
     Ok(RunSummary {
@@ -221,11 +222,12 @@ pub fn compare(steps: usize, out: &Path) -> Result<String, String> {
         "lqr": {"kl_visits": lqr.kl, "near_modes": lqr.near_modes, "max_excursion": lqr.max_excursion},
     });
     let path = out.join("summary.json");
-    std::fs::write(
+    crate::experiment::outputs::write_atomic(
         &path,
-        serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?,
-    )
-    .map_err(|e| format!("{}: {e}", path.display()))?;
+        serde_json::to_string_pretty(&summary)
+            .map_err(|e| e.to_string())?
+            .as_bytes(),
+    )?;
     Ok(format!(
         "planar point robot, LQR to the origin, target = two bumps at ±(0.5, 0.5); {steps} cycles of 0.02 s\n\
          \x20 KL(target ‖ visited positions)   KL-E3 {:.3} nats   LQR alone {:.3} nats\n\

@@ -318,14 +318,16 @@ fn main() -> ExitCode {
                             t.linear_cycle
                                 .clone()
                                 .and_then(|v| {
-                                    std::fs::write(path, v.to_string())
-                                        .map_err(|e| format!("{}: {e}", path.display()))
+                                    kle3::experiment::outputs::write_atomic(
+                                        path,
+                                        v.to_string().as_bytes(),
+                                    )
                                 })
                                 .map_err(|e| format!("--export: {e}"))?;
                         }
                         if let Some(path) = &trace {
-                            std::fs::write(path, t.trace_csv())
-                                .map_err(|e| format!("--trace: {}: {e}", path.display()))?;
+                            kle3::experiment::outputs::write_atomic(path, t.trace_csv().as_bytes())
+                                .map_err(|e| format!("--trace: {e}"))?;
                         }
                         Ok(if json {
                             t.json(&name).to_string()

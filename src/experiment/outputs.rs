@@ -455,15 +455,131 @@ pub fn reserve_out(out: &Path, exclusive: bool) -> Result<PathBuf, RunError> {
     Ok(dir)
 }
 
-/// Writes `bytes` to a temporary file beside `path` and renames it: a reader never sees half a
-/// file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let tmp = path.with_extension(format!(
+/// The temporary file beside `path` that [`write_atomic`] and [`AtomicFile`] write first.
+fn temporary_beside(path: &Path) -> PathBuf {
+    path.with_extension(format!(
         "{}.tmp{}",
         path.extension()
             .map_or(String::new(), |e| e.to_string_lossy().into_owned()),
         std::process::id()
-    ));
-    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+    ))
+}
+
+/// Writes `bytes` to a temporary file beside `path` and renames it: a reader never sees half a
+/// file, and a failed write (a full disk) leaves neither `path` changed nor the temporary file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let tmp = temporary_beside(path);
+    let written = std::fs::write(&tmp, bytes)
+        .map_err(|e| format!("{}: {e}", path.display()))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
+
+/// A file written line by line (a trajectory as it is simulated) into a temporary file beside
+/// its path, renamed onto the path by [`Self::finish`]: a failed or interrupted write (a full
+/// disk, an error in the simulation) leaves no half file at the path, and dropping it
+/// unfinished removes the temporary file.
+pub struct AtomicFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file for `path` (its folder must exist).
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let tmp = temporary_beside(path);
+        let file = std::fs::File::create(&tmp)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            tmp,
+            writer: Some(std::io::BufWriter::new(file)),
+        })
+    }
+
+    /// The path the file will have.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Flushes and renames the file onto its path.
+    pub fn finish(mut self) -> std::io::Result<()> {
+        let mut w = self.writer.take().expect("finish is called once");
+        let done = w
+            .flush()
+            .and_then(|()| std::fs::rename(&self.tmp, &self.path));
+        if done.is_err() {
+            drop(w);
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        done
+    }
+}
+
+impl std::io::Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.writer.as_mut().expect("not finished").write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.writer.as_mut().expect("not finished").flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.writer.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("kle3-outputs-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn an_unfinished_streamed_file_leaves_neither_a_half_file_nor_its_temporary() {
+        // `kle3 demo` on a full disk left a truncated trajectory.csv, `kle3 train` a
+        // dataset.csv.tmp<pid> of 196 KB.
+        let d = scratch("stream");
+        let path = d.join("trajectory.csv");
+        let mut w = AtomicFile::create(&path).unwrap();
+        writeln!(w, "t,x").unwrap();
+        assert!(!path.exists(), "visible before finish");
+        drop(w);
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "a file was left");
+        let mut w = AtomicFile::create(&path).unwrap();
+        writeln!(w, "t,x\n0,1").unwrap();
+        w.finish().unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "t,x\n0,1\n");
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_failed_atomic_write_removes_its_temporary_file() {
+        // The rename fails (the path is a non-empty folder): the error names the path and the
+        // temporary file is gone.
+        let d = scratch("atomic");
+        let path = d.join("summary.json");
+        std::fs::create_dir_all(path.join("inside")).unwrap();
+        let e = write_atomic(&path, b"{}").unwrap_err();
+        assert!(e.starts_with(&path.display().to_string()), "{e}");
+        let left: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert_eq!(left, vec![path.clone()], "{left:?}");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 }
