@@ -82,6 +82,9 @@ pub enum UrdfError {
         first: String,
         second: String,
     },
+    /// No `<link>` at all.
+    #[error("{file}: <robot name=\"{robot}\"> has no <link> elements; expected at least one (a URDF's bodies are its links, joined by <joint> elements)")]
+    NoLinks { file: String, robot: String },
     /// The joints form a cycle (links unreachable from the root).
     #[error("{file}: the joints form a cycle through links {links}; expected a tree")]
     Cycle { file: String, links: String },
@@ -314,6 +317,13 @@ fn build(
                 hint,
             });
         }
+    }
+    if robot.links.is_empty() {
+        // Reported as "the joints form a cycle through links ;" before.
+        return Err(UrdfError::NoLinks {
+            file: file.into(),
+            robot: robot.name.clone(),
+        });
     }
     let names: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
     let mut parent_joint: HashMap<&str, &str> = HashMap::new();

@@ -45,6 +45,20 @@ fn two_roots_are_refused() {
 }
 
 #[test]
+fn a_robot_without_links_is_refused_as_such_not_as_a_cycle() {
+    // "<robot name="r"></robot>" (or one holding only elements kle3 does not read, nested 300
+    // deep) was refused as "the joints form a cycle through links ; expected a tree".
+    let deep = format!("{}{}", "<a>".repeat(300), "</a>".repeat(300));
+    for body in ["", "<a><b/></a>", &deep] {
+        assert_eq!(
+            err(&robot(body)),
+            "bad.urdf: <robot name=\"r\"> has no <link> elements; expected at least one (a URDF's \
+             bodies are its links, joined by <joint> elements)"
+        );
+    }
+}
+
+#[test]
 fn a_cycle_is_refused() {
     let body = format!(
         "{}{}{}{}{}{}",
