@@ -69,6 +69,34 @@ pub fn inspect(
     plant.jacobians(&x, &Vector::zeros(nu), &mut fx, &mut fu);
     let dq = fx.view((n, 0), (n, n)).clone_owned();
     let dv = fx.view((n, n), (n, n)).clone_owned();
+    // A state too large for the arithmetic (q = 1e308 overflows the joint transforms) gave
+    // tables of NaN printed as results.
+    let quantities = [
+        ("the mass matrix M(q)", m.iter().all(|x| x.is_finite())),
+        (
+            "the bias C(q, v)v + g(q)",
+            bias.iter().all(|x| x.is_finite()),
+        ),
+        ("q̈ = ABA(q, v, tau)", qdd.iter().all(|x| x.is_finite())),
+        ("∂q̈/∂q", dq.iter().all(|x| x.is_finite())),
+        ("∂q̈/∂v", dv.iter().all(|x| x.is_finite())),
+    ];
+    let bad: Vec<&str> = quantities.iter().filter(|q| !q.1).map(|q| q.0).collect();
+    if !bad.is_empty() {
+        let largest = |xs: &[f64]| xs.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        return Err(format!(
+            "{}: at the state given (largest |q| {:e}, |v| {:e}, |tau| {:e}) {} not finite; \
+             expected a state at which the dynamics can be evaluated (of physical size)",
+            urdf.display(),
+            largest(&q),
+            largest(&v),
+            largest(&tau),
+            match bad.len() {
+                1 => format!("{} is", bad[0]),
+                _ => format!("{} are", bad.join(", ")),
+            }
+        ));
+    }
     let kind = |k: &JointKind| match k {
         JointKind::Revolute(a) => ("revolute", [a.x, a.y, a.z]),
         JointKind::Prismatic(a) => ("prismatic", [a.x, a.y, a.z]),
@@ -163,6 +191,10 @@ pub fn inspect(
     Ok(s)
 }
 
+/// The most joints whose n × n matrices the text prints (a 4999-joint chain printed three
+/// tables of 25 million entries, ≈ 1 GB, over minutes); `--json` has every entry.
+pub const MAX_PRINTED_JOINTS: usize = 40;
+
 /// A number in at most 10 characters: 6 significant digits, scientific when tiny or huge,
 /// `inf` for an absent limit (`--json` has every digit).
 fn num(v: f64) -> String {
@@ -187,7 +219,15 @@ fn list(v: &[f64]) -> String {
 }
 
 /// Rows of right-aligned numbers; entries below 1e-12 of the largest print as 0 (rounding).
+/// Above [`MAX_PRINTED_JOINTS`] rows, one line saying so.
 fn matrix(m: &Matrix) -> String {
+    if m.nrows() > MAX_PRINTED_JOINTS {
+        return format!(
+            "  ({} × {}: not printed above {MAX_PRINTED_JOINTS} joints; --json gives every entry)\n",
+            m.nrows(),
+            m.ncols()
+        );
+    }
     let scale = m.amax();
     let mut s = String::new();
     for i in 0..m.nrows() {

@@ -267,6 +267,71 @@ fn inspect_refuses_a_wrong_state_length_and_a_missing_file() {
 }
 
 #[test]
+fn inspect_at_a_state_that_overflows_the_dynamics_is_an_error_not_tables_of_nan() {
+    // `--q 1e308,0,0` printed ∂q̈/∂q and ∂q̈/∂v as tables of NaN, exit code 0.
+    for (opt, value, what) in [
+        ("--q", "1e308,0,0", "∂q̈/∂q, ∂q̈/∂v are not finite"),
+        ("--v", "0,1e200,0", "q̈ = ABA(q, v, tau)"),
+    ] {
+        let out = kle3()
+            .arg("inspect")
+            .arg(urdf("cart_double_pendulum.urdf"))
+            .args([opt, value])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{opt} {value} was accepted");
+        assert!(
+            err.contains("cart_double_pendulum.urdf: at the state given"),
+            "{err}"
+        );
+        assert!(err.contains(what), "{err}");
+        assert!(!String::from_utf8_lossy(&out.stdout).contains("NaN"));
+    }
+}
+
+#[test]
+fn inspect_prints_no_matrix_tables_above_forty_joints_and_json_keeps_every_entry() {
+    // A 4999-joint chain printed three 4999 × 4999 tables (≈ 1 GB of text).
+    let n = 41;
+    let inertial = r#"<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>"#;
+    let mut text = format!("<robot name=\"chain\"><link name=\"l0\">{inertial}</link>");
+    for i in 1..=n {
+        text.push_str(&format!(
+            "<link name=\"l{i}\">{inertial}</link><joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>",
+            i - 1
+        ));
+    }
+    text.push_str("</robot>");
+    let path = std::env::temp_dir().join(format!("kle3-chain-{}.urdf", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let out = kle3().arg("inspect").arg(&path).output().unwrap();
+    let shown = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        shown
+            .matches("(41 × 41: not printed above 40 joints; --json gives every entry)")
+            .count(),
+        3,
+        "{shown}"
+    );
+    let out = kle3()
+        .arg("inspect")
+        .arg(&path)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["mass_matrix"].as_array().unwrap().len(), n);
+    assert_eq!(v["dqdd_dq"][n - 1].as_array().unwrap().len(), n);
+    std::fs::remove_file(&path).unwrap();
+}
+
+#[test]
 fn explore_covers_the_target_better_than_lqr_alone_and_writes_its_outputs() {
     let dir = std::env::temp_dir().join(format!("kle3-explore-{}", std::process::id()));
     let out = kle3()
