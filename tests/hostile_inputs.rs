@@ -566,3 +566,24 @@ fn a_training_files_type_error_is_located_at_the_field_and_train_takes_set() {
             .unwrap();
     assert_eq!(job.settings.iterations, 3);
 }
+
+#[test]
+fn a_byte_that_is_not_utf8_is_located_in_the_file() {
+    // Reported at 1:1 as "cannot read: stream did not contain valid UTF-8", wherever it was.
+    let path = std::env::temp_dir().join(format!("kle3-latin1-{}.toml", std::process::id()));
+    std::fs::write(&path, b"[run]\nduration = 1.0 # caf\xe9\n").unwrap();
+    let e = match Experiment::load_with(&path, &[]) {
+        Ok(_) => panic!("a Latin-1 file was accepted"),
+        Err(e) => e,
+    };
+    let t = kle3::experiment::train::TrainJob::load(&path).err();
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!((e.line, e.column), (2, 21), "{e}");
+    assert!(
+        e.message
+            .contains("byte 0xe9 is not UTF-8; expected a UTF-8 text file"),
+        "{e}"
+    );
+    // A training file is read by the same code.
+    assert_eq!(t.map(|t| (t.line, t.column)), Some((2, 21)));
+}

@@ -137,12 +137,30 @@ pub fn with_hint(message: &str) -> String {
     message.to_string()
 }
 
+/// The text of `path`; a byte that is not UTF-8 is located (its line and column, and the byte).
+fn read_text(path: &Path) -> Result<String, ConfigError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path)
+        .map_err(|e| ConfigError::at(file.clone(), (1, 1), format!("cannot read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let good = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
+        ConfigError::at(
+            file,
+            line_col(good, at),
+            format!(
+                "byte 0x{:02x} is not UTF-8; expected a UTF-8 text file (TOML is UTF-8)",
+                bytes[at]
+            ),
+        )
+    })
+}
+
 impl ExperimentFile {
     /// Reads and parses `path`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::at(file, (1, 1), format!("cannot read: {e}")))?;
+        let text = read_text(path)?;
         Self::parse(&text, path)
     }
 
@@ -154,13 +172,7 @@ impl ExperimentFile {
     /// Reads and parses a file whose top-level sections must be among `sections` (a training
     /// file has its own).
     pub fn load_with_sections(path: &Path, sections: &[&str]) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            ConfigError::at(
-                path.display().to_string(),
-                (1, 1),
-                format!("cannot read: {e}"),
-            )
-        })?;
+        let text = read_text(path)?;
         Self::parse_with_sections(&text, path, sections)
     }
 
