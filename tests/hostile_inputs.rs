@@ -78,8 +78,8 @@ fn sizes_that_would_abort_an_allocator_are_refused_with_the_memory_they_would_ta
     for (old, new, field) in [
         (
             "duration = 40.0",
-            "duration = 1e18",
-            "[run] duration = 1e18",
+            "duration = 1e12",
+            "[run] duration = 1000000000000",
         ),
         (
             "horizon = 0.6",
@@ -124,6 +124,39 @@ fn sizes_that_would_abort_an_allocator_are_refused_with_the_memory_they_would_ta
 }
 
 #[test]
+fn a_size_that_inflates_another_fields_term_is_blamed_itself() {
+    // `samples = 1e9` was blamed on "[learner] budget = 80" (the learner's term, which grows
+    // with the samples, was the largest), `dt = 1e-9` on "[run] duration = 30" and shown as
+    // 0.000000001; `memory = 1e300` gave "about 5828670879…(280 more digits).0 EiB".
+    let quad = "quadrotor_dynamics.toml";
+    for (old, new, blamed) in [
+        (
+            "samples = 100",
+            "samples = 1000000000",
+            "[explore] samples = 1000000000: the run would need about ",
+        ),
+        (
+            "dt = 0.005",
+            "dt = 1e-9",
+            "[explore] dt = 1e-9: the run would need about",
+        ),
+        (
+            "memory = 0.1",
+            "memory = 1e300",
+            "[explore] memory = 1e300: the run would need more than can be addressed (about ",
+        ),
+    ] {
+        let e = refused(quad, &[(old, new)]);
+        assert!(e.message.contains(blamed), "{new}: {e}");
+        assert!(
+            e.message.contains("its default); the limit is"),
+            "{new}: {e}"
+        );
+        assert!(!e.message.contains("EiB"), "{new}: {e}");
+    }
+}
+
+#[test]
 fn a_duration_shorter_than_one_control_period_is_refused_not_run_with_no_steps() {
     // duration = 0.005 at dt = 0.02 rounded to 0 steps and wrote empty results.
     let e = refused(POINT, &[("duration = 40.0", "duration = 0.005")]);
@@ -141,7 +174,11 @@ fn a_duration_too_long_to_address_is_shown_as_written_and_said_to_be_unaddressab
     // addressed".
     let e = refused(POINT, &[("duration = 40.0", "duration = 1e308")]);
     assert!(
-        e.message.contains("[run] duration = 1e308: the run would need more than can be addressed (more than can be addressed for this term alone); the limit is"),
+        e.message.contains(
+            "[run] duration = 1e308: the run would need more than can be addressed (about "
+        ) && e
+            .message
+            .contains(" with duration = 10, its default); the limit is"),
         "{e}"
     );
 }

@@ -24,6 +24,11 @@ pub fn default_limit_bytes() -> f64 {
 pub(crate) const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
 pub(crate) fn human(bytes: f64) -> String {
+    // 2⁶⁴ bytes (16 EiB) is all a 64-bit machine can address; beyond it the number (up to
+    // 1e284 EiB for `memory = 1e300`) says nothing more.
+    if bytes >= 2f64.powi(64) {
+        return "more than can be addressed".into();
+    }
     let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
     let mut v = bytes;
     let mut k = 0;
@@ -40,7 +45,7 @@ pub(crate) fn human(bytes: f64) -> String {
 
 /// An estimate as a phrase: "about 1.2 GiB", or "more than can be addressed".
 pub(crate) fn about(bytes: f64) -> String {
-    match bytes.is_finite() {
+    match bytes < 2f64.powi(64) {
         true => format!("about {}", human(bytes)),
         false => human(bytes),
     }
@@ -56,83 +61,131 @@ pub(crate) fn limit_text(section: &str, limit_gib: Option<f64>) -> String {
 }
 
 /// A value as the estimate's message shows it: as Rust prints it, but in exponent form from
-/// 10¹⁵ on (`1e308`, not its 309 digits).
+/// 10¹⁵ on (`1e308`, not its 309 digits) and below 10⁻⁴ (`1e-9`, not `0.000000001`).
 pub(crate) fn shown(v: f64) -> String {
-    match v.abs() >= 1e15 {
+    match v.abs() >= 1e15 || (v != 0.0 && v.abs() < 1e-4) {
         true => format!("{v:e}"),
         false => format!("{v}"),
     }
 }
 
+/// The values that size a run's allocations, as the estimate reads them ([`Experiment::sizes`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sizes {
+    /// `[explore] dt` \[s\].
+    pub dt: f64,
+    /// `[explore] horizon` \[s\].
+    pub horizon: f64,
+    /// `[explore] memory` \[s\].
+    pub memory: f64,
+    /// `[explore] samples`.
+    pub samples: f64,
+    /// `[learner] budget`, when the learner has one.
+    pub budget: Option<f64>,
+    /// `[run] duration` \[s\].
+    pub duration: f64,
+    /// Trials.
+    pub trials: f64,
+}
+
+/// A `budget` for the message's "what if" when the file's is too large (a budget has no
+/// default): the shipped experiments keep 40–300 points.
+const MODEST_BUDGET: f64 = 100.0;
+
 impl Experiment {
+    /// The sizes of this experiment with `trials` trials.
+    pub fn sizes(&self, trials: usize) -> Sizes {
+        let e = &self.explore;
+        Sizes {
+            dt: e.dt,
+            horizon: e.horizon,
+            memory: e.memory,
+            samples: e.samples as f64,
+            budget: self
+                .file
+                .table("learner")
+                .and_then(|l| l.get("budget"))
+                .and_then(|v| v.as_integer().map(|i| i as f64).or(v.as_float())),
+            duration: self.run.duration,
+            trials: trials as f64,
+        }
+    }
+
     /// The estimate's terms for `trials` trials of a world with nx states and nu controls (f64
     /// arithmetic: no overflow however large the values).
     pub fn memory_terms(&self, nx: usize, nu: usize, trials: usize) -> Vec<Term> {
-        let e = &self.explore;
+        self.terms_for(&self.sizes(trials), nx, nu)
+    }
+
+    /// [`Self::memory_terms`] for the sizes `z`.
+    fn terms_for(&self, z: &Sizes, nx: usize, nu: usize) -> Vec<Term> {
         let (nx, nu) = (nx as f64, nu as f64);
         let d = self.coverage.domain.len() as f64;
-        let h = (e.horizon / e.dt).round();
-        let mem = (e.memory / e.dt).round();
-        let n = e.samples as f64;
-        let steps = (self.run.duration / e.dt).round();
+        let h = (z.horizon / z.dt).round();
+        let mem = (z.memory / z.dt).round();
+        let n = z.samples;
+        let steps = (z.duration / z.dt).round();
         let runs = self.runs_per_trial() as f64;
         let f = 8.0;
         // The controller keeps per horizon step the state, control, Jacobians and adjoint
         // (two controllers per trial thread: the run's and the certificate's counterfactual).
         let per_step = f * (3.0 * nx * nx + 3.0 * nx * nu + 12.0 * (nx + nu) + n);
         let mut t = vec![
-            ("explore", "horizon", shown(e.horizon), 2.0 * h * per_step),
+            ("explore", "horizon", shown(z.horizon), 2.0 * h * per_step),
             (
                 "explore",
                 "memory",
-                shown(e.memory),
+                shown(z.memory),
                 2.0 * mem * f * (d + n + 4.0),
             ),
             (
                 "explore",
                 "samples",
-                format!("{}", e.samples),
+                shown(z.samples),
                 2.0 * n * f * (3.0 * d + h + mem + 8.0),
             ),
         ];
-        if let Some(b) = self
-            .file
-            .table("learner")
-            .and_then(|l| l.get("budget"))
-            .and_then(|v| v.as_integer().map(|i| i as f64).or(v.as_float()))
-        {
+        if let Some(b) = z.budget {
             let inputs = self.learner.as_ref().map_or(1, |l| l.inputs.len()) as f64;
             t.push((
                 "learner",
                 "budget",
-                format!("{b}"),
+                shown(b),
                 runs * f * (4.0 * b * b + 4.0 * b * (inputs + nx + n)),
             ));
         }
         // Every step of every run of every trial is kept until the outputs are written: one
         // trial's under `duration`, the others' under `trials`.
         let record = f * (nx + nu + 16.0);
-        t.push((
-            "run",
-            "duration",
-            shown(self.run.duration),
-            runs * steps * record,
-        ));
-        let more = trials.saturating_sub(1) as f64;
+        t.push(("run", "duration", shown(z.duration), runs * steps * record));
+        let more = (z.trials - 1.0).max(0.0);
         t.push((
             "run",
             "trials",
-            format!("{trials}"),
+            shown(z.trials),
             more * runs * steps * record,
         ));
         t
     }
 
     /// Refuses a run whose estimate exceeds the limit (`[run] memory_limit_gib`, default half the
-    /// machine's memory), naming the largest term's field and value.
+    /// machine's memory). It blames the field whose default (for `budget`, which has none,
+    /// 100 points) would lower the estimate most — `samples = 1e9` inflates the
+    /// learner's term too, `dt = 1e-9` every term, so the largest term would blame the wrong
+    /// field — and says what the estimate would be then.
     pub fn check_memory(&self, nx: usize, nu: usize, trials: usize) -> Result<(), ConfigError> {
-        let terms = self.memory_terms(nx, nu, trials);
-        let total: f64 = terms.iter().map(|t| t.3).sum();
+        let z = self.sizes(trials);
+        // NaN (0 × ∞: no further trial of infinitely many steps) counts as too much: under
+        // total_cmp x86's negative NaN would sort below every estimate.
+        let total_of = |z: &Sizes| {
+            let t = self.terms_for(z, nx, nu).iter().map(|t| t.3).sum::<f64>();
+            if t.is_nan() {
+                f64::INFINITY
+            } else {
+                t
+            }
+        };
+        let total = total_of(&z);
         let limit = self
             .run
             .memory_limit_gib
@@ -140,18 +193,93 @@ impl Experiment {
         if total.is_finite() && total <= limit {
             return Ok(());
         }
-        let (section, field, value, bytes) = terms
-            .iter()
-            .max_by(|a, b| a.3.total_cmp(&b.3))
-            .cloned()
-            .expect("terms");
+        let d = kle3_core::explore::Kle3Settings::default();
+        let run = super::build::RunSpec::default();
+        // (section, field, its value, the value tried, how it is named, the sizes with it).
+        let mut tries: Vec<(&str, &str, f64, f64, &str, Sizes)> = vec![
+            (
+                "explore",
+                "dt",
+                z.dt,
+                d.dt,
+                "its default",
+                Sizes { dt: d.dt, ..z },
+            ),
+            (
+                "explore",
+                "horizon",
+                z.horizon,
+                d.horizon,
+                "its default",
+                Sizes {
+                    horizon: d.horizon,
+                    ..z
+                },
+            ),
+            (
+                "explore",
+                "memory",
+                z.memory,
+                d.memory,
+                "its default",
+                Sizes {
+                    memory: d.memory,
+                    ..z
+                },
+            ),
+            (
+                "explore",
+                "samples",
+                z.samples,
+                d.samples as f64,
+                "its default",
+                Sizes {
+                    samples: d.samples as f64,
+                    ..z
+                },
+            ),
+            (
+                "run",
+                "duration",
+                z.duration,
+                run.duration,
+                "its default",
+                Sizes {
+                    duration: run.duration,
+                    ..z
+                },
+            ),
+            (
+                "run",
+                "trials",
+                z.trials,
+                1.0,
+                "its default",
+                Sizes { trials: 1.0, ..z },
+            ),
+        ];
+        if let Some(b) = z.budget {
+            let modest = MODEST_BUDGET.min(b);
+            let sizes = Sizes {
+                budget: Some(modest),
+                ..z
+            };
+            tries.push(("learner", "budget", b, modest, "a modest budget", sizes));
+        }
+        let (section, field, value, tried, named, lowered) = tries
+            .into_iter()
+            .map(|(s, f, v, t, n, z)| (s, f, v, t, n, total_of(&z)))
+            .min_by(|a, b| a.5.total_cmp(&b.5))
+            .expect("candidates");
         let limit_text = limit_text("run", self.run.memory_limit_gib);
         Err(self.file.error(
             section,
             format!(
-                "[{section}] {field} = {value}: the run would need {} ({} for this term alone); the limit is {} ({limit_text})",
+                "[{section}] {field} = {}: the run would need {} ({} with {field} = {}, {named}); the limit is {} ({limit_text})",
+                shown(value),
                 about(total),
-                about(bytes),
+                about(lowered),
+                shown(tried),
                 human(limit)
             ),
         ))
