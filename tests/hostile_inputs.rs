@@ -624,3 +624,25 @@ fn a_byte_that_is_not_utf8_is_located_in_the_file() {
     // A training file is read by the same code.
     assert_eq!(t.map(|t| (t.line, t.column)), Some((2, 21)));
 }
+
+#[test]
+fn a_horizon_shorter_than_the_planning_step_says_which_step_and_where_it_comes_from() {
+    // `--set explore.plan_dt=5.0` was reported as "`horizon` = 0.1: expected a finite value ≥
+    // the planning step", which did not say that the step was now 5 s, nor why.
+    let path = root().join("examples/quadrotor_dynamics.toml");
+    for (set, expect) in [
+        (
+            "explore.plan_dt=5.0",
+            "`horizon` = 0.1: expected a finite value ≥ the planning step (plan_dt = 5 s)",
+        ),
+        (
+            "explore.horizon=0.001",
+            "`horizon` = 0.001: expected a finite value ≥ the planning step (dt = 0.005 s)",
+        ),
+    ] {
+        let Err(e) = Experiment::load_with(&path, &[set.to_string()]) else {
+            panic!("--set {set} was accepted")
+        };
+        assert!(e.message.contains(expect), "{set}: {e}");
+    }
+}

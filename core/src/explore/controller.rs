@@ -189,7 +189,7 @@ impl Kle3Controller {
             return Err(SettingsError {
                 field: "substeps",
                 value: format!("{substeps} (the planning model's Plant::substeps)"),
-                expected: "at most 1000 integrator steps per planning step: set `substeps`",
+                expected: "at most 1000 integrator steps per planning step: set `substeps`".into(),
             }
             .into());
         }

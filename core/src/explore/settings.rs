@@ -200,7 +200,7 @@ pub struct SettingsError {
     /// The value given.
     pub value: String,
     /// What was expected.
-    pub expected: &'static str,
+    pub expected: std::borrow::Cow<'static, str>,
 }
 
 impl Kle3Settings {
@@ -222,14 +222,19 @@ impl Kle3Settings {
         fn err(
             field: &'static str,
             value: impl ToString,
-            expected: &'static str,
+            expected: impl Into<std::borrow::Cow<'static, str>>,
         ) -> Result<(), SettingsError> {
             Err(SettingsError {
                 field,
                 value: value.to_string(),
-                expected,
+                expected: expected.into(),
             })
         }
+        // The planning step and where it comes from, for the fields bounded by it.
+        let step = match self.plan_dt {
+            Some(p) => format!("plan_dt = {p} s"),
+            None => format!("dt = {} s", self.dt),
+        };
         let pos = |v: f64| v.is_finite() && v > 0.0;
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         if !pos(self.dt) {
@@ -247,7 +252,7 @@ impl Kle3Settings {
             return err(
                 "horizon",
                 self.horizon,
-                "a finite value ≥ the planning step",
+                format!("a finite value ≥ the planning step ({step})"),
             );
         }
         if !nonneg(self.memory) {
@@ -301,7 +306,7 @@ impl Kle3Settings {
             return err(
                 "lambda_max",
                 self.lambda_max,
-                "a finite value ≥ the planning step",
+                format!("a finite value ≥ the planning step ({step})"),
             );
         }
         if !(self.omega > 0.0 && self.omega < 1.0) {
