@@ -88,6 +88,14 @@ pub enum UrdfError {
     /// The joints form a cycle (links unreachable from the root).
     #[error("{file}: the joints form a cycle through links {links}; expected a tree")]
     Cycle { file: String, links: String },
+    /// A moving joint in a URDF read as one rigid body (a quadrotor's frame).
+    #[error("{file}: <joint name=\"{joint}\" type=\"{kind}\">: this URDF is read as one rigid body (fixed joints only), and it has {count} moving joint(s); expected a URDF whose links are all joined by fixed joints")]
+    MovingJointInRigidBody {
+        file: String,
+        joint: String,
+        kind: &'static str,
+        count: usize,
+    },
     /// A joint type kle3 does not support.
     #[error("{file}: <joint name=\"{joint}\" type=\"{kind}\">: unsupported joint type; expected revolute, continuous, prismatic, fixed or floating")]
     UnsupportedJoint {
@@ -270,10 +278,15 @@ pub fn load_rigid_body(path: &Path) -> Result<RigidBodyUrdf, UrdfError> {
     })?;
     let (model, links) = build(&text, &file, &LoadOptions::default(), &mut Vec::new())?;
     if let Some(b) = model.bodies.first() {
-        return Err(UrdfError::UnsupportedJoint {
+        // Reported as an "unsupported joint type" named "moving joint in a single rigid body".
+        return Err(UrdfError::MovingJointInRigidBody {
             file,
             joint: b.joint_name.clone(),
-            kind: "moving joint in a single rigid body".into(),
+            kind: match b.kind {
+                JointKind::Revolute(_) => "revolute",
+                JointKind::Prismatic(_) => "prismatic",
+            },
+            count: model.bodies.len(),
         });
     }
     if model.base_inertia.mass <= 0.0 {
