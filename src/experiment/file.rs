@@ -276,11 +276,32 @@ impl ExperimentFile {
             .iter()
             .find(|(k, _)| k == section)
             .map_or(0, |(_, s)| s.start);
+        // The field the message is about: as its leading words say, else the first of the
+        // section's keys it names as `key = …`, `key[…]`, `key:` or `` `key` `` (a role's
+        // messages lead with its own name: "[learner] sparse GP: budget = 0: …").
+        let named = |k: &str| {
+            [
+                format!("{k} ="),
+                format!("{k}["),
+                format!("{k}:"),
+                format!("`{k}`"),
+            ]
+            .iter()
+            .any(|p| message.contains(p.as_str()))
+        };
+        let field = set_field_of(&message)
+            .filter(|f| self.table(section).is_some_and(|t| t.contains_key(f)))
+            .or_else(|| {
+                self.table(section)
+                    .and_then(|t| t.keys().find(|k| named(k)).cloned())
+            })
+            .or_else(|| field_of(&message));
         // Point at the field's own line when the message names one and the section has it.
-        let offset = field_of(&message)
-            .and_then(|f| self.find_key(start, &f))
+        let offset = field
+            .as_deref()
+            .and_then(|f| self.find_key(start, f))
             .unwrap_or(start);
-        let set = self.override_of(section, set_field_of(&message).as_deref());
+        let set = self.override_of(section, field.as_deref());
         ConfigError {
             set: set.cloned(),
             ..ConfigError::at(
