@@ -222,10 +222,12 @@ fn malformed_configs_name_file_line_field_and_expectation() {
     let e = err(&GOOD.replace("q = [10.0, 10.0, 10.0, 10.0]", "q = [10.0, 10.0]"));
     located(&e, 9);
     assert!(e.contains("[policy] q: 2 numbers given, expected 4"), "{e}");
-    // 5. non-SPD matrix
+    // 5. a non-positive entry of a diagonal that must be positive definite, named and located
+    // (it was "controller: Σ (coverage sigma) is not positive definite" at the section)
     let e = err(&GOOD.replace("sigma = [0.02]", "sigma = [-0.02]"));
+    located(&e, 14);
     assert!(
-        e.contains("Σ (coverage sigma) is not positive definite"),
+        e.contains("[coverage] sigma[0] = -0.02: expected a finite value > 0"),
         "{e}"
     );
     // 6. missing URDF

@@ -646,3 +646,84 @@ fn a_horizon_shorter_than_the_planning_step_says_which_step_and_where_it_comes_f
         assert!(e.message.contains(expect), "{set}: {e}");
     }
 }
+
+#[test]
+fn values_accepted_before_and_now_refused_name_their_field_and_line() {
+    // Each was accepted (a NaN position, all-zero mixture weights, a repeated input) or
+    // refused far from its cause (a negative σ as "controller: Σ … not positive definite", an
+    // empty measurement as the learner's "input/output dimension = 10/0").
+    let quad = "quadrotor_dynamics.toml";
+    let cases: [(&str, (&str, &str), &str, &str); 7] = [
+        (
+            quad,
+            ("position = [0.0, 0.0, 1.0]", "position = [0.0, 0.0, nan]"),
+            "[world] position: NaN is not finite",
+            "nan]",
+        ),
+        (
+            "point_coverage.toml",
+            ("weights = [1.0, 1.0]", "weights = [0.0, 0.0]"),
+            "weights = [0.0, 0.0]: all zero; expected at least one > 0",
+            "weights",
+        ),
+        (
+            quad,
+            ("sigma = [0.1]", "sigma = [-0.1]"),
+            "[coverage] sigma[0] = -0.1: expected a finite value > 0",
+            "sigma = [-",
+        ),
+        (
+            quad,
+            ("r = [60.0]", "r = [0.0]"),
+            "[coverage] r[0] = 0: expected a finite value > 0",
+            "r = [0.0]",
+        ),
+        (
+            quad,
+            ("inputs = [\"wx\", \"wy\"", "inputs = [\"wx\", \"wx\""),
+            "[learner] inputs: `wx` is given twice (inputs[0] and inputs[1])",
+            "inputs",
+        ),
+        (
+            quad,
+            (
+                "components = [\"wx\", \"wy\", \"wz\", \"vx\", \"vy\", \"vz\"]",
+                "components = []",
+            ),
+            "[measurement] components = []: expected at least one name",
+            "components",
+        ),
+        // A role's message that leads with its own name is located at the field it names.
+        (
+            quad,
+            ("signal_variance = 1.0", "signal_variance = -1.0"),
+            "signal_variance = -1: expected a finite value > 0",
+            "signal_variance",
+        ),
+    ];
+    for (name, edit, expect, at) in cases {
+        let (text, _) = edited(name, &[edit]);
+        let e = refused(name, &[edit]);
+        assert!(e.message.contains(expect), "{}: {e}", edit.1);
+        let line = position(&text, edit.1).0;
+        assert_eq!(e.line, line, "{}: {e} (expected line {line})", edit.1);
+        assert!(text.lines().nth(line - 1).unwrap().contains(at));
+    }
+}
+
+#[test]
+fn a_world_urdf_with_moving_joints_is_refused_as_not_one_rigid_body() {
+    // The quadrotor's frame given the cart's URDF was refused with the joint "type" "moving
+    // joint in a single rigid body".
+    let e = refused(
+        "quadrotor_dynamics.toml",
+        &[(
+            "urdf = \"../robots/urdf/quadrotor.urdf\"",
+            "urdf = \"../robots/urdf/cart_double_pendulum.urdf\"",
+        )],
+    );
+    assert!(
+        e.message.contains("<joint name=\"cart_slider\" type=\"prismatic\">: this URDF is read as one rigid body (fixed joints only), and it has 3 moving joint(s)"),
+        "{e}"
+    );
+}

@@ -272,6 +272,7 @@ impl Experiment {
                 })?,
             };
             let ctx = me.ctx("learner");
+            super::params::distinct_names(&ctx, "inputs", &inputs)?;
             let comps = inputs
                 .iter()
                 .map(|n| {
@@ -617,6 +618,18 @@ fn broadcast(
     default: f64,
     per: &str,
 ) -> Result<Vec<f64>, ConfigError> {
+    // Both are diagonals of positive-definite matrices: a negative or zero entry was refused
+    // later as "controller: Σ (coverage sigma) is not positive definite", naming no entry.
+    if let Some((i, x)) = v
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !(x.is_finite() && **x > 0.0))
+    {
+        return Err(f.error(
+            "coverage",
+            format!("[coverage] {field}[{i}] = {x}: expected a finite value > 0"),
+        ));
+    }
     match v.len() {
         0 => Ok(vec![default; n]),
         1 => Ok(vec![v[0]; n]),

@@ -22,6 +22,27 @@ pub fn check_len(
     Ok(())
 }
 
+/// A list of component names that is not empty and names none twice (a learner's inputs, a
+/// measurement's components): `["wx", "wx"]` was accepted, and the error then came from a
+/// length elsewhere; `[]` from the learner ("input/output dimension = 10/0").
+pub fn distinct_names(
+    ctx: &BuildContext<'_>,
+    field: &str,
+    names: &[String],
+) -> Result<(), ConfigError> {
+    if names.is_empty() {
+        return Err(ctx.error(format!("{field} = []: expected at least one name")));
+    }
+    for (i, n) in names.iter().enumerate() {
+        if let Some(j) = names[..i].iter().position(|m| m == n) {
+            return Err(ctx.error(format!(
+                "{field}: `{n}` is given twice ({field}[{j}] and {field}[{i}]); expected each name once"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// An optional vector field of length `n` (zeros when absent).
 pub fn vector_or_zeros(
     ctx: &BuildContext<'_>,

@@ -41,6 +41,13 @@ impl GaussianMixture {
                 covariances.len()
             )));
         }
+        // All zero is a density of zero everywhere: the coverage target p/∫p is 0/0 (it was
+        // accepted, and every run then planned on a NaN target).
+        if weights.iter().all(|w| *w == 0.0) {
+            return Err(MixtureError::Shape(format!(
+                "weights = {weights:?}: all zero; expected at least one > 0"
+            )));
+        }
         let d = means[0].len();
         let mut l_inv = Vec::new();
         let mut norm = Vec::new();

@@ -65,6 +65,7 @@ impl MeasurementSpec for StateDerivativeSpec {
         dims: &Dims,
     ) -> Result<Arc<dyn Measurement>, ConfigError> {
         crate::experiment::params::check_noise(ctx, self.noise)?;
+        crate::experiment::params::distinct_names(ctx, "components", &self.components)?;
         let components = self
             .components
             .iter()

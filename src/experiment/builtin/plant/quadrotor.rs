@@ -33,6 +33,8 @@ impl PlantSpec for QuadrotorSpec {
             &ctx.file.resolve(&self.config),
         )
         .map_err(|e| ctx.error(e))?;
+        // NaN here was accepted (validate warned of a spectral radius of NaN).
+        crate::experiment::params::check_len(ctx, "position", &self.position, 3)?;
         let x0 = Quadrotor::state(
             &nalgebra::Matrix3::identity(),
             &nalgebra::Vector3::from(self.position),

@@ -40,6 +40,7 @@ impl PolicySpec for QuadrotorLqrSpec {
         )
         .map_err(|e| ctx.error(e))?;
         check_len(ctx, "q", &self.q, 12)?;
+        check_len(ctx, "position", &self.position, 3)?;
         check_len(ctx, "r", &self.r, q.dims().nu)?;
         let pol = QuadrotorLqr::hover(
             &q,
