@@ -66,6 +66,23 @@ fn the_shortened_half_cheetah_pipeline_runs_end_to_end() {
     );
     // 2. KL-E3 and noise as shipped (20 s; 1 s wall in release).
     let explore = stage(&tmp, &runs, "explore.toml", &[]);
+    // The least-squares model refuses an input given twice (it was fitted, rank-deficient, and
+    // the policy was then refused for want of a Lyapunov function).
+    let twice = Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .args([
+            "validate",
+            &explore,
+            "--set",
+            r#"model.inputs=["rootz","rootz"]"#,
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(
+        !twice.status.success()
+            && err.contains("[model] inputs: `rootz` is given twice (inputs[0] and inputs[1])"),
+        "{err}"
+    );
     kle3(&["run", &explore, "--out", &r("explore")]);
     for f in ["learned_model.json", "learned_model_noise.json"] {
         assert!(runs.join("explore").join(f).exists(), "{f}");

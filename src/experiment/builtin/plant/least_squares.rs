@@ -65,6 +65,9 @@ impl PlantSpec for LeastSquaresSpec {
                 .cloned()
                 .collect()
         });
+        // `["rootz", "rootz"]` was fitted (rank-deficient, mean R² 0.88 → 0.08) and refused
+        // later as the policy's missing Lyapunov function.
+        crate::experiment::params::distinct_names(ctx, "inputs", &inputs)?;
         let path = ctx.file.resolve(&self.data);
         let key = (path.clone(), inputs.clone(), format!("{:?}", self.within));
         let cached = cache()
