@@ -12,6 +12,18 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
         .split(',')
         .map(|s| s.trim().to_string())
         .collect();
+    // A column named twice would be read by its first copy only, silently (the fit takes
+    // columns by name).
+    for (i, h) in header.iter().enumerate() {
+        if let Some(j) = header[..i].iter().position(|g| g == h) {
+            return Err(format!(
+                "{}:1: column `{h}` is named twice (columns {} and {}); expected each column once",
+                path.display(),
+                j + 1,
+                i + 1
+            ));
+        }
+    }
     let mut rows = Vec::new();
     for (i, line) in lines.enumerate() {
         if line.trim().is_empty() {
@@ -35,4 +47,23 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
         rows.push(row);
     }
     Ok((header, rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_column_named_twice_is_refused_not_read_by_its_first_copy() {
+        let p = std::env::temp_dir().join(format!("kle3-csv-twice-{}.csv", std::process::id()));
+        std::fs::write(&p, "t,rooty,rooty\n0,1,2\n").unwrap();
+        let e = read_csv(&p).unwrap_err();
+        std::fs::remove_file(&p).unwrap();
+        assert!(
+            e.ends_with(
+                ":1: column `rooty` is named twice (columns 2 and 3); expected each column once"
+            ),
+            "{e}"
+        );
+    }
 }
