@@ -514,3 +514,26 @@ duration = 0.5
         "{err}"
     );
 }
+
+#[test]
+fn a_plugin_parameter_error_names_the_field_and_a_nan_is_refused_before_json() {
+    // `mass = nan` reached the plugin as JSON null ("invalid type: null, expected f64"), and a
+    // type error named no field and pointed at the section's header.
+    build_plugins();
+    let path = root().join("examples/planar_quadrotor_plugin.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mass_line = text.lines().position(|l| l.starts_with("mass = ")).unwrap() + 1;
+    for (value, expect) in [
+        ("nan", "[world] mass = NaN: expected a finite number (a plugin's parameters reach it as JSON, which has no NaN or infinity)"),
+        ("[1.0, inf]", "[world] mass[1] = inf: expected a finite number"),
+        ("\"heavy\"", "`mass`: invalid type: string \"heavy\", expected f64"),
+    ] {
+        let edited = text.replacen("mass = 0.5", &format!("mass = {value}"), 1);
+        let e = match ExperimentFile::parse(&edited, &path).and_then(Experiment::from_file) {
+            Ok(_) => panic!("mass = {value} was accepted"),
+            Err(e) => e,
+        };
+        assert!(e.message.contains(expect), "{value}: {e}");
+        assert_eq!(e.line, mass_line, "{value}: {e}");
+    }
+}

@@ -90,7 +90,31 @@ pub fn load_listed(file: &ExperimentFile) -> Result<Vec<LoadedPlugin>, ConfigErr
 }
 
 fn json(file: &ExperimentFile, section: &str, t: &Table) -> Result<serde_json::Value, ConfigError> {
+    // JSON has no NaN or infinity: serde_json writes them as null, and the plugin said
+    // "invalid type: null, expected f64" of a value the file gave as `nan`.
+    if let Some((path, x)) = non_finite(t) {
+        return Err(file.error(
+            section,
+            format!("[{section}] {path} = {x}: expected a finite number (a plugin's parameters reach it as JSON, which has no NaN or infinity)"),
+        ));
+    }
     serde_json::to_value(t).map_err(|e| file.error(section, format!("[{section}]: {e}")))
+}
+
+/// The first float in `t` that is NaN or infinite, with its path (`gains[2]`, `limits.upper`).
+fn non_finite(t: &Table) -> Option<(String, f64)> {
+    fn walk(v: &toml::Value, path: String) -> Option<(String, f64)> {
+        match v {
+            toml::Value::Float(x) if !x.is_finite() => Some((path, *x)),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, v)| walk(v, format!("{path}[{i}]"))),
+            toml::Value::Table(t) => t.iter().find_map(|(k, v)| walk(v, format!("{path}.{k}"))),
+            _ => None,
+        }
+    }
+    t.iter().find_map(|(k, v)| walk(v, k.clone()))
 }
 
 /// A plugin plant of type `kind`, if a plugin has it.

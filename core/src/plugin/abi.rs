@@ -13,6 +13,22 @@ pub const CORE_VERSION_C: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
 /// The rustc that built kle3-core, NUL-terminated.
 pub const RUSTC_VERSION_C: &str = concat!(env!("KLE3_RUSTC_VERSION"), "\0");
 
+/// A plugin type's parameters deserialized into `T`, an error naming the field at fault and its
+/// path (`` `gains[2]`: invalid type: string "x", expected f64 ``), which `serde_json`'s own
+/// message does not — for [`FromParams::from_params`]: `params_as::<MyParams>(v)?`.
+pub fn params_as<T: serde::de::DeserializeOwned>(params: &serde_json::Value) -> Result<T, String> {
+    serde_path_to_error::deserialize(params).map_err(|e| {
+        let path = e.path().to_string();
+        let message = e.into_inner().to_string();
+        // serde's "unknown field `x`" and "missing field `x`" name the field already.
+        match path.as_str() {
+            "" | "." => message,
+            _ if message.contains(&format!("`{path}`")) => message,
+            _ => format!("`{path}`: {message}"),
+        }
+    })
+}
+
 /// Builds a plugin type from its JSON parameters (the TOML table of its role, minus `type`).
 pub trait FromParams: Sized {
     /// Parameters → object, or a message saying which parameter is wrong and what was expected.

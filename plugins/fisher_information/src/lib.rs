@@ -102,7 +102,7 @@ impl FourierModel {
 
 impl FromParams for FourierModel {
     fn from_params(v: &serde_json::Value) -> Result<Self, String> {
-        let p: Params = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        let p: Params = kle3_core::plugin::params_as(v)?;
         if p.harmonics == 0 || p.harmonics > 50 {
             return Err(format!("harmonics = {}: expected 1..=50", p.harmonics));
         }

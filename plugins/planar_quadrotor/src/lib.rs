@@ -46,7 +46,7 @@ pub struct PlanarQuadrotor {
 
 impl FromParams for PlanarQuadrotor {
     fn from_params(v: &serde_json::Value) -> Result<Self, String> {
-        let p: Params = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        let p: Params = kle3_core::plugin::params_as(v)?;
         for (n, x) in [
             ("mass", p.mass),
             ("inertia", p.inertia),
@@ -135,8 +135,7 @@ fn matrix(rows: &[Vec<f64>], what: &str, r: usize, c: usize) -> Result<Matrix, S
 
 impl FromParams for LinearFeedback {
     fn from_params(v: &serde_json::Value) -> Result<Self, String> {
-        let p: LinearFeedbackParams =
-            serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        let p: LinearFeedbackParams = kle3_core::plugin::params_as(v)?;
         let (nx, nu) = (p.x0.len(), p.u0.len());
         let k = matrix(&p.k, "k", nu, nx)?;
         let pm = p.p.as_ref().map(|m| matrix(m, "p", nx, nx)).transpose()?;
@@ -209,7 +208,7 @@ pub struct AltitudeHold {
 
 impl FromParams for AltitudeHold {
     fn from_params(v: &serde_json::Value) -> Result<Self, String> {
-        let t: Self = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        let t: Self = kle3_core::plugin::params_as(v)?;
         if !(t.w >= 0.0
             && t.wf >= 0.0
             && t.z_ref.is_finite()

@@ -47,7 +47,7 @@ pub struct Pendulum {
 
 impl FromParams for Pendulum {
     fn from_params(v: &serde_json::Value) -> Result<Self, String> {
-        let p: PendulumParams = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        let p: PendulumParams = kle3_core::plugin::params_as(v)?;
         for (name, x) in [
             ("mass", p.mass),
             ("length", p.length),
@@ -121,7 +121,7 @@ pub struct Bump {
 
 impl FromParams for Bump {
     fn from_params(v: &serde_json::Value) -> Result<Self, String> {
-        let p: BumpParams = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+        let p: BumpParams = kle3_core::plugin::params_as(v)?;
         if !(p.width.is_finite() && p.width > 0.0) {
             return Err(format!("width = {}: expected a finite value > 0", p.width));
         }
