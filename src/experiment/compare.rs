@@ -94,12 +94,43 @@ pub fn compare(
                 ));
             }
             let (t, v): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (r[it], r[iv])).unzip();
+            // A text column (`mode`) read as NaN throughout, and a NaN last value made every
+            // summary NaN: both were written as results.
+            if !v.iter().any(|x| x.is_finite()) {
+                return Err(format!(
+                    "{}: column `{column}` holds no finite number in any of its {} rows; expected a numeric column",
+                    f.display(),
+                    v.len()
+                ));
+            }
+            if let Some(last) = v.last().filter(|x| !x.is_finite()) {
+                return Err(format!(
+                    "{}:{}: `{column}` = {last} at the last row (t = {}); expected a finite final value (the comparison is of the final values)",
+                    f.display(),
+                    v.len() + 1,
+                    t[t.len() - 1]
+                ));
+            }
             let v0 = if relative {
                 v.first().copied().unwrap_or(0.0)
             } else {
                 0.0
             };
-            runs.push((t, v.iter().map(|x| x - v0).collect()));
+            let v: Vec<f64> = v.iter().map(|x| x - v0).collect();
+            if log {
+                // plotters drew values ≤ 0 on the log axis without a word.
+                if let Some(k) = v.iter().position(|x| *x <= 0.0) {
+                    return Err(format!(
+                        "{}:{}: `{column}`{} = {} at t = {}: --log needs positive values",
+                        f.display(),
+                        k + 2,
+                        if relative { " − its first value" } else { "" },
+                        v[k],
+                        t[k]
+                    ));
+                }
+            }
+            runs.push((t, v));
         }
         let n = runs.iter().map(|r| r.0.len()).min().unwrap_or(0);
         if n == 0 {
@@ -244,6 +275,52 @@ mod tests {
                 && e.contains("expected the runs of series `G` on one time grid"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_text_column_a_nan_final_value_and_values_below_a_log_axis_are_refused() {
+        let out = std::env::temp_dir().join(format!("kle3-compare-{}-bad", std::process::id()));
+        let cases = [
+            (
+                "text",
+                "0,1,explore\n1,2,explore\n",
+                "mode",
+                false,
+                "column `mode` holds no finite number in any of its 2 rows",
+            ),
+            (
+                "lastnan",
+                "0,1,a\n1,nan,a\n",
+                "x",
+                false,
+                ":3: `x` = NaN at the last row (t = 1)",
+            ),
+            (
+                "log",
+                "0,1,a\n1,0,a\n",
+                "x",
+                true,
+                ":3: `x` = 0 at t = 1: --log needs positive values",
+            ),
+        ];
+        for (name, rows, column, log, expect) in cases {
+            let dir =
+                std::env::temp_dir().join(format!("kle3-compare-{}-{name}", std::process::id()));
+            let d = dir.join("trial_0");
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::write(d.join("trajectory.csv"), format!("t,x,mode\n{rows}")).unwrap();
+            let e = compare(&out, "", column, false, log, &[series("A", &dir)]).unwrap_err();
+            assert!(e.contains(expect), "{name}: {e}");
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        // NaN before the end (min_delta before the first stored point) is still compared.
+        let dir = runs("early-nan", &["0,nan\n1,2\n"]);
+        let v = compare(&out, "", "x", false, true, &[series("A", &dir)]).unwrap();
+        assert_eq!(v["series"]["A"]["final_mean"], 2.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+        for ext in ["svg", "json"] {
+            let _ = std::fs::remove_file(out.with_extension(ext));
+        }
     }
 
     #[test]
