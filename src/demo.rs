@@ -86,6 +86,18 @@ pub struct DemoReport {
     pub closed_loop_abscissa: f64,
 }
 
+impl DemoReport {
+    /// Whether LQR held the pendulum: both links within [`Self::BALANCED_RAD`] of upright at
+    /// the end and V lower than at the start. A start far from upright (`--theta1 100`) fell
+    /// and swung, and the demo still said "balanced by LQR".
+    pub fn balanced(&self) -> bool {
+        self.final_angle < Self::BALANCED_RAD && self.v_end < self.v_start
+    }
+
+    /// The end angle |θ₁| + |θ₂| below which the pendulum counts as balanced \[rad\].
+    pub const BALANCED_RAD: f64 = 0.05;
+}
+
 /// Runs the demo; when `csv` is given, writes `t,x…,u,V` per step to it.
 pub fn run(settings: &DemoSettings, csv: Option<&Path>) -> Result<DemoReport, DemoError> {
     for (field, value) in [("duration", settings.duration), ("dt", settings.dt)] {

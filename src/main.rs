@@ -522,7 +522,20 @@ fn main() -> ExitCode {
             let csv = out.join("trajectory.csv");
             match demo::run(&settings, Some(&csv)) {
                 Ok(r) => {
-                    out!("cart double pendulum balanced by LQR (500 Hz, RK4, {duration} s)");
+                    match r.balanced() {
+                        true => out!(
+                            "cart double pendulum balanced by LQR (500 Hz, RK4, {duration} s)"
+                        ),
+                        false if r.v_end < r.v_start => out!(
+                            "cart double pendulum under LQR (500 Hz, RK4, {duration} s): not balanced yet — |theta1| + |theta2| = {:.3} rad at the end (balanced: < {} rad), V falling; a longer --duration",
+                            r.final_angle,
+                            kle3::demo::DemoReport::BALANCED_RAD
+                        ),
+                        false => out!(
+                            "cart double pendulum under LQR (500 Hz, RK4, {duration} s): NOT balanced — |theta1| + |theta2| = {:.3} rad at the end and V rose; the start is outside what the linear design holds",
+                            r.final_angle,
+                        ),
+                    }
                     out!(
                         "  closed-loop spectral abscissa   {:+.3} 1/s",
                         r.closed_loop_abscissa

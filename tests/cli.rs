@@ -510,3 +510,41 @@ fn a_full_disk_under_stdout_is_an_error_not_exit_code_zero() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn demo_says_balanced_only_when_lqr_held_the_pendulum() {
+    // `--theta1 100` fell and swung (136 rad at the end, V rising) under the headline
+    // "cart double pendulum balanced by LQR".
+    let dir = std::env::temp_dir().join(format!("kle3-demo-fell-{}", std::process::id()));
+    for (args, headline) in [
+        (
+            &["--theta1", "100"][..],
+            "NOT balanced — |theta1| + |theta2| = 136.",
+        ),
+        (
+            &["--duration", "0.1"],
+            "not balanced yet — |theta1| + |theta2| = 0.2",
+        ),
+        (
+            &[],
+            "cart double pendulum balanced by LQR (500 Hz, RK4, 10 s)",
+        ),
+    ] {
+        let out = kle3()
+            .arg("demo")
+            .args(args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let first = text.lines().next().unwrap();
+        assert!(first.contains(headline), "{args:?}: {first}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
