@@ -6,6 +6,17 @@ fn kle3() -> Command {
     Command::new(env!("CARGO_BIN_EXE_kle3"))
 }
 
+/// `kle3 demo ARGS --out DIR`.
+fn demo(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+    kle3()
+        .arg("demo")
+        .args(args)
+        .arg("--out")
+        .arg(dir)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn help_lists_the_demo_and_version_prints_the_crate_version() {
     let out = kle3().arg("--help").output().unwrap();
@@ -98,13 +109,7 @@ fn demo_rejects_a_nan_start_and_a_duration_of_more_steps_than_it_writes() {
         ),
     ] {
         let dir = std::env::temp_dir().join(format!("kle3-demo-bad-{}", std::process::id()));
-        let out = kle3()
-            .arg("demo")
-            .args(args)
-            .arg("--out")
-            .arg(&dir)
-            .output()
-            .unwrap();
+        let out = demo(args, &dir);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
             !out.status.success() && err.contains(expected),
@@ -530,13 +535,7 @@ fn demo_says_balanced_only_when_lqr_held_the_pendulum() {
             "cart double pendulum balanced by LQR (500 Hz, RK4, 10 s)",
         ),
     ] {
-        let out = kle3()
-            .arg("demo")
-            .args(args)
-            .arg("--out")
-            .arg(&dir)
-            .output()
-            .unwrap();
+        let out = demo(args, &dir);
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(
             out.status.success(),
