@@ -126,6 +126,26 @@ fn the_shortened_half_cheetah_pipeline_runs_end_to_end() {
             );
         }
     }
+    // A saved GP whose input_names repeat a name is refused (it was accepted, feeding one
+    // state into two inputs and none into the other).
+    let mut gp = json(&runs.join("explore/learned_model.json"));
+    gp["input_names"][1] = gp["input_names"][0].clone();
+    let bad_gp = tmp.join("twice.json");
+    std::fs::write(&bad_gp, gp.to_string()).unwrap();
+    let gallop = stage(&tmp, &runs, "gallop_kle3.toml", &[]);
+    let twice = Command::new(env!("CARGO_BIN_EXE_kle3"))
+        .args(["validate", &gallop, "--set"])
+        .arg(format!("model.file=\"{}\"", bad_gp.display()))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(
+        !twice.status.success()
+            && err.contains(
+                "input_names: `rootz` is given twice (input_names[0] and input_names[1])"
+            ),
+        "{err}"
+    );
     // 3. The gallop runs, 2 trials of 1 s (shipped: 5 of 10 s), on every model.
     let short = [
         ("duration = 10.0", "duration = 1.0"),

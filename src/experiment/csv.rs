@@ -14,15 +14,14 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
         .collect();
     // A column named twice would be read by its first copy only, silently (the fit takes
     // columns by name).
-    for (i, h) in header.iter().enumerate() {
-        if let Some(j) = header[..i].iter().position(|g| g == h) {
-            return Err(format!(
-                "{}:1: column `{h}` is named twice (columns {} and {}); expected each column once",
-                path.display(),
-                j + 1,
-                i + 1
-            ));
-        }
+    if let Some((j, i)) = super::params::first_repeat(&header) {
+        return Err(format!(
+            "{}:1: column `{}` is named twice (columns {} and {}); expected each column once",
+            path.display(),
+            header[i],
+            j + 1,
+            i + 1
+        ));
     }
     let mut rows = Vec::new();
     for (i, line) in lines.enumerate() {

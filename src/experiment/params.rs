@@ -33,14 +33,29 @@ pub fn distinct_names(
     if names.is_empty() {
         return Err(ctx.error(format!("{field} = []: expected at least one name")));
     }
-    for (i, n) in names.iter().enumerate() {
-        if let Some(j) = names[..i].iter().position(|m| m == n) {
-            return Err(ctx.error(format!(
-                "{field}: `{n}` is given twice ({field}[{j}] and {field}[{i}]); expected each name once"
-            )));
-        }
+    match twice(field, names) {
+        Some(m) => Err(ctx.error(m)),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// The first name of `names` given twice, as "`field`: `n` is given twice (field[j] and
+/// field[i]); expected each name once" (a learner's inputs, a GP file's names).
+pub fn twice(field: &str, names: &[String]) -> Option<String> {
+    first_repeat(names).map(|(j, i)| {
+        format!(
+            "{field}: `{}` is given twice ({field}[{j}] and {field}[{i}]); expected each name once",
+            names[i]
+        )
+    })
+}
+
+/// The first (earlier, later) indices of a value that occurs twice.
+pub fn first_repeat<T: PartialEq>(items: &[T]) -> Option<(usize, usize)> {
+    items
+        .iter()
+        .enumerate()
+        .find_map(|(i, x)| items[..i].iter().position(|y| y == x).map(|j| (j, i)))
 }
 
 /// An optional vector field of length `n` (zeros when absent).

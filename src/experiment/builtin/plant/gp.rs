@@ -36,6 +36,16 @@ impl PlantSpec for GpModelSpec {
         let err = |m: String| ctx.error(format!("file: {}: {m}", path.display()));
         let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
         let f: GpFile = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+        // A name twice (input_names with `rootz` for `rooty`) was accepted: the model then fed
+        // one state into two inputs and none into the other.
+        for (what, names) in [
+            ("input_names", &f.input_names),
+            ("output_names", &f.output_names),
+        ] {
+            if let Some(m) = crate::experiment::params::twice(what, names) {
+                return Err(err(m));
+            }
+        }
         let inputs = f
             .input_names
             .iter()
