@@ -727,3 +727,20 @@ fn a_world_urdf_with_moving_joints_is_refused_as_not_one_rigid_body() {
         "{e}"
     );
 }
+
+#[test]
+fn a_run_name_that_is_a_path_is_refused_not_written_outside_runs() {
+    // `[run] name = "../../etc"` made the default output folder runs/../../etc-<time>.
+    for name in ["../../etc", "a/b", "", ".."] {
+        let e = refused(
+            POINT,
+            &[("[run]\n", &format!("[run]\nname = {name:?}\n") as &str)],
+        );
+        assert!(
+            e.message.contains(&format!(
+                "[run] name = {name:?}: expected a plain folder name"
+            )),
+            "{name}: {e}"
+        );
+    }
+}

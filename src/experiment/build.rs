@@ -321,6 +321,16 @@ impl Experiment {
             }
             me.explore_within.push((i, lo, hi));
         }
+        // The default output folder is runs/<name>-<time>: `name = "../../etc"` wrote outside
+        // runs/, `"a/b"` into a subfolder, `""` into `runs/-<time>`.
+        if let Some(n) = &me.run.name {
+            if n.trim().is_empty() || n == "." || n == ".." || n.contains(['/', '\\', '\0']) {
+                return Err(me.file.error(
+                    "run",
+                    format!("[run] name = {n:?}: expected a plain folder name (not empty, no / or \\, not . or ..): the default output folder is runs/<name>-<time>"),
+                ));
+            }
+        }
         for (name, &a) in &me.run.initial_uniform {
             let i = state_index(&me.ctx("run"), "initial_uniform", name, &dims)?;
             if !(a.is_finite() && a >= 0.0) {
