@@ -537,3 +537,35 @@ fn a_plugin_parameter_error_names_the_field_and_a_nan_is_refused_before_json() {
         assert_eq!(e.line, mass_line, "{value}: {e}");
     }
 }
+
+#[test]
+fn a_plugin_listed_twice_is_named_as_such_not_as_colliding_with_itself() {
+    // It was refused as "type `planar_quadrotor` collides with plugin `planar_quadrotor`;
+    // rename it". By name twice, and by its path twice.
+    build_plugins();
+    let path = root().join("examples/planar_quadrotor_plugin.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lib = format!(
+        "{:?}",
+        plugin_path("kle3_plugin_planar_quadrotor")
+            .display()
+            .to_string()
+    );
+    for entry in ["\"kle3_plugin_planar_quadrotor\"", lib.as_str()] {
+        let twice = text.replacen(
+            "plugins = [\"kle3_plugin_planar_quadrotor\"]",
+            &format!("plugins = [{entry}, {entry}]"),
+            1,
+        );
+        assert_ne!(twice, text);
+        let e = match ExperimentFile::parse(&twice, &path).and_then(Experiment::from_file) {
+            Ok(_) => panic!("a plugin listed twice was accepted"),
+            Err(e) => e,
+        };
+        assert!(
+            e.message.contains("are the same library")
+                && e.message.contains("expected each plugin once"),
+            "{entry}: {e}"
+        );
+    }
+}

@@ -63,6 +63,21 @@ pub fn load_plugin(
     plugin::load(path, &taken)
 }
 
+/// Whether two paths name one file (the same path, or on Unix the same device and inode).
+fn same_file(a: &Path, b: &Path) -> bool {
+    if a == b {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return (x.dev(), x.ino()) == (y.dev(), y.ino());
+        }
+    }
+    false
+}
+
 /// Loads the file's `plugins = [...]`.
 pub fn load_listed(file: &ExperimentFile) -> Result<Vec<LoadedPlugin>, ConfigError> {
     let Some(v) = file.value("plugins") else {
@@ -79,10 +94,22 @@ pub fn load_listed(file: &ExperimentFile) -> Result<Vec<LoadedPlugin>, ConfigErr
     })?;
     let base = file.path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let mut out: Vec<LoadedPlugin> = Vec::new();
+    let mut found: Vec<(String, PathBuf)> = Vec::new();
     for spec in list {
         let path = find_plugin(&spec, &base).ok_or_else(|| {
             file.error("plugins", format!("plugins: `{spec}` not found (a path relative to the config, or a library name looked for beside the kle3 executable and in KLE3_PLUGIN_PATH)"))
         })?;
+        // The same library twice was refused as its types "colliding with" themselves. The same
+        // file: one canonical path, or (cargo hard-links target/<profile>/libX.so to its deps/
+        // copy) one inode.
+        let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+        if let Some((first, _)) = found.iter().find(|(_, p)| same_file(p, &canonical)) {
+            return Err(file.error(
+                "plugins",
+                format!("plugins: `{spec}` and `{first}` are the same library ({}); expected each plugin once", path.display()),
+            ));
+        }
+        found.push((spec.clone(), canonical));
         let p = load_plugin(&path, &out).map_err(|e| file.error("plugins", e.to_string()))?;
         out.push(p);
     }
