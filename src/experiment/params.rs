@@ -39,8 +39,8 @@ pub fn distinct_names(
     }
 }
 
-/// The first name of `names` given twice, as "`field`: `n` is given twice (field[j] and
-/// field[i]); expected each name once" (a learner's inputs, a GP file's names).
+/// The first name of `names` given twice, as "`field`: `n` is given twice (`field[j]` and
+/// `field[i]`); expected each name once" (a learner's inputs, a GP file's names).
 pub fn twice(field: &str, names: &[String]) -> Option<String> {
     first_repeat(names).map(|(j, i)| {
         format!(
