@@ -536,6 +536,18 @@ fn a_plugin_parameter_error_names_the_field_and_a_nan_is_refused_before_json() {
         assert!(e.message.contains(expect), "{value}: {e}");
         assert_eq!(e.line, mass_line, "{value}: {e}");
     }
+    // A misspelt parameter gets the host's "did you mean", as a built-in type's does.
+    let typo = text.replacen("mass = 0.5", "masss = 0.5", 1);
+    let e = match ExperimentFile::parse(&typo, &path).and_then(Experiment::from_file) {
+        Ok(_) => panic!("masss was accepted"),
+        Err(e) => e,
+    };
+    assert!(
+        e.message.contains("unknown field `masss`")
+            && e.message.ends_with("(did you mean `mass`?)"),
+        "{e}"
+    );
+    assert_eq!(e.line, mass_line, "{e}");
 }
 
 #[test]

@@ -63,6 +63,24 @@ pub fn load_plugin(
     plugin::load(path, &taken)
 }
 
+/// A plugin factory's refusal as a config error of `section`, with " (did you mean `x`?)" added
+/// to the plugin's "unknown field `a`, expected one of …" as for the built-in types.
+fn factory_error(file: &ExperimentFile, section: &str, e: plugin::PluginError) -> ConfigError {
+    let e = match e {
+        plugin::PluginError::Factory {
+            plugin,
+            kind,
+            message,
+        } => plugin::PluginError::Factory {
+            plugin,
+            kind,
+            message: super::file::with_hint(&message),
+        },
+        other => other,
+    };
+    file.error(section, format!("[{section}] {e}"))
+}
+
 /// Whether two paths name one file (the same path, or on Unix the same device and inode).
 fn same_file(a: &Path, b: &Path) -> bool {
     if a == b {
@@ -171,7 +189,7 @@ pub fn plant(
     };
     let p = ty
         .build(&json(file, section, &t)?)
-        .map_err(|e| file.error(section, format!("[{section}] {e}")))?;
+        .map_err(|e| factory_error(file, section, e))?;
     let n = kle3_core::Plant::dims(&p).nx;
     let x0 = initial(&BuildContext { file, section }, x0.as_deref(), n)?;
     Ok(Some((Box::new(p), x0)))
@@ -197,7 +215,7 @@ macro_rules! plugin_role {
             };
             let obj = ty
                 .build(&json(file, $section, t)?)
-                .map_err(|e| file.error($section, format!("[{}] {e}", $section)))?;
+                .map_err(|e| factory_error(file, $section, e))?;
             Ok(Some(Box::new(obj)))
         }
     };
