@@ -196,79 +196,38 @@ impl Experiment {
         let d = kle3_core::explore::Kle3Settings::default();
         let run = super::build::RunSpec::default();
         // (section, field, its value, the value tried, how it is named, the sizes with it).
-        let mut tries: Vec<(&str, &str, f64, f64, &str, Sizes)> = vec![
-            (
-                "explore",
-                "dt",
-                z.dt,
-                d.dt,
-                "its default",
-                Sizes { dt: d.dt, ..z },
-            ),
-            (
-                "explore",
-                "horizon",
-                z.horizon,
-                d.horizon,
-                "its default",
-                Sizes {
-                    horizon: d.horizon,
-                    ..z
-                },
-            ),
-            (
-                "explore",
-                "memory",
-                z.memory,
-                d.memory,
-                "its default",
-                Sizes {
-                    memory: d.memory,
-                    ..z
-                },
-            ),
-            (
-                "explore",
-                "samples",
-                z.samples,
-                d.samples as f64,
-                "its default",
-                Sizes {
-                    samples: d.samples as f64,
-                    ..z
-                },
-            ),
-            (
-                "run",
-                "duration",
-                z.duration,
-                run.duration,
-                "its default",
-                Sizes {
-                    duration: run.duration,
-                    ..z
-                },
-            ),
-            (
-                "run",
-                "trials",
-                z.trials,
-                1.0,
-                "its default",
-                Sizes { trials: 1.0, ..z },
-            ),
-        ];
+        // (section, field, its value, the value tried, how that is named, how to set it).
+        type Set = fn(&mut Sizes, f64);
+        let mut tries: Vec<(&str, &str, f64, f64, &str, Set)> = [
+            ("explore", "dt", z.dt, d.dt, (|s, v| s.dt = v) as Set),
+            ("explore", "horizon", z.horizon, d.horizon, |s, v| {
+                s.horizon = v
+            }),
+            ("explore", "memory", z.memory, d.memory, |s, v| s.memory = v),
+            ("explore", "samples", z.samples, d.samples as f64, |s, v| {
+                s.samples = v
+            }),
+            ("run", "duration", z.duration, run.duration, |s, v| {
+                s.duration = v
+            }),
+            ("run", "trials", z.trials, 1.0, |s, v| s.trials = v),
+        ]
+        .into_iter()
+        .map(|(s, f, v, t, set)| (s, f, v, t, "its default", set))
+        .collect();
         if let Some(b) = z.budget {
             let modest = MODEST_BUDGET.min(b);
-            let sizes = Sizes {
-                budget: Some(modest),
-                ..z
-            };
-            tries.push(("learner", "budget", b, modest, "a modest budget", sizes));
+            tries.push(("learner", "budget", b, modest, "a modest budget", |s, v| {
+                s.budget = Some(v)
+            }));
         }
         let (section, field, value, tried, named, lowered) = tries
             .into_iter()
-            .map(|(s, f, v, t, n, z)| (s, f, v, t, n, total_of(&z)))
+            .map(|(s, f, v, t, n, set)| {
+                let mut with = z;
+                set(&mut with, t);
+                (s, f, v, t, n, total_of(&with))
+            })
             .min_by(|a, b| a.5.total_cmp(&b.5))
             .expect("candidates");
         let limit_text = limit_text("run", self.run.memory_limit_gib);
