@@ -36,6 +36,7 @@ pub mod plugin;
 pub mod policy;
 pub mod small;
 pub mod splitmix;
+pub mod text;
 
 pub use cost::{QuadraticCost, TaskCost, WithLinearTerm};
 pub use explore::{CycleDiagnostics, Kle3Controller, Kle3Settings, Mode, SearchDomain};
