@@ -111,6 +111,22 @@ pub struct JointConfig {
     pub damping: Option<f64>,
 }
 
+/// The text of a robot-config TOML file ([`kle3_core::text::read_text`]: UTF-8, as TOML is; a
+/// byte that is not is located).
+pub(crate) fn read_config_text(path: &Path) -> Result<String, ConfigError> {
+    let file = path.display().to_string();
+    kle3_core::text::read_text(path).map_err(|e| match e {
+        kle3_core::text::TextError::Io(_) => ConfigError::Io {
+            message: e.placed(),
+            file,
+        },
+        _ => ConfigError::Toml {
+            message: e.placed(),
+            file,
+        },
+    })
+}
+
 /// Why a config was refused; names the file and the field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
@@ -181,10 +197,7 @@ impl RobotConfig {
     /// Reads a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let text = read_config_text(path)?;
         Self::parse(&text, &file)
     }
 

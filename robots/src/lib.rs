@@ -38,7 +38,7 @@ pub use rnea::rnea;
 pub use rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
 pub use urdf::{
     load_rigid_body, load_urdf, parse_urdf, parse_urdf_fixed, parse_urdf_floating, parse_urdf_with,
-    LoadOptions, Loaded, RigidBodyUrdf, UrdfError,
+    read_urdf_text, LoadOptions, Loaded, RigidBodyUrdf, UrdfError,
 };
 
 /// The folder of the shipped robot files (`robots/urdf/`).

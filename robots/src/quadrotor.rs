@@ -128,10 +128,7 @@ impl Quadrotor {
     pub fn from_files(urdf: &Path, config: &Path) -> Result<Self, QuadrotorError> {
         let body = load_rigid_body(urdf)?;
         let file = config.display().to_string();
-        let text = std::fs::read_to_string(config).map_err(|e| ConfigError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let text = crate::config::read_config_text(config)?;
         let cfg: ThrusterConfig = toml::from_str(&text).map_err(|e| ConfigError::Toml {
             file: file.clone(),
             message: e.to_string().trim_end().to_string(),
