@@ -338,3 +338,38 @@ fn a_world_urdf_with_moving_joints_is_refused_as_not_one_rigid_body() {
         "{e}"
     );
 }
+
+#[test]
+fn a_byte_that_is_not_utf8_in_a_file_a_role_reads_is_located() {
+    // A GP file, a policy file or a data set with a Latin-1 byte was refused as "stream did not
+    // contain valid UTF-8", without a place.
+    let dir = std::env::temp_dir().join(format!("kle3-role-latin1-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let gp = dir.join("learned_model.json");
+    std::fs::write(&gp, b"{\n  \"format\": \"kle3-gp \xb5\"\n}\n").unwrap();
+    let file = gp.display().to_string();
+    let e = refused(
+        "cart_double_pendulum.toml",
+        &[(
+            "[model]\ntype = \"linearized\"",
+            &format!("[model]\ntype = \"gp\"\nfile = \"{file}\""),
+        )],
+    );
+    assert!(
+        e.message.contains(&format!(
+            "file: {file}: line 2, column 22: byte 0xb5 is not UTF-8; expected a UTF-8 text file"
+        )),
+        "{e}"
+    );
+    let csv = dir.join("dataset.csv");
+    std::fs::write(&csv, b"x,u\n1,2\n3,\xe94\n").unwrap();
+    let e = kle3::experiment::csv::read_csv(&csv).unwrap_err();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(
+        e,
+        format!(
+            "{}:3:3: byte 0xe9 is not UTF-8; expected a UTF-8 text file",
+            csv.display()
+        )
+    );
+}

@@ -4,7 +4,8 @@ use std::path::Path;
 
 /// A CSV of numbers: header names and rows (NaN for a cell that is not a number).
 pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text =
+        kle3_core::text::read_text(path).map_err(|e| e.located(&path.display().to_string()))?;
     let mut lines = text.lines();
     let header: Vec<String> = lines
         .next()

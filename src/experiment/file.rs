@@ -137,23 +137,19 @@ pub fn with_hint(message: &str) -> String {
     message.to_string()
 }
 
-/// The text of `path`; a byte that is not UTF-8 is located (its line and column, and the byte).
+/// The text of `path` ([`kle3_core::text::read_text`]); a byte that is not UTF-8 is located (its
+/// line and column, and the byte).
 fn read_text(path: &Path) -> Result<String, ConfigError> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path)
-        .map_err(|e| ConfigError::at(file.clone(), (1, 1), format!("cannot read: {e}")))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let bytes = e.as_bytes();
-        let good = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
-        ConfigError::at(
+    kle3_core::text::read_text(path).map_err(|e| match e {
+        kle3_core::text::TextError::Io(m) => {
+            ConfigError::at(file, (1, 1), format!("cannot read: {m}"))
+        }
+        e => ConfigError::at(
             file,
-            line_col(good, at),
-            format!(
-                "byte 0x{:02x} is not UTF-8; expected a UTF-8 text file (TOML is UTF-8)",
-                bytes[at]
-            ),
-        )
+            e.location().unwrap_or((1, 1)),
+            e.with_hint(" (TOML is UTF-8)").to_string(),
+        ),
     })
 }
 
