@@ -142,8 +142,9 @@ pub fn inspect(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "robot `{}`: {n} joints, moving mass {} kg",
+        "robot `{}`: {n} joint{}, moving mass {} kg",
         model.name,
+        if n == 1 { "" } else { "s" },
         num(model.moving_mass())
     );
     for w in &warnings {
@@ -245,7 +246,7 @@ fn matrix(m: &Matrix) -> String {
 /// A URDF without a moving joint: one rigid body (its mass, centre of mass and inertia).
 fn fixed_only(urdf: &Path, as_json: bool) -> Result<String, String> {
     let file = urdf.display().to_string();
-    let text = std::fs::read_to_string(urdf).map_err(|e| format!("{file}: {e}"))?;
+    let text = kle3_robots::read_urdf_text(urdf).map_err(|e| e.to_string())?;
     let l = kle3_robots::parse_urdf_fixed(&text, &file).map_err(|e| e.to_string())?;
     let b = &l.model.base_inertia;
     let c = [b.com.x, b.com.y, b.com.z];
