@@ -83,18 +83,16 @@ pub fn decode_text(bytes: Vec<u8>) -> Result<String, TextError> {
     if let Some(text) = decode_utf16(&bytes) {
         return text;
     }
-    let mut text = String::from_utf8(bytes).map_err(|e| not_utf8(e.as_bytes()))?;
+    let mut text = String::from_utf8(bytes)
+        .map_err(|e| not_utf8(e.as_bytes(), e.utf8_error().valid_up_to()))?;
     if text.starts_with('\u{feff}') {
         text.drain(..'\u{feff}'.len_utf8());
     }
     Ok(text)
 }
 
-/// A [`TextError::NotUtf8`] for the first invalid byte of `bytes` (which must not be UTF-8).
-fn not_utf8(bytes: &[u8]) -> TextError {
-    let at = std::str::from_utf8(bytes)
-        .err()
-        .map_or(bytes.len(), |e| e.valid_up_to());
+/// A [`TextError::NotUtf8`] for the invalid byte `bytes[at]` (`bytes[..at]` is UTF-8).
+fn not_utf8(bytes: &[u8], at: usize) -> TextError {
     let good = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
     let line = good.matches('\n').count() + 1;
     let column = good.rsplit('\n').next().unwrap_or_default().chars().count() + 1;

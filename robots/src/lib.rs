@@ -22,6 +22,7 @@ pub mod rnea_derivatives;
 pub mod spatial;
 pub mod spd;
 pub mod urdf;
+pub mod urdf_text;
 pub mod urdf_xml;
 mod workspace_pool;
 
@@ -38,8 +39,9 @@ pub use rnea::rnea;
 pub use rnea_derivatives::{rnea_derivatives, RneaDerivativesData};
 pub use urdf::{
     load_rigid_body, load_urdf, parse_urdf, parse_urdf_fixed, parse_urdf_floating, parse_urdf_with,
-    read_urdf_text, LoadOptions, Loaded, RigidBodyUrdf, UrdfError,
+    LoadOptions, Loaded, RigidBodyUrdf, UrdfError,
 };
+pub use urdf_text::read_urdf_text;
 
 /// The folder of the shipped robot files (`robots/urdf/`).
 pub fn urdf_dir() -> std::path::PathBuf {

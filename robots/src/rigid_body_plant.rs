@@ -188,7 +188,7 @@ impl RigidBodyPlant {
         config: Option<&Path>,
     ) -> Result<(Self, Vec<String>), RobotError> {
         let shown = urdf.display().to_string();
-        let text = crate::urdf::read_urdf_text(urdf)?;
+        let text = crate::urdf_text::read_urdf_text(urdf)?;
         let Some(c) = config else {
             let l = crate::urdf::parse_urdf_with(&text, &shown, &Default::default())?;
             return Ok((Self::new(l.model, &[]), l.warnings));

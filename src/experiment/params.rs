@@ -140,10 +140,3 @@ pub fn model_only<'w>(
         ))
     })
 }
-
-/// The text of a file a role reads (a policy or GP file, JSON: UTF-8): the I/O error's own
-/// message, or where the first byte that is not UTF-8 is ("line 3, column 7: byte 0xe9 is not
-/// UTF-8; …").
-pub fn read_text_at(path: &std::path::Path) -> Result<String, String> {
-    kle3_core::text::read_text(path).map_err(|e| e.placed())
-}

@@ -34,7 +34,7 @@ impl PlantSpec for GpModelSpec {
         let dims = w.dims().clone();
         let path = ctx.file.resolve(&self.file);
         let err = |m: String| ctx.error(format!("file: {}: {m}", path.display()));
-        let text = crate::experiment::params::read_text_at(&path).map_err(err)?;
+        let text = kle3_core::text::read_text(&path).map_err(|e| err(e.placed()))?;
         let f: GpFile = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
         // A name twice (input_names with `rootz` for `rooty`) was accepted: the model then fed
         // one state into two inputs and none into the other.

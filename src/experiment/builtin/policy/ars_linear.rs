@@ -37,7 +37,7 @@ impl PolicySpec for ArsLinearSpec {
     ) -> Result<Box<dyn EquilibriumPolicy>, ConfigError> {
         let path = ctx.file.resolve(&self.file);
         let err = |m: String| ctx.error(format!("file: {}: {m}", path.display()));
-        let text = crate::experiment::params::read_text_at(&path).map_err(err)?;
+        let text = kle3_core::text::read_text(&path).map_err(|e| err(e.placed()))?;
         let f: PolicyFile = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
         let d = model.dims();
         let mut pol = ArsLinearPolicy::from_file(&f, &d.state_names, &d.control_names)
